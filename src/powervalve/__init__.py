@@ -1,0 +1,72 @@
+"""powervalve: trajectory filtering for underactuated mechanisms under a limit on their
+unactuated mechanical energy, after "Trajectory Planning for Underactuated Mechatronic
+Systems With Unactuated Mechanical Energy Limits: A Power Regulation Perspective".
+
+    import powervalve as pv
+    system = pv.UnderactuatedSystem.from_urdf("urdf/tower_crane.urdf",
+                                              unactuated=["swing_radial", "swing_tangential"])
+    valve = pv.PowerValve(system, energy_limit=0.025, dt=0.005)
+    out = valve.filter(q, v, a_ref)
+"""
+
+from .exceptions import (
+    ConfigurationError,
+    FixedJointError,
+    JointError,
+    MimicJointError,
+    ModelError,
+    NonFiniteError,
+    OutputError,
+    PartitionError,
+    PowerValveError,
+    ScenarioError,
+    ShapeError,
+    SingularInertiaError,
+    UnknownJointError,
+    URDFError,
+    ValveModeError,
+)
+from .references import CallableReference, PDReference, Reference, SampledReference
+from .scenario import Scenario, load_scenario, parse_scenario
+from .simulate import rollout, simulate
+from .system import PartitionedDynamics, UnderactuatedSystem
+from .trajectory import Trajectory
+from .valve import DEFAULT_MODE, MODES, PowerValve, ValveOutput, ValveStatus
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "DEFAULT_MODE",
+    "MODES",
+    "CallableReference",
+    "ConfigurationError",
+    "FixedJointError",
+    "JointError",
+    "MimicJointError",
+    "ModelError",
+    "NonFiniteError",
+    "OutputError",
+    "PDReference",
+    "PartitionError",
+    "PartitionedDynamics",
+    "PowerValve",
+    "PowerValveError",
+    "Reference",
+    "SampledReference",
+    "Scenario",
+    "ScenarioError",
+    "ShapeError",
+    "SingularInertiaError",
+    "Trajectory",
+    "URDFError",
+    "UnderactuatedSystem",
+    "UnknownJointError",
+    "ValveModeError",
+    "ValveOutput",
+    "ValveStatus",
+    "__version__",
+    "load_scenario",
+    "parse_scenario",
+    "rollout",
+    "simulate",
+]

@@ -1,0 +1,1 @@
+../../../../urdf/tower_crane.urdf

@@ -1,0 +1,438 @@
+"""An underactuated mechanism: a Pinocchio model split into actuated and unactuated joints.
+
+The system owns its ``pin.Data``, resolves joint names to velocity indices once (from
+``idx_v``/``nv``, never ``idx_q``), and computes the partitioned quantities of the paper
+for any chain (DESIGN §2):
+
+- the blocks M_aa, M_au, M_ua, M_uu (CRBA), C_ua, C_uu (``computeCoriolisMatrix``),
+  g_a, g_u (``computeGeneralizedGravity``) and nle = C v + g;
+- the unactuated energy E_u = ½ v_uᵀ M_uu v_u + U(q) − U(q_a, q_u⁰)  (eq. 3);
+- the virtual force F_u = −M_ua a_a − C_ua v_a  (eq. 9) and the power
+  P_u = Ė_u = v_uᵀ F_u + P_g = wᵀ a_a + b, with P_g = v_aᵀ (g_a(q) − g_a(q_a, q_u⁰));
+- the unactuated acceleration a_u = −M_uu⁻¹ (M_ua a_a + nle_u)  (eq. 7).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import (
+    FixedJointError,
+    NonFiniteError,
+    PartitionError,
+    ShapeError,
+    SingularInertiaError,
+    UnknownJointError,
+)
+from .urdf import build_model, read_urdf
+
+FloatArray = np.ndarray
+
+#: Index into a v-vector: a slice when the joints are contiguous (a view), else an array.
+Index = slice | np.ndarray
+
+
+@dataclass(frozen=True)
+class PartitionedDynamics:
+    """The partitioned dynamics at one state (copies; safe to keep).
+
+    Blocks follow the order of ``system.actuated`` (a) and ``system.unactuated`` (u).
+    Units are SI: M in [kg] or [kg m] or [kg m²], C in M's units per [s], g in [N] or [N m].
+    """
+
+    M_aa: FloatArray
+    M_au: FloatArray
+    M_ua: FloatArray
+    M_uu: FloatArray
+    C_aa: FloatArray
+    C_au: FloatArray
+    C_ua: FloatArray
+    C_uu: FloatArray
+    g_a: FloatArray
+    g_u: FloatArray
+    nle_a: FloatArray
+    nle_u: FloatArray
+    energy: float
+    """E_u [J], eq. (3) generalised (DESIGN §2)."""
+    gravity_power: float
+    """P_g = v_aᵀ (g_a(q) − g_a(q_a, q_u⁰)) [W]; zero when U separates."""
+    w: FloatArray
+    """P_u = wᵀ a_a + b: w = −M_uaᵀ v_u [W s²/m or W s²/rad]."""
+    b: float
+    """P_u = wᵀ a_a + b: b = −v_uᵀ C_ua v_a + P_g [W]."""
+
+
+class UnderactuatedSystem:
+    """A Pinocchio model with a set of unactuated joints.
+
+    Args:
+        model: The Pinocchio model. It is copied; the caller's model is never modified.
+        unactuated: Names of the unactuated joints. Every other moving joint is actuated.
+        rest: Rest configuration q_u⁰ of unactuated joints, as ``{joint: position}``
+            (a number for 1-coordinate joints, a sequence of nq numbers otherwise).
+            Missing joints rest at Pinocchio's neutral configuration. U_u is measured
+            from it.
+        gravity: Gravity vector [m/s²]. Defaults to the model's (Pinocchio: [0, 0, −9.81]).
+
+    Raises:
+        UnknownJointError: A name is not a joint of the model (the message lists them).
+        FixedJointError: A name is a fixed joint.
+        PartitionError: No joint, or every joint, is unactuated.
+        SingularInertiaError: M_uu is singular at the neutral configuration.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        unactuated: Sequence[str],
+        *,
+        rest: Mapping[str, float | Sequence[float]] | None = None,
+        gravity: Sequence[float] | None = None,
+    ) -> None:
+        self.model: pin.Model = pin.Model(model)
+        if gravity is not None:
+            g = _finite_vector("gravity", gravity, 3)
+            self.model.gravity = pin.Motion(np.concatenate([g, np.zeros(3)]))
+        self.data: pin.Data = self.model.createData()
+        m = self.model
+        moving = [m.names[j] for j in range(1, m.njoints) if m.joints[j].nv > 0]
+        if isinstance(unactuated, str):
+            unactuated = [unactuated]
+        names = list(unactuated)
+        for name in names:
+            if not isinstance(name, str) or not m.existJointName(name):
+                if isinstance(name, str) and m.existFrame(name):
+                    frame = m.frames[m.getFrameId(name)]
+                    if frame.type == pin.FrameType.FIXED_JOINT:
+                        raise FixedJointError(name, moving)
+                raise UnknownJointError(str(name), moving, "unactuated")
+        if len(set(names)) != len(names):
+            dup = sorted({n for n in names if names.count(n) > 1})
+            raise PartitionError(f"joint(s) named twice in unactuated: {', '.join(dup)}")
+        if not names:
+            raise PartitionError(
+                "no joint is unactuated; name at least one of: " + ", ".join(moving)
+            )
+        if set(names) >= set(moving):
+            raise PartitionError(
+                "every joint is unactuated, so nothing can be planned; leave at least one "
+                "of these actuated: " + ", ".join(moving)
+            )
+        wanted = set(names)
+        self.unactuated: tuple[str, ...] = tuple(n for n in moving if n in wanted)
+        self.actuated: tuple[str, ...] = tuple(n for n in moving if n not in wanted)
+
+        def vidx(joints: Iterable[str]) -> np.ndarray:
+            out: list[int] = []
+            for n in joints:
+                j = m.joints[m.getJointId(n)]
+                out.extend(range(j.idx_v, j.idx_v + j.nv))
+            return np.asarray(out, dtype=np.intp)
+
+        def qidx(joints: Iterable[str]) -> np.ndarray:
+            out: list[int] = []
+            for n in joints:
+                j = m.joints[m.getJointId(n)]
+                out.extend(range(j.idx_q, j.idx_q + j.nq))
+            return np.asarray(out, dtype=np.intp)
+
+        self.idx_a: np.ndarray = vidx(self.actuated)
+        """Velocity indices of the actuated joints, in model order."""
+        self.idx_u: np.ndarray = vidx(self.unactuated)
+        """Velocity indices of the unactuated joints, in model order."""
+        self.iq_a: np.ndarray = qidx(self.actuated)
+        """Configuration indices of the actuated joints."""
+        self.iq_u: np.ndarray = qidx(self.unactuated)
+        """Configuration indices of the unactuated joints."""
+        self.n_a: int = int(self.idx_a.size)
+        self.n_u: int = int(self.idx_u.size)
+        self.sa: Index = _as_index(self.idx_a)
+        self.su: Index = _as_index(self.idx_u)
+        self.sqa: Index = _as_index(self.iq_a)
+        self.squ: Index = _as_index(self.iq_u)
+        # Block indexers, built once: M[self.ix_ua] is M_ua (a view when contiguous).
+        self.ix_aa = _block_index(self.idx_a, self.idx_a)
+        self.ix_au = _block_index(self.idx_a, self.idx_u)
+        self.ix_ua = _block_index(self.idx_u, self.idx_a)
+        self.ix_uu = _block_index(self.idx_u, self.idx_u)
+
+        q0 = pin.neutral(m)
+        for name, value in (rest or {}).items():
+            if name not in wanted:
+                raise UnknownJointError(name, self.unactuated, "rest (unactuated joints)")
+            self._set_joint(q0, name, value, "rest")
+        self.q_rest_u: np.ndarray = q0[self.squ].copy()
+        """Rest configuration q_u⁰ of the unactuated coordinates."""
+        self._qr = np.zeros(m.nq)  # scratch: (q_a, q_u⁰)
+        self._check_inertia(pin.neutral(m))
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_urdf(
+        cls,
+        path: str | os.PathLike[str],
+        unactuated: Sequence[str] | Literal["auto"],
+        *,
+        rest: Mapping[str, float | Sequence[float]] | None = None,
+        gravity: Sequence[float] | None = None,
+        free_flyer: bool = False,
+    ) -> UnderactuatedSystem:
+        """Load a URDF file and mark ``unactuated`` joints.
+
+        Args:
+            path: The URDF file.
+            unactuated: Joint names, or ``"auto"`` to take the joints with
+                ``effort="0"`` (or, when the URDF has transmissions, those without one).
+            rest, gravity: As in the constructor.
+            free_flyer: Attach the root link with a free-flyer joint ``root_joint``.
+
+        Raises:
+            URDFError: The file is missing, unreadable, malformed or rejected.
+        """
+        text = read_urdf(path)
+        model = build_model(text, os.fspath(path), free_flyer=free_flyer)
+        if isinstance(unactuated, str) and unactuated == "auto":
+            from .urdf import suggest_unactuated
+
+            unactuated = suggest_unactuated(text, os.fspath(path))
+        system = cls(model, unactuated, rest=rest, gravity=gravity)
+        system.urdf_path = os.fspath(path)
+        return system
+
+    urdf_path: str | None = None
+    """The URDF the system was loaded from, if any (for visualisation)."""
+
+    # ------------------------------------------------------------------ names & vectors
+    @property
+    def nq(self) -> int:
+        return int(self.model.nq)
+
+    @property
+    def nv(self) -> int:
+        return int(self.model.nv)
+
+    @property
+    def gravity(self) -> np.ndarray:
+        """Gravity vector [m/s²]."""
+        return np.array(self.model.gravity.linear)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Every moving joint, in model order."""
+        return tuple(n for n in self.model.names[1:] if self.model.joints[self.model.getJointId(n)].nv > 0)
+
+    def coordinate_names(self, kind: Literal["q", "v"] = "q") -> list[str]:
+        """Names of the q (or v) coordinates: a 1-coordinate joint's own name, else
+        ``name:0``, ``name:1``, …"""
+        out: list[str] = []
+        for name in self.joint_names:
+            j = self.model.joints[self.model.getJointId(name)]
+            n = j.nq if kind == "q" else j.nv
+            out.extend([name] if n == 1 else [f"{name}:{i}" for i in range(n)])
+        return out
+
+    def neutral(self) -> np.ndarray:
+        """Pinocchio's neutral configuration, with the unactuated joints at rest."""
+        q = pin.neutral(self.model)
+        q[self.squ] = self.q_rest_u
+        return q
+
+    def configuration(self, positions: Mapping[str, float | Sequence[float]] | None = None) -> np.ndarray:
+        """A configuration vector from ``{joint: position}``; others at :meth:`neutral`.
+
+        A continuous joint takes its angle [rad]; a joint with nq > 1 otherwise takes nq
+        numbers.
+        """
+        q = self.neutral()
+        for name, value in (positions or {}).items():
+            if not self.model.existJointName(name):
+                raise UnknownJointError(name, self.joint_names, "initial positions")
+            self._set_joint(q, name, value, "initial")
+        return q
+
+    def _set_joint(self, q: np.ndarray, name: str, value: Any, what: str) -> None:
+        j = self.model.joints[self.model.getJointId(name)]
+        arr = np.atleast_1d(np.asarray(value, dtype=float))
+        if not np.all(np.isfinite(arr)):
+            raise NonFiniteError(f"{what} position of joint '{name}' is not finite: {value}", name, value)
+        if j.nq == 2 and j.nv == 1 and arr.size == 1:  # continuous joint: an angle
+            q[j.idx_q : j.idx_q + 2] = [np.cos(arr[0]), np.sin(arr[0])]
+            return
+        if arr.size != j.nq:
+            raise ShapeError(f"{what} position of joint '{name}'", (j.nq,), arr.shape)
+        q[j.idx_q : j.idx_q + j.nq] = arr
+
+    def _check_inertia(self, q: np.ndarray) -> None:
+        M = pin.crba(self.model, self.data, q)
+        if not np.all(np.isfinite(M)):
+            raise SingularInertiaError(self.unactuated, float("nan"))
+        Muu = M[self.ix_uu]
+        Muu = 0.5 * (Muu + Muu.T)
+        eig, vec = np.linalg.eigh(Muu)
+        scale = max(float(np.max(np.abs(np.diag(M)))), 1e-300)
+        if eig[0] <= 1e-12 * scale:
+            weak = np.abs(vec[:, 0]) > 1e-3
+            bad: list[str] = []
+            offset = 0
+            for name in self.unactuated:
+                nv = self.model.joints[self.model.getJointId(name)].nv
+                if np.any(weak[offset : offset + nv]):
+                    bad.append(name)
+                offset += nv
+            raise SingularInertiaError(bad or self.unactuated, float(eig[0]))
+
+    # ------------------------------------------------------------------ input checks
+    def check_state(self, q: FloatArray, v: FloatArray) -> tuple[np.ndarray, np.ndarray]:
+        """Return q, v as float arrays, or raise ShapeError / NonFiniteError."""
+        q = np.asarray(q, dtype=float)
+        v = np.asarray(v, dtype=float)
+        if q.shape != (self.nq,):
+            raise ShapeError("q", (self.nq,), q.shape)
+        if v.shape != (self.nv,):
+            raise ShapeError("v", (self.nv,), v.shape)
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            raise NonFiniteError("q and v must be finite", "q/v")
+        return q, v
+
+    def check_actuated(self, a_a: FloatArray, name: str = "a_ref") -> np.ndarray:
+        a = np.asarray(a_a, dtype=float)
+        if a.shape != (self.n_a,):
+            raise ShapeError(name, (self.n_a,), a.shape)
+        if not np.all(np.isfinite(a)):
+            raise NonFiniteError(f"{name} must be finite", name)
+        return a
+
+    # ------------------------------------------------------------------ physics
+    def rest_configuration(self, q: FloatArray) -> np.ndarray:
+        """(q_a, q_u⁰): q with the unactuated joints at rest. Returns a scratch buffer."""
+        qr = self._qr
+        qr[:] = q
+        qr[self.squ] = self.q_rest_u
+        return qr
+
+    def energy(self, q: FloatArray, v: FloatArray, M: FloatArray | None = None) -> float:
+        """E_u [J] = ½ v_uᵀ M_uu v_u + U(q) − U(q_a, q_u⁰)  (eq. 3, DESIGN §2).
+
+        Args:
+            M: The mass matrix at q, if already computed (saves a CRBA).
+        """
+        m, d = self.model, self.data
+        if M is None:
+            M = pin.crba(m, d, q)
+        vu = v[self.su]
+        kinetic = 0.5 * float(vu @ M[self.ix_uu] @ vu)
+        U = pin.computePotentialEnergy(m, d, q)
+        U0 = pin.computePotentialEnergy(m, d, self.rest_configuration(q))
+        return kinetic + U - U0
+
+    def gravity_power(self, q: FloatArray, v: FloatArray, g: FloatArray | None = None) -> float:
+        """P_g = v_aᵀ (g_a(q) − g_a(q_a, q_u⁰)) [W]; zero when U separates."""
+        m, d = self.model, self.data
+        if g is None:
+            g = pin.computeGeneralizedGravity(m, d, q)
+        ga = g[self.sa].copy()
+        ga0 = pin.computeGeneralizedGravity(m, d, self.rest_configuration(q))[self.sa]
+        return float(v[self.sa] @ (ga - ga0))
+
+    def dynamics(self, q: FloatArray, v: FloatArray) -> PartitionedDynamics:
+        """Every partitioned quantity at (q, v). Allocates; for analysis, not the hot path."""
+        q, v = self.check_state(q, v)
+        m, d = self.model, self.data
+        M = pin.crba(m, d, q).copy()
+        C = pin.computeCoriolisMatrix(m, d, q, v).copy()
+        g = pin.computeGeneralizedGravity(m, d, q).copy()
+        nle = C @ v + g
+        a, u = self.idx_a, self.idx_u
+        Pg = self.gravity_power(q, v, g)
+        M_ua, C_ua = M[self.ix_ua].copy(), C[self.ix_ua].copy()
+        va, vu = v[a], v[u]
+        return PartitionedDynamics(
+            M_aa=M[self.ix_aa].copy(), M_au=M[self.ix_au].copy(), M_ua=M_ua,
+            M_uu=M[self.ix_uu].copy(),
+            C_aa=C[self.ix_aa].copy(), C_au=C[self.ix_au].copy(), C_ua=C_ua,
+            C_uu=C[self.ix_uu].copy(),
+            g_a=g[a].copy(), g_u=g[u].copy(), nle_a=nle[a], nle_u=nle[u],
+            energy=self.energy(q, v, M), gravity_power=Pg,
+            w=-(M_ua.T @ vu), b=float(-(vu @ C_ua @ va)) + Pg,
+        )  # fmt: skip
+
+    def virtual_force(self, q: FloatArray, v: FloatArray, a_a: FloatArray) -> np.ndarray:
+        """F_u = −M_ua a_a − C_ua v_a  (eq. 9)."""
+        dyn = self.dynamics(q, v)
+        a_a = self.check_actuated(a_a, "a_a")
+        return -(dyn.M_ua @ a_a) - dyn.C_ua @ np.asarray(v, dtype=float)[self.idx_a]
+
+    def power(self, q: FloatArray, v: FloatArray, a_a: FloatArray) -> float:
+        """P_u = dE_u/dt = v_uᵀ F_u + P_g [W] for actuated acceleration a_a."""
+        dyn = self.dynamics(q, v)
+        return float(dyn.w @ self.check_actuated(a_a, "a_a") + dyn.b)
+
+    def unactuated_acceleration(self, q: FloatArray, v: FloatArray, a_a: FloatArray) -> np.ndarray:
+        """a_u = −M_uu⁻¹ (M_ua a_a + nle_u)  (eq. 7)."""
+        q, v = self.check_state(q, v)
+        a_a = self.check_actuated(a_a, "a_a")
+        return self._unactuated_acceleration(q, v, a_a)
+
+    def _unactuated_acceleration(self, q: np.ndarray, v: np.ndarray, a_a: np.ndarray) -> np.ndarray:
+        m, d = self.model, self.data
+        a = np.zeros(m.nv)
+        a[self.sa] = a_a
+        rhs = pin.rnea(m, d, q, v, a)[self.su]  # M_ua a_a + nle_u in one O(n) pass
+        M = pin.crba(m, d, q)
+        return -np.linalg.solve(M[self.ix_uu], rhs)
+
+    def acceleration(self, q: FloatArray, v: FloatArray, a_a: FloatArray) -> np.ndarray:
+        """The full acceleration [a_a, a_u] (in v order) for actuated acceleration a_a."""
+        q, v = self.check_state(q, v)
+        a_a = self.check_actuated(a_a, "a_a")
+        a = np.zeros(self.nv)
+        a[self.sa] = a_a
+        a[self.su] = self._unactuated_acceleration(q, v, a_a)
+        return a
+
+    def isolating_acceleration(self, q: FloatArray, v: FloatArray) -> np.ndarray:
+        """a_iso: the least-squares solution of M_ua a_iso = −C_ua v_a (F_u = 0).
+
+        With a_a = a_iso the actuated motion does no work on the unactuated subsystem, so
+        E_u is conserved (when U separates). The minimum-norm solution is used when M_ua
+        is singular or not square.
+        """
+        dyn = self.dynamics(q, v)
+        rhs = -(dyn.C_ua @ np.asarray(v, dtype=float)[self.idx_a])
+        return np.linalg.lstsq(dyn.M_ua, rhs, rcond=1e-10)[0]
+
+    def __repr__(self) -> str:
+        return (
+            f"UnderactuatedSystem(nq={self.nq}, nv={self.nv}, actuated={list(self.actuated)}, "
+            f"unactuated={list(self.unactuated)})"
+        )
+
+
+def _as_index(idx: np.ndarray) -> Index:
+    """A slice when idx is a contiguous ascending range (so blocks are views)."""
+    if idx.size and np.all(np.diff(idx) == 1):
+        return slice(int(idx[0]), int(idx[-1]) + 1)
+    return idx
+
+
+def _block_index(rows: np.ndarray, cols: np.ndarray) -> Any:
+    """An index for X[rows, cols] as a block: two slices (a view) when both are ranges."""
+    r, c = _as_index(rows), _as_index(cols)
+    if isinstance(r, slice) and isinstance(c, slice):
+        return (r, c)
+    return np.ix_(rows, cols)
+
+
+def _finite_vector(name: str, value: Any, n: int) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (n,):
+        raise ShapeError(name, (n,), arr.shape)
+    if not np.all(np.isfinite(arr)):
+        raise NonFiniteError(f"{name} must be finite, got {value}", name, value)
+    return arr

@@ -1,0 +1,170 @@
+"""The result of a simulation, and its .npz / CSV files (DESIGN §5, "Result file")."""
+
+from __future__ import annotations
+
+import csv
+import os
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .exceptions import OutputError
+from .io import write_atomically
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A simulated trajectory. N samples, N + 1 states.
+
+    Attributes:
+        t: Sample times t_k = k dt [s], (N+1,).
+        q, v: States at the samples, (N+1, nq), (N+1, nv).
+        a: Accelerations applied over [t_k, t_k+1): planned a_a, resulting a_u at t_k, (N, nv).
+        a_ref: Reference actuated accelerations before the valve, (N, n_a).
+        energy: E_u at the samples [J], (N+1,).
+        energy_peak: Largest E_u on the integrator's grid within each sample [J], (N,).
+        power, power_limit, beta: P_u after the valve [W], P_umax [W], β; (N,).
+        active: The valve changed the reference, (N,) bool.
+        status: :class:`powervalve.ValveStatus` codes, (N,) int8.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    a_ref: np.ndarray
+    energy: np.ndarray
+    energy_peak: np.ndarray
+    power: np.ndarray
+    power_limit: np.ndarray
+    beta: np.ndarray
+    active: np.ndarray
+    status: np.ndarray
+    q_names: list[str]
+    v_names: list[str]
+    actuated: list[str]
+    unactuated: list[str]
+    energy_limit: float
+    dt: float
+    gravity: np.ndarray
+    mode: str
+    substeps: int
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def peak_energy(self) -> float:
+        """The largest E_u on the fine grid over the whole run [J]."""
+        return float(max(self.energy_peak.max(initial=-np.inf), self.energy.max()))
+
+    @property
+    def peak_ratio(self) -> float:
+        """peak_energy / energy_limit."""
+        return self.peak_energy / self.energy_limit
+
+    @property
+    def active_time(self) -> float:
+        """Time during which the valve changed the reference [s]."""
+        return float(self.active.sum() * self.dt)
+
+    @property
+    def cannot_hold_steps(self) -> int:
+        """Samples where the valve reported that it could not hold the bound."""
+        from .valve import ValveStatus
+
+        return int(np.count_nonzero(self.status == ValveStatus.CANNOT_HOLD))
+
+    def coordinate(self, name: str) -> np.ndarray:
+        """The time series of one q coordinate, by name."""
+        if name not in self.q_names:
+            from .exceptions import UnknownJointError
+
+            raise UnknownJointError(name, self.q_names, "coordinates")
+        return self.q[:, self.q_names.index(name)]
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Every array of the .npz contract, plus ``status``, ``actuated`` and ``mode``."""
+        return {
+            "t": self.t,
+            "q": self.q,
+            "v": self.v,
+            "a": self.a,
+            "a_ref": self.a_ref,
+            "energy": self.energy,
+            "energy_peak": self.energy_peak,
+            "power": self.power,
+            "power_limit": self.power_limit,
+            "beta": self.beta,
+            "active": self.active.astype(bool),
+            "status": self.status,
+            "q_names": np.array(self.q_names, dtype=str),
+            "v_names": np.array(self.v_names, dtype=str),
+            "unactuated": np.array(self.unactuated, dtype=str),
+            "actuated": np.array(self.actuated, dtype=str),
+            "energy_limit": np.array(float(self.energy_limit)),
+            "dt": np.array(float(self.dt)),
+            "gravity": np.asarray(self.gravity, dtype=float),
+            "mode": np.array(self.mode),
+            "substeps": np.array(int(self.substeps)),
+        }
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write the .npz result file atomically (loadable with ``allow_pickle=False``)."""
+        arrays = self.arrays()
+        write_atomically(path, lambda fh: np.savez_compressed(fh, **arrays))
+
+    def save_csv(self, path: str | os.PathLike[str]) -> None:
+        """Write one row per sample k < N: t, q, v, a, a_ref, E_u, peak, P_u, P_umax, β, active."""
+        header = (
+            ["t"]
+            + [f"q[{n}]" for n in self.q_names]
+            + [f"v[{n}]" for n in self.v_names]
+            + [f"a[{n}]" for n in self.v_names]
+            + [f"a_ref[{n}]" for n in _actuated_v_names(self)]
+            + ["energy", "energy_peak", "power", "power_limit", "beta", "active", "status"]
+        )
+        N = self.a.shape[0]
+
+        def writer(fh: Any) -> None:
+            w = csv.writer(fh)
+            w.writerow(header)
+            for k in range(N):
+                w.writerow(
+                    [repr(float(self.t[k]))]
+                    + [repr(float(x)) for x in self.q[k]]
+                    + [repr(float(x)) for x in self.v[k]]
+                    + [repr(float(x)) for x in self.a[k]]
+                    + [repr(float(x)) for x in self.a_ref[k]]
+                    + [repr(float(x)) for x in (self.energy[k], self.energy_peak[k], self.power[k], self.power_limit[k], self.beta[k])]
+                    + [int(bool(self.active[k])), int(self.status[k])]
+                )
+
+        write_atomically(path, writer, mode="w")
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> Trajectory:
+        """Read a .npz result file written by :meth:`save`."""
+        try:
+            with np.load(path, allow_pickle=False) as f:
+                z = {k: f[k] for k in f.files}
+        except FileNotFoundError:
+            raise OutputError(str(path), "no such file") from None
+        except (OSError, ValueError) as exc:
+            from .exceptions import PowerValveError
+
+            raise PowerValveError(f"'{path}' is not a powervalve result file: {exc}") from None
+        return cls(
+            t=z["t"], q=z["q"], v=z["v"], a=z["a"], a_ref=z["a_ref"], energy=z["energy"],
+            energy_peak=z["energy_peak"], power=z["power"], power_limit=z["power_limit"],
+            beta=z["beta"], active=z["active"], status=z.get("status", np.zeros(len(z["beta"]), np.int8)),
+            q_names=[str(x) for x in z["q_names"]], v_names=[str(x) for x in z["v_names"]],
+            actuated=[str(x) for x in z.get("actuated", [])],
+            unactuated=[str(x) for x in z["unactuated"]], energy_limit=float(z["energy_limit"]),
+            dt=float(z["dt"]), gravity=z["gravity"], mode=str(z.get("mode", "")),
+            substeps=int(z.get("substeps", 0)),
+        )  # fmt: skip
+
+
+def _actuated_v_names(tr: Trajectory) -> list[str]:
+    un = set(tr.unactuated)
+    return [n for n in tr.v_names if n.split(":")[0] not in un]
