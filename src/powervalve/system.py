@@ -227,6 +227,15 @@ class UnderactuatedSystem:
         """Every moving joint, in model order."""
         return tuple(n for n in self.model.names[1:] if self.model.joints[self.model.getJointId(n)].nv > 0)
 
+    def prismatic_joints(self) -> list[str]:
+        """Moving joints whose coordinate is a length [m] (prismatic)."""
+        out = []
+        for name in self.joint_names:
+            short = self.model.joints[self.model.getJointId(name)].shortname()
+            if short.startswith("JointModelP") and "Planar" not in short:
+                out.append(name)
+        return out
+
     def coordinate_names(self, kind: Literal["q", "v"] = "q") -> list[str]:
         """Names of the q (or v) coordinates: a 1-coordinate joint's own name, else
         ``name:0``, ``name:1``, …"""

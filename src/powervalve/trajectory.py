@@ -50,7 +50,8 @@ class Trajectory:
     gravity: np.ndarray
     mode: str
     substeps: int
-    extra: dict[str, Any] = field(default_factory=dict)
+    prismatic: list[str] = field(default_factory=list)
+    """Joints whose coordinate is a length [m] (the others are angles [rad])."""
 
     @property
     def peak_energy(self) -> float:
@@ -106,6 +107,7 @@ class Trajectory:
             "gravity": np.asarray(self.gravity, dtype=float),
             "mode": np.array(self.mode),
             "substeps": np.array(int(self.substeps)),
+            "prismatic": np.array(self.prismatic, dtype=str),
         }
 
     def save(self, path: str | os.PathLike[str]) -> None:
@@ -161,7 +163,7 @@ class Trajectory:
             actuated=[str(x) for x in z.get("actuated", [])],
             unactuated=[str(x) for x in z["unactuated"]], energy_limit=float(z["energy_limit"]),
             dt=float(z["dt"]), gravity=z["gravity"], mode=str(z.get("mode", "")),
-            substeps=int(z.get("substeps", 0)),
+            substeps=int(z.get("substeps", 0)), prismatic=[str(x) for x in z.get("prismatic", [])],
         )  # fmt: skip
 
 

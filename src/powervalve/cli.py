@@ -1,0 +1,196 @@
+"""The ``powervalve`` command line.
+
+    powervalve run SCENARIO.toml [--valve MODE] [--out result.npz] [--csv result.csv] [--plot fig.png]
+    powervalve demo [--out DIR]
+    powervalve bench [--json FILE]
+
+Bad input ends with one line ``powervalve: error: ...`` on stderr and exit status 2 (usage)
+or 1 (anything else); never a traceback, unless ``--debug`` is given.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import NoReturn
+
+from .exceptions import PowerValveError
+from .valve import DEFAULT_MODE, MODES
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line, exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        sys.stderr.write(f"powervalve: error: {message} (see '{self.prog} --help')\n")
+        raise SystemExit(2)
+
+
+def bundled_scenario() -> Path:
+    """The paper's scenario: the repository's ``examples/`` when run from a checkout,
+    else the copy installed with the package."""
+    here = Path(__file__).resolve().parent
+    repo = here.parents[1] / "examples" / "tower_crane_paper.toml"
+    if repo.is_file():
+        return repo
+    return here / "data" / "examples" / "tower_crane_paper.toml"
+
+
+def _progress_bar(enabled: bool, label: str) -> tuple[Callable[[int, int], None] | None, Callable[[], None]]:
+    """A tqdm progress callback for long runs on a terminal, and its closer."""
+    if not enabled or not sys.stderr.isatty():
+        return None, lambda: None
+    from tqdm import tqdm
+
+    bar: list[tqdm] = []  # type: ignore[type-arg]
+
+    def update(k: int, n: int) -> None:
+        if not bar:
+            bar.append(tqdm(total=n, desc=label, unit="step", leave=False, file=sys.stderr))
+        bar[0].update(1)
+
+    return update, lambda: bar[0].close() if bar else None
+
+
+def _run_scenario(scenario, mode: str | None, label: str):  # type: ignore[no-untyped-def]
+    from .simulate import simulate
+
+    long_run = scenario.duration > 1.0
+    progress, close = _progress_bar(long_run, label)
+    try:
+        return simulate(scenario, mode=mode, progress=progress)
+    finally:
+        close()
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from .scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    t0 = time.perf_counter()
+    tr = _run_scenario(scenario, args.valve, f"run ({args.valve or scenario.mode or DEFAULT_MODE})")
+    elapsed = time.perf_counter() - t0
+    if args.out:
+        tr.save(args.out)
+    if args.csv:
+        tr.save_csv(args.csv)
+    if args.plot:
+        from .plot import figure2
+
+        original = tr if tr.mode == "none" else _run_scenario(scenario, "none", "run (none)")
+        figure2(original, tr, args.plot)
+    _print_table([("result", tr)], elapsed)
+    for path in (args.out, args.csv, args.plot):
+        if path:
+            print(f"wrote {path}")
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from .plot import figure2
+    from .scenario import load_scenario
+
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise PowerValveError(f"cannot create output directory '{out}': {exc.strerror}") from None
+    scenario = load_scenario(bundled_scenario())
+    mode = args.valve or scenario.mode or DEFAULT_MODE
+    t0 = time.perf_counter()
+    original = _run_scenario(scenario, "none", "demo: unfiltered")
+    planned = _run_scenario(scenario, mode, f"demo: valve ({mode})")
+    elapsed = time.perf_counter() - t0
+    original.save(out / "original.npz")
+    planned.save(out / "valve.npz")
+    figure2(original, planned, out / "figure2.png")
+    written = [out / "original.npz", out / "valve.npz", out / "figure2.png"]
+    print(f"The paper's tower-crane scenario (E_umax = {scenario.energy_limit:g} J, "
+          f"T_s = {scenario.dt * 1000:g} ms, {scenario.duration:g} s):")
+    _print_table([("unfiltered", original), (f"valve ({mode})", planned)], elapsed)
+    for p in written:
+        print(f"wrote {p}")
+    return 0
+
+
+def _print_table(rows: Sequence[tuple[str, object]], elapsed: float) -> None:
+    header = f"{'run':<22}{'peak E_u [J]':>14}{'peak/limit':>12}{'valve active [s]':>18}{'not held':>10}  final position"
+    print(header)
+    print("-" * len(header))
+    for label, tr in rows:
+        finals = ", ".join(
+            f"{n} = {tr.coordinate(n)[-1]:.4f}" for n in tr.actuated if n in tr.q_names  # type: ignore[attr-defined]
+        )
+        print(
+            f"{label:<22}{tr.peak_energy:>14.5f}{tr.peak_ratio:>12.4f}"  # type: ignore[attr-defined]
+            f"{tr.active_time:>18.2f}{tr.cannot_hold_steps:>10d}  {finals}"  # type: ignore[attr-defined]
+        )
+    print(f"(simulated in {elapsed:.2f} s)")
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from .bench import run_bench
+
+    return run_bench(json_path=args.json, quick=args.quick)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="powervalve", description="Power-valve trajectory filtering for underactuated mechanisms.")
+    parser.add_argument("--debug", action="store_true", help="show a traceback on errors")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    run = sub.add_parser("run", help="simulate a scenario file")
+    run.add_argument("scenario", help="scenario TOML file")
+    run.add_argument("--valve", choices=MODES, help=f"valve mode (default: the scenario's, else '{DEFAULT_MODE}')")
+    run.add_argument("--out", help="write the result .npz here")
+    run.add_argument("--csv", help="write the result as CSV here")
+    run.add_argument("--plot", help="write the Fig. 2 style PNG here (runs the unfiltered case too)")
+    run.set_defaults(func=cmd_run)
+
+    demo = sub.add_parser("demo", help="the paper's tower-crane scenario, unfiltered and filtered")
+    demo.add_argument("--out", default="demo_out", help="output directory (default: demo_out)")
+    demo.add_argument("--valve", choices=MODES, help="valve mode (default: the scenario's, 'paper')")
+    demo.set_defaults(func=cmd_demo)
+
+    bench = sub.add_parser("bench", help="per-step cost of the valve")
+    bench.add_argument("--json", help="also write the results as JSON here")
+    bench.add_argument("--quick", action="store_true", help="fewer repeats (for smoke tests)")
+    bench.set_defaults(func=cmd_bench)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "command", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args))
+    except PowerValveError as exc:
+        if args.debug:
+            raise
+        sys.stderr.write(f"powervalve: error: {_one_line(str(exc))}\n")
+        return 1
+    except KeyboardInterrupt:
+        sys.stderr.write("powervalve: interrupted\n")
+        return 130
+    except Exception as exc:  # a bug: still one line, with the way to see more
+        if args.debug:
+            raise
+        sys.stderr.write(
+            f"powervalve: error: internal error ({type(exc).__name__}: {_one_line(str(exc))}); "
+            "rerun with --debug for a traceback\n"
+        )
+        return 1
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

@@ -1,0 +1,87 @@
+"""The command line: outputs, and one-line errors with the right exit status."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from powervalve.cli import main
+
+from .conftest import CRANE_URDF, PAPER_TOML
+
+
+def run_cli(*args, cwd=None):
+    return subprocess.run(
+        [sys.executable, "-m", "powervalve.cli", *map(str, args)],
+        capture_output=True, text=True, cwd=cwd, timeout=600,
+    )  # fmt: skip
+
+
+def short_scenario(tmp_path, **overrides):
+    text = PAPER_TOML.read_text().replace('"../urdf/tower_crane.urdf"', f'"{CRANE_URDF}"')
+    text = text.replace("duration = 20.0", f"duration = {overrides.pop('duration', 1.0)}")
+    for old, new in overrides.items():
+        text = text.replace(old, new)
+    p = tmp_path / "s.toml"
+    p.write_text(text)
+    return p
+
+
+def test_run_writes_npz_csv_and_plot(tmp_path):
+    sc = short_scenario(tmp_path)
+    r = run_cli("run", sc, "--out", tmp_path / "r.npz", "--csv", tmp_path / "r.csv", "--plot", tmp_path / "f.png")
+    assert r.returncode == 0, r.stderr
+    assert "peak E_u" in r.stdout
+    with np.load(tmp_path / "r.npz", allow_pickle=False) as z:
+        assert z["t"].shape == (201,) and str(z["mode"]) == "paper"
+    assert (tmp_path / "r.csv").read_text().startswith("t,")
+    assert (tmp_path / "f.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_run_valve_flag_overrides_the_scenario(tmp_path):
+    sc = short_scenario(tmp_path)
+    assert main(["run", str(sc), "--valve", "none", "--out", str(tmp_path / "n.npz")]) == 0
+    with np.load(tmp_path / "n.npz", allow_pickle=False) as z:
+        assert str(z["mode"]) == "none" and not z["active"].any()
+
+
+@pytest.mark.parametrize(
+    "args, status, text",
+    [
+        (["run", "missing.toml"], 1, "scenario file not found"),
+        (["run"], 2, "the following arguments are required"),
+        (["frobnicate"], 2, "invalid choice"),
+        (["run", "{sc}", "--valve", "bogus"], 2, "invalid choice"),
+        (["run", "{sc}", "--out", "/nonexistent-dir/x.npz"], 1, "cannot write '/nonexistent-dir/x.npz'"),
+    ],
+)
+def test_errors_are_one_line(tmp_path, args, status, text):
+    sc = short_scenario(tmp_path)
+    r = run_cli(*[a.replace("{sc}", str(sc)) for a in args])
+    assert r.returncode == status
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr
+    assert lines[0].startswith("powervalve: error: ") and text in lines[0]
+    assert "Traceback" not in r.stderr
+
+
+def test_bad_joint_in_scenario_is_one_line(tmp_path):
+    sc = short_scenario(tmp_path, **{'unactuated = ["swing_radial", "swing_tangential"]': 'unactuated = ["swing_radial", "swing_tangental"]'})
+    r = run_cli("run", sc)
+    assert r.returncode == 1
+    assert r.stderr.count("\n") == 1 and "did you mean 'swing_tangential'" in r.stderr
+
+
+def test_demo_writes_its_files(tmp_path):
+    r = run_cli("demo", "--out", tmp_path / "demo")
+    assert r.returncode == 0, r.stderr
+    for name in ("original.npz", "valve.npz", "figure2.png"):
+        assert (tmp_path / "demo" / name).stat().st_size > 0
+    assert "unfiltered" in r.stdout and "valve (paper)" in r.stdout
+    with np.load(tmp_path / "demo" / "original.npz", allow_pickle=False) as z:
+        assert z["energy_peak"].max() > 0.025
+    with np.load(tmp_path / "demo" / "valve.npz", allow_pickle=False) as z:
+        assert z["energy_peak"].max() <= 0.025 * (1 + 1e-3)
