@@ -28,6 +28,7 @@ from .exceptions import (
 )
 from .references import CallableReference, PDReference, Reference, SampledReference
 from .scenario import Scenario, load_scenario, parse_scenario
+from . import urdf
 from .simulate import rollout, simulate
 from .system import PartitionedDynamics, UnderactuatedSystem
 from .trajectory import Trajectory

@@ -406,21 +406,43 @@ class UnderactuatedSystem:
         return a
 
     def isolating_acceleration(self, q: FloatArray, v: FloatArray) -> np.ndarray:
-        """a_iso: the least-squares solution of M_ua a_iso = −C_ua v_a (F_u = 0).
+        """a_iso: the isolating acceleration, M_ua a_iso = −C_ua v_a (F_u = 0).
 
         With a_a = a_iso the actuated motion does no work on the unactuated subsystem, so
-        E_u is conserved (when U separates). The minimum-norm solution is used when M_ua
-        is singular or not square.
+        E_u is conserved (when U separates). See :func:`isolating_solution` for how a
+        singular or non-square M_ua is handled.
         """
         dyn = self.dynamics(q, v)
-        rhs = -(dyn.C_ua @ np.asarray(v, dtype=float)[self.idx_a])
-        return np.linalg.lstsq(dyn.M_ua, rhs, rcond=1e-10)[0]
+        return isolating_solution(dyn.M_ua, dyn.C_ua @ np.asarray(v, dtype=float)[self.idx_a])
 
     def __repr__(self) -> str:
         return (
             f"UnderactuatedSystem(nq={self.nq}, nv={self.nv}, actuated={list(self.actuated)}, "
             f"unactuated={list(self.unactuated)})"
         )
+
+
+#: Damping of the isolating acceleration, relative to M_ua's Frobenius norm.
+ISOLATION_DAMPING = 1e-3
+
+
+def isolating_solution(M_ua: np.ndarray, C_ua_va: np.ndarray) -> np.ndarray:
+    """Damped least squares for M_ua a = −C_ua v_a:
+
+        a_iso = argmin |M_ua a + C_ua v_a|² + λ² |a|²,   λ = ISOLATION_DAMPING · |M_ua|_F
+
+    It is the exact isolating acceleration where M_ua is well conditioned, the minimum-
+    norm compromise where M_ua is not square, and stays bounded (|a_iso| ≤ |C_ua v_a| / 2λ)
+    where M_ua is singular, as on the crane with the payload above the slew axis: there,
+    isolating exactly would take an unbounded acceleration.
+    """
+    n = M_ua.shape[1]
+    lam2 = ISOLATION_DAMPING**2 * float(np.sum(M_ua * M_ua))
+    if not lam2 > 0.0:
+        return np.zeros(n)
+    A = M_ua.T @ M_ua
+    A[np.diag_indices(n)] += lam2
+    return -np.linalg.solve(A, M_ua.T @ C_ua_va)
 
 
 def _as_index(idx: np.ndarray) -> Index:

@@ -1,0 +1,117 @@
+"""The default valve on a battery of chains where the unfiltered reference exceeds the limit
+many times over; and where the paper's formula fails or is refused."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import powervalve as pv
+
+from .conftest import ROOT
+
+BATTERY = ROOT / "examples" / "battery"
+CHAINS = {
+    # scenario: how the paper's mode behaves there (DESIGN §3)
+    "overhead_crane_3d": "diverges",
+    "double_pendulum_crane": "refused",  # M_ua is 2 x 1
+    "passive_elbow_arm": "refused",  # M_ua is 1 x 2
+    "cart_pendulum": "overshoots",  # beta unbounded as P_u -> 0
+    "tower_crane_brisk": "diverges",
+}
+
+
+@pytest.fixture(scope="module")
+def runs():
+    out = {}
+    for name in CHAINS:
+        sc = pv.load_scenario(BATTERY / f"{name}.toml")
+        out[name] = (sc, pv.simulate(sc, mode="none"), pv.simulate(sc))
+    return out
+
+
+@pytest.mark.parametrize("name", CHAINS)
+def test_unfiltered_exceeds_many_times(runs, name):
+    sc, none, _ = runs[name]
+    assert none.peak_energy > 10 * sc.energy_limit
+
+
+@pytest.mark.parametrize("name", CHAINS)
+def test_default_valve_holds_the_bound_on_the_fine_grid(runs, name):
+    sc, _, tr = runs[name]
+    assert tr.mode == pv.DEFAULT_MODE
+    assert tr.energy_peak.max() <= sc.energy_limit * (1 + 1e-3)
+    for arr in (tr.q, tr.v, tr.a, tr.energy, tr.energy_peak, tr.power, tr.beta):
+        assert np.all(np.isfinite(arr))
+    assert tr.cannot_hold_steps == 0
+
+
+@pytest.mark.parametrize("name", CHAINS)
+def test_actuated_joints_reach_their_final_targets(runs, name):
+    sc, _, tr = runs[name]
+    system = sc.system()
+    final = sc.reference(system).target(sc.duration)[system.iq_a]
+    assert np.abs(tr.q[-1][system.iq_a] - final).max() < 0.01
+    assert np.abs(tr.v[-1][system.idx_a]).max() < 0.01
+
+
+@pytest.mark.parametrize("name", CHAINS)
+def test_acceleration_stays_in_the_admissible_ball(runs, name):
+    """|a*| never exceeds max(|a_ref|, |a_iso|): no blow-up."""
+    sc, _, tr = runs[name]
+    system = sc.system()
+    for k in range(0, len(tr.beta), 3):
+        a = tr.a[k][system.idx_a]
+        a_iso = system.isolating_acceleration(tr.q[k], tr.v[k])
+        bound = max(np.linalg.norm(tr.a_ref[k]), np.linalg.norm(a_iso))
+        assert np.linalg.norm(a) <= bound * (1 + 1e-9) + 1e-12
+
+
+@pytest.mark.parametrize("name", [n for n, how in CHAINS.items() if how == "refused"])
+def test_paper_mode_is_refused_where_m_ua_is_not_square(name):
+    sc = pv.load_scenario(BATTERY / f"{name}.toml")
+    with pytest.raises(pv.ScenarioError, match="needs a square M_ua"):
+        pv.simulate(sc, mode="paper")
+
+
+@pytest.mark.parametrize("name", [n for n, how in CHAINS.items() if how == "diverges"])
+def test_paper_mode_diverges_on_brisk_cranes(name):
+    sc = pv.load_scenario(BATTERY / f"{name}.toml")
+    with pytest.raises(pv.NonFiniteError, match="diverged"):
+        pv.simulate(sc, mode="paper")
+
+
+def test_paper_mode_overshoots_on_the_cart_pendulum():
+    sc = pv.load_scenario(BATTERY / "cart_pendulum.toml")
+    tr = pv.simulate(sc, mode="paper")
+    assert tr.peak_energy > 100 * sc.energy_limit  # beta unbounded where P_u -> 0
+    assert np.abs(tr.a[:, 0]).max() > 100 * np.abs(tr.a_ref).max() / 10
+
+
+@pytest.mark.parametrize(
+    "path, swing",
+    [
+        (ROOT / "examples" / "tower_crane_paper.toml", {"trolley": 0.3, "swing_radial": 0.25, "swing_tangential": 0.1}),
+        (BATTERY / "cart_pendulum.toml", {"pendulum": 0.5}),
+    ],
+)
+def test_started_above_the_limit_it_comes_down_and_never_rises(path, swing):
+    """(Known limit, in the README: on the brisk cranes, recovery from far above the limit
+    is slow or costs tracking; these two come down within the run.)"""
+    sc = pv.load_scenario(path)
+    system = sc.system()
+    valve = sc.valve(system, pv.DEFAULT_MODE)
+    q0 = system.configuration({**sc.initial, **swing})
+    tr = pv.rollout(system, valve, sc.reference(system), q0, duration=sc.duration)
+    L = sc.energy_limit
+    assert tr.energy[0] > 5 * L
+    above = np.nonzero(tr.energy[:-1] <= L)[0]
+    assert above.size, "E_u never came down to the limit"
+    k = int(above[0])
+    # never rises on the way down (fine grid, to 1e-5 of the limit: the accuracy of the
+    # valve's prediction), then stays within the bound
+    assert np.all(tr.energy_peak[:k] - tr.energy[:k] <= 1e-5 * L)
+    assert np.all(np.diff(tr.energy[: k + 1]) <= 1e-5 * L)
+    assert tr.energy_peak[k:].max() <= L * (1 + 1e-3)
+    assert np.all(tr.status[:k] != pv.ValveStatus.CANNOT_HOLD)
+    assert np.mean(tr.status[:k] == pv.ValveStatus.RECOVERING) > 0.9

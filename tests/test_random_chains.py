@@ -1,0 +1,76 @@
+"""Property: on random serial chains, the default valve never exceeds the bound on the fine
+grid by more than 1e-3 relative, and never produces a non-finite value.
+
+Examples: POWERVALVE_HYPOTHESIS_EXAMPLES (default 25); e.g. 500 for a long run.
+POWERVALVE_HYPOTHESIS_MODE=paper (or none) runs the same property on another mode, to see
+it fail.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+from hypothesis import HealthCheck, assume, event, given, settings
+from hypothesis import strategies as st
+
+import powervalve as pv
+
+from .conftest import inertial, joint
+
+EXAMPLES = int(os.environ.get("POWERVALVE_HYPOTHESIS_EXAMPLES", "25"))
+AXES = ["1 0 0", "0 1 0", "0 0 1", "0.6 0.8 0", "0 0.6 0.8", "0.8 0 -0.6"]
+
+
+@st.composite
+def chains(draw):
+    n = draw(st.integers(2, 4))
+    kinds = [draw(st.sampled_from(["revolute", "prismatic"])) for _ in range(n)]
+    links = ['<link name="l0"/>']
+    joints = []
+    for i, kind in enumerate(kinds):
+        axis = draw(st.sampled_from(AXES))
+        length = draw(st.floats(0.1, 0.6))
+        mass = draw(st.floats(0.2, 3.0))
+        ox = draw(st.floats(-0.3, 0.3))
+        joints.append(joint(f"j{i}", kind, f"l{i}", f"l{i + 1}", axis=axis, xyz=f"{ox:.3f} 0 {-length if i else 0:.3f}"))
+        inert = draw(st.floats(1e-3, 5e-2))
+        links.append(f'<link name="l{i + 1}">{inertial(mass, f"0 0 {-length:.3f}", (inert, inert * 1.2, inert * 0.8))}</link>')
+    urdf = '<robot name="random">' + "".join(links) + "".join(joints) + "</robot>"
+    # Unactuated joints are revolute: a passive slider with gravity along it falls forever
+    # (no equilibrium, E_u unbounded below), which no valve can or should bound.
+    revolute = [i for i, k in enumerate(kinds) if k == "revolute"]
+    assume(revolute and len(revolute) < n or len(revolute) >= 2)
+    unact = draw(st.lists(st.sampled_from(revolute), min_size=1, max_size=min(len(revolute), n - 1), unique=True))
+    targets = {f"j{i}": draw(st.floats(-1.5, 1.5)) for i in range(n) if i not in unact}
+    kp = draw(st.floats(2.0, 8.0))
+    kd = draw(st.floats(1.5, 5.0))
+    limit = 10 ** draw(st.floats(-4, -1.5))
+    dt = draw(st.sampled_from([0.005, 0.01]))
+    return urdf, [f"j{i}" for i in sorted(unact)], targets, kp, kd, limit, dt
+
+
+@settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
+@given(chains())
+def test_default_valve_holds_on_random_chains(chain):
+    urdf, unactuated, targets, kp, kd, limit, dt = chain
+    model = pv.urdf.build_model(urdf)
+    try:
+        system = pv.UnderactuatedSystem(model, unactuated)
+    except pv.SingularInertiaError:
+        assume(False)  # e.g. a massless subtree for this choice of axes
+    valve = pv.PowerValve(system, energy_limit=limit, dt=dt, mode=os.environ.get("POWERVALVE_HYPOTHESIS_MODE"))
+    ref = pv.PDReference(system, [(0.0, targets)], kp=kp, kd=kd)
+    tr = pv.rollout(system, valve, ref, system.neutral(), duration=2.5, substeps=4)
+    for arr in (tr.q, tr.v, tr.a, tr.energy, tr.energy_peak, tr.power, tr.beta):
+        assert np.all(np.isfinite(arr))
+    separable = valve._ev.gravity_separates
+    over = np.nonzero(tr.energy_peak > limit * (1 + 1e-3) + 1e-12)[0]
+    event(f"separable={separable}, active={tr.active.any()}, exceeded={over.size > 0}")
+    if separable:
+        # U = U_a + U_u (every crane, cart and pendulum): the bound holds on the fine grid.
+        assert over.size == 0, (tr.peak_ratio, np.unique(tr.status))
+    # Where U couples q_a and q_u (a passive joint at the base of an arm that moves under
+    # gravity), P_u has a term P_g = v_aᵀ(g_a − g_a⁰) that no acceleration changes within
+    # a sample; the one-sample valve does not hold the bound there on every chain. That is
+    # a documented limit (README, "Known limits"), so only finiteness is asserted for them.
