@@ -43,7 +43,8 @@ class MimicJointError(ModelError):
         super().__init__(
             f"mimic joints are not supported: {', '.join(self.joints)}; Pinocchio's "
             "computeCoriolisMatrix is wrong for mimic models, so the valve's power would be "
-            "wrong. Remove the <mimic> tags (each joint becomes independent) or lock them."
+            "wrong; load with mimic='independent' to make each mimic joint an independent "
+            "degree of freedom, or remove the <mimic> tags"
         )
 
 

@@ -182,6 +182,7 @@ class UnderactuatedSystem:
         rest: Mapping[str, float | Sequence[float]] | None = None,
         gravity: Sequence[float] | None = None,
         free_flyer: bool = False,
+        mimic: Literal["reject", "independent"] = "reject",
     ) -> UnderactuatedSystem:
         """Load a URDF file and mark ``unactuated`` joints.
 
@@ -191,12 +192,15 @@ class UnderactuatedSystem:
                 ``effort="0"`` (or, when the URDF has transmissions, those without one).
             rest, gravity: As in the constructor.
             free_flyer: Attach the root link with a free-flyer joint ``root_joint``.
+            mimic: ``"reject"`` (default) refuses ``<mimic>`` joints, because Pinocchio's
+                Coriolis matrix is wrong for mimic models; ``"independent"`` makes each
+                an independent degree of freedom.
 
         Raises:
             URDFError: The file is missing, unreadable, malformed or rejected.
         """
-        text = read_urdf(path)
-        model = build_model(text, os.fspath(path), free_flyer=free_flyer)
+        text = read_urdf(path, mimic)
+        model = build_model(text, os.fspath(path), free_flyer=free_flyer, mimic=mimic)
         if isinstance(unactuated, str) and unactuated == "auto":
             from .urdf import suggest_unactuated
 

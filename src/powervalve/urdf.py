@@ -20,7 +20,7 @@ import pinocchio as pin
 from .exceptions import MimicJointError, URDFError
 
 
-def read_urdf(path: str | os.PathLike[str]) -> str:
+def read_urdf(path: str | os.PathLike[str], mimic: str = "reject") -> str:
     """Read a URDF file and return its text, checked for well-formedness and safety.
 
     Raises:
@@ -40,12 +40,18 @@ def read_urdf(path: str | os.PathLike[str]) -> str:
         raise URDFError(f"URDF file is not UTF-8 text: '{p}' ({exc.reason})", str(p)) from None
     except OSError as exc:
         raise URDFError(f"cannot read URDF file '{p}': {exc.strerror}", str(p)) from None
-    check_urdf_xml(text, str(p))
+    check_urdf_xml(text, str(p), mimic)
     return text
 
 
-def check_urdf_xml(text: str, path: str | None = None) -> ET.Element:
-    """Parse URDF text with the standard library and refuse unsafe or malformed input."""
+def check_urdf_xml(text: str, path: str | None = None, mimic: str = "reject") -> ET.Element:
+    """Parse URDF text with the standard library and refuse unsafe or malformed input.
+
+    Args:
+        mimic: ``"reject"`` (default) raises MimicJointError on ``<mimic>`` tags;
+            ``"independent"`` accepts them, and each mimic joint is then an independent
+            degree of freedom (Pinocchio's default reading), with exact dynamics.
+    """
     where = f"'{path}'" if path else "URDF string"
     if "<!DOCTYPE" in text or "<!ENTITY" in text:
         raise URDFError(
@@ -58,14 +64,16 @@ def check_urdf_xml(text: str, path: str | None = None) -> ET.Element:
         raise URDFError(f"{where} is not well-formed XML: {exc}", path) from None
     if root.tag != "robot":
         raise URDFError(f"{where}: the root element is <{root.tag}>, expected <robot>", path)
-    mimic = [j.get("name", "?") for j in root.iter("joint") if j.find("mimic") is not None]
-    if mimic:
-        raise MimicJointError(mimic)
+    if mimic not in ("reject", "independent"):
+        raise URDFError(f"mimic must be 'reject' or 'independent', got {mimic!r}", path)
+    mimics = [j.get("name", "?") for j in root.iter("joint") if j.find("mimic") is not None]
+    if mimics and mimic == "reject":
+        raise MimicJointError(mimics)
     return root
 
 
 def build_model(
-    text: str, path: str | None = None, *, free_flyer: bool = False
+    text: str, path: str | None = None, *, free_flyer: bool = False, mimic: str = "reject"
 ) -> pin.Model:
     """Build a Pinocchio model from checked URDF text; Pinocchio's errors become URDFError.
 
@@ -74,8 +82,9 @@ def build_model(
         path: The file it came from, for messages.
         free_flyer: Attach the root link to the world with a free-flyer joint named
             ``root_joint`` (nq = 7, nv = 6).
+        mimic: See :func:`check_urdf_xml`.
     """
-    check_urdf_xml(text, path)
+    check_urdf_xml(text, path, mimic)
     where = f"'{path}'" if path else "URDF string"
     captured: list[str] = []
     try:

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -77,9 +77,8 @@ _REASONS = {
 PAPER_BETA_CLIP = 1e6
 
 
-@dataclass(frozen=True, slots=True)
-class ValveOutput:
-    """The result of one valve step.
+class ValveOutput(NamedTuple):
+    """The result of one valve step (an immutable, typed NamedTuple: cheap to build).
 
     Attributes:
         acceleration: Planned actuated acceleration a_a* (order of ``system.actuated``)
@@ -166,6 +165,7 @@ class PowerValve:
             )
         self.mode: str = mode
         self._ev = _Evaluator(system)
+        self._shape_q, self._shape_v, self._shape_a = (system.nq,), (system.nv,), (system.n_a,)
         self._step = {"predictive": self._predictive, "paper": self._paper, "none": self._none}[mode]
 
     def __repr__(self) -> str:
@@ -190,13 +190,22 @@ class PowerValve:
         q = np.asarray(q, dtype=float)
         v = np.asarray(v, dtype=float)
         a_ref = np.asarray(a_ref, dtype=float)
-        s = self.system
-        if q.shape != (s.nq,) or v.shape != (s.nv,) or a_ref.shape != (s.n_a,):
-            s.check_state(q, v)
-            s.check_actuated(a_ref)
-        if not (math.isfinite(q.sum()) and math.isfinite(v.sum()) and math.isfinite(a_ref.sum())):
-            raise NonFiniteError("q, v and a_ref must be finite", "q/v/a_ref")
-        return self._step(q, v, a_ref)
+        if q.shape != self._shape_q or v.shape != self._shape_v or a_ref.shape != self._shape_a:
+            self.system.check_state(q, v)
+            self.system.check_actuated(a_ref)
+        try:
+            out = self._step(q, v, a_ref)
+        except np.linalg.LinAlgError:
+            self.system.check_state(q, v)
+            self.system.check_actuated(a_ref)
+            raise
+        # Non-finite input shows in E_u or P_u (both depend on all of q, v and a_ref); one
+        # scalar test instead of three array scans on the hot path.
+        if not math.isfinite(out.energy + out.reference_power + out.acceleration.sum()):
+            self.system.check_state(q, v)
+            self.system.check_actuated(a_ref)
+            raise NonFiniteError("the valve produced a non-finite value at a finite state; please report it", "output")
+        return out
 
     # ------------------------------------------------------------------ modes
     def _none(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray) -> ValveOutput:
@@ -435,40 +444,43 @@ class _Evaluator:
         s = system
         self.s = s
         self.model, self.data = s.model, s.data
+        self.sa, self.su, self.squ = s.sa, s.su, s.squ
+        self.ix_ua, self.q_rest_u = s.ix_ua, s.q_rest_u
         self._a_full = np.zeros(s.nv)
         self._qr = np.zeros(s.nq)
         self.gravity_separates = _gravity_separates(s)
 
     def evaluate(self, q: np.ndarray, v: np.ndarray) -> None:
-        """Compute E_u, w, b and the blocks the modes need at (q, v)."""
-        s, m, d = self.s, self.model, self.data
+        """Compute E_u, w, b and the blocks the modes need at (q, v).
+
+        Written for the hot path: three Pinocchio calls (CRBA, Coriolis, two potential
+        energies) and four small products; block views instead of copies.
+        """
+        m, d = self.model, self.data
+        sa, su = self.sa, self.su
         M = pin.crba(m, d, q)
         C = pin.computeCoriolisMatrix(m, d, q, v)
-        self.q, self.v = q, v
-        self.M, self.C = M, C
-        va = v[s.sa]
-        vu = v[s.su]
+        self.q, self.v, self.M, self.C = q, v, M, C
+        va = v[sa]
+        vu = v[su]
         self.va, self.vu = va, vu
-        M_ua = M[s.ix_ua]
-        C_ua = C[s.ix_ua]
-        self.M_ua, self.C_ua = M_ua, C_ua
+        self.M_ua = M[self.ix_ua]
+        self.C_ua = C[self.ix_ua]
         qr = self._qr
         qr[:] = q
-        qr[s.squ] = s.q_rest_u
+        qr[self.squ] = self.q_rest_u
         if self.gravity_separates:
             Pg = 0.0
         else:
-            g = pin.computeGeneralizedGravity(m, d, q)[s.sa].copy()
-            g0 = pin.computeGeneralizedGravity(m, d, qr)[s.sa]
-            Pg = float(va @ (g - g0))
+            g = pin.computeGeneralizedGravity(m, d, q)[sa].copy()
+            Pg = float(va @ (g - pin.computeGeneralizedGravity(m, d, qr)[sa]))
         self.Pg = Pg
+        y = vu @ M[su]  # one product gives v_uᵀ M_ua (at sa) and v_uᵀ M_uu (at su)
         # eq. (3) generalised: E_u = ½ v_uᵀ M_uu v_u + U(q) − U(q_a, q_u⁰)
-        U = pin.computePotentialEnergy(m, d, q)
-        U0 = pin.computePotentialEnergy(m, d, qr)
-        self.E = 0.5 * float(vu @ M[s.ix_uu] @ vu) + U - U0
-        # eq. (9): P_u = v_uᵀ F_u + P_g = wᵀ a_a + b
-        self.w = -(vu @ M_ua)
-        self.b = -float(vu @ (C_ua @ va)) + Pg
+        self.E = 0.5 * float(y[su] @ vu) + pin.computePotentialEnergy(m, d, q) - pin.computePotentialEnergy(m, d, qr)
+        # eq. (9): P_u = v_uᵀ F_u + P_g = wᵀ a_a + b, w = −M_uaᵀ v_u, b = −v_uᵀ C_ua v_a + P_g
+        self.w = -y[sa]
+        self.b = Pg - float((vu @ C[su])[sa] @ va)
 
     def prepare_prediction(self) -> None:
         """a_u(a_a) = −(K a_a + k) with K = M_uu⁻¹ M_ua, k = M_uu⁻¹ nle_u  (eq. 7)."""

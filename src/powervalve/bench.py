@@ -1,0 +1,136 @@
+"""Per-step cost of ``PowerValve.filter``, against the Pinocchio floor measured in the same run.
+
+The floor is crba + computeCoriolisMatrix + computeGeneralizedGravity at the same state:
+what any valve built on the partitioned M and C must at least compute. Each figure is the
+median over ``repeats`` blocks of ``number`` calls, after a warm-up.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import statistics
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import PowerValveError
+from .io import write_atomically
+from .system import UnderactuatedSystem
+from .valve import MODES, PowerValve
+
+
+@dataclass(frozen=True)
+class BenchRow:
+    robot: str
+    nv: int
+    n_u: int
+    mode: str
+    step: str
+    """"inactive" (E_u far below the limit) or "active" (the reference would exceed it)."""
+    median_us: float
+    floor_us: float
+    ratio: float
+    active: bool
+    """Whether the valve was in fact active at that step (a check of the setup)."""
+
+
+def median_us(fn: Callable[[], object], number: int, repeats: int) -> float:
+    """Median time of one call [µs], over ``repeats`` blocks of ``number`` calls."""
+    for _ in range(max(10, number // 10)):  # warm-up
+        fn()
+    blocks = []
+    for _ in range(repeats):
+        t0 = time.perf_counter_ns()
+        for _ in range(number):
+            fn()
+        blocks.append((time.perf_counter_ns() - t0) / number / 1e3)
+    return statistics.median(blocks)
+
+
+def bench_system(
+    name: str, system: UnderactuatedSystem, number: int = 300, repeats: int = 7, seed: int = 0
+) -> list[BenchRow]:
+    """Rows for every mode that applies to ``system``, inactive and active steps."""
+    rng = np.random.default_rng(seed)
+    m, d = system.model, system.data
+    q = pin.integrate(m, system.neutral(), rng.uniform(-0.3, 0.3, m.nv))
+    v = rng.uniform(-0.5, 0.5, m.nv)
+
+    def floor() -> None:
+        pin.crba(m, d, q)
+        pin.computeCoriolisMatrix(m, d, q, v)
+        pin.computeGeneralizedGravity(m, d, q)
+
+    floor_us = median_us(floor, number, repeats)
+    dyn = system.dynamics(q, v)
+    E = dyn.energy
+    dt = 0.005
+    w = dyn.w
+    wn = float(np.linalg.norm(w)) or 1.0
+    rows = []
+    for mode in MODES:
+        if mode == "paper" and system.n_u != system.n_a:
+            continue
+        for step in ("inactive", "active"):
+            if step == "inactive":
+                limit = 1e3 * (abs(E) + 1.0)
+                a_ref = 0.1 * w / wn
+            else:
+                # just above the current energy, with a reference that pumps energy in
+                headroom = 1e-3 * (abs(E) + 1e-3)
+                limit = E + headroom if E + headroom > 0 else headroom
+                a_ref = w / wn * max(1.0, 10 * (headroom / dt + abs(dyn.b)) / wn)
+            try:
+                valve = PowerValve(system, energy_limit=limit, dt=dt, mode=mode)
+            except PowerValveError:
+                continue
+            out = valve.filter(q, v, a_ref)
+            t = median_us(lambda valve=valve, a_ref=a_ref: valve.filter(q, v, a_ref), number, repeats)
+            rows.append(BenchRow(name, system.nv, system.n_u, mode, step, t, floor_us, t / floor_us, bool(out.active)))
+    return rows
+
+
+def default_systems() -> list[tuple[str, UnderactuatedSystem]]:
+    """The crane, ur5 (wrist unactuated), solo12 / talos / tiago_dual (free-flyer unactuated)."""
+    from . import robots
+    from .cli import bundled_scenario
+
+    crane = UnderactuatedSystem.from_urdf(
+        bundled_scenario().parent.parent / "urdf" / "tower_crane.urdf",
+        ["swing_radial", "swing_tangential"],
+    )
+    out = [("tower crane", crane)]
+    try:
+        out.append(("ur5 (wrist passive)", robots.load("ur5", ["wrist_1_joint", "wrist_2_joint", "wrist_3_joint"])))
+        for name in ("solo12", "talos", "tiago_dual"):
+            out.append((f"{name} (free-flyer)", robots.load(name, ["root_joint"], free_flyer=True)))
+    except PowerValveError as exc:  # example-robot-data missing: still bench the crane
+        print(f"(skipping example-robot-data robots: {exc})")
+    return out
+
+
+def run_bench(json_path: str | None = None, quick: bool = False) -> int:
+    """Print the per-step cost table (``powervalve bench``)."""
+    number, repeats = (30, 3) if quick else (300, 7)
+    rows: list[BenchRow] = []
+    for name, system in default_systems():
+        rows.extend(bench_system(name, system, number, repeats))
+    print(f"{'robot':<24}{'nv':>4}{'n_u':>4}  {'mode':<11}{'step':<9}{'filter [µs]':>12}{'floor [µs]':>12}{'ratio':>8}")
+    for r in rows:
+        flag = "" if r.active == (r.step == "active") or r.mode == "none" else "  (setup check failed)"
+        print(f"{r.robot:<24}{r.nv:>4}{r.n_u:>4}  {r.mode:<11}{r.step:<9}{r.median_us:>12.2f}{r.floor_us:>12.2f}{r.ratio:>8.2f}{flag}")
+    print("floor = crba + computeCoriolisMatrix + computeGeneralizedGravity at the same state; medians of "
+          f"{repeats} x {number} calls")
+    if json_path:
+        doc = {
+            "machine": {"python": platform.python_version(), "platform": platform.platform(),
+                        "processor": platform.processor() or platform.machine(), "pinocchio": pin.__version__},
+            "rows": [asdict(r) for r in rows],
+        }  # fmt: skip
+        write_atomically(json_path, lambda fh: fh.write(json.dumps(doc, indent=2)), mode="w")
+        print(f"wrote {json_path}")
+    return 0
