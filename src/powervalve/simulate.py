@@ -116,49 +116,51 @@ def rollout(
         out[su] = -np.linalg.solve(M[ix_uu], rhs)  # eq. (7)
         return out
 
-    for k in range(N):
-        t = k * dt
-        a_ref = np.asarray(ref.acceleration(t, q[sqa], v[sa]), dtype=float)
-        if a_ref.shape != (na,):
-            raise ConfigurationError(
-                f"the reference returned shape {a_ref.shape}, expected ({na},)", "reference"
-            )
-        if not np.all(np.isfinite(a_ref)):
-            raise NonFiniteError(f"the reference returned a non-finite acceleration at t = {t:g} s", "reference")
-        out = valve.filter(q, v, a_ref)
-        if k == 0:
-            energy[0] = out.energy
-        a_a = out.acceleration
-        A_ref[k] = a_ref
-        power[k], power_limit[k], beta[k] = out.power, out.power_limit, out.beta
-        active[k] = out.active
-        status[k] = int(out.status)
-        e_peak = out.energy
-        for j in range(substeps):
-            k1 = accel(q, v, a_a)
-            if j == 0:
-                A[k] = k1
-            q2 = pin.integrate(m, q, v * (0.5 * h))
-            v2 = v + k1 * (0.5 * h)
-            k2 = accel(q2, v2, a_a)
-            q3 = pin.integrate(m, q, v2 * (0.5 * h))
-            v3 = v + k2 * (0.5 * h)
-            k3 = accel(q3, v3, a_a)
-            q4 = pin.integrate(m, q, v3 * h)
-            v4 = v + k3 * h
-            k4 = accel(q4, v4, a_a)
-            q = pin.integrate(m, q, (v + 2.0 * v2 + 2.0 * v3 + v4) * (h / 6.0))
-            v = v + (k1 + 2.0 * k2 + 2.0 * k3 + k4) * (h / 6.0)
-            e = system.energy(q, v)
-            if e > e_peak:
-                e_peak = e
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-            raise NonFiniteError(f"the simulation diverged at t = {t + dt:g} s", "state")
-        Q[k + 1], V[k + 1] = q, v
-        energy[k + 1] = e
-        peak[k] = e_peak
-        if progress is not None:
-            progress(k + 1, N)
+    # Divergence is detected and reported below; numpy need not warn on the way there.
+    with np.errstate(over="ignore", invalid="ignore"):
+        for k in range(N):
+            t = k * dt
+            a_ref = np.asarray(ref.acceleration(t, q[sqa], v[sa]), dtype=float)
+            if a_ref.shape != (na,):
+                raise ConfigurationError(
+                    f"the reference returned shape {a_ref.shape}, expected ({na},)", "reference"
+                )
+            if not np.all(np.isfinite(a_ref)):
+                raise NonFiniteError(f"the reference returned a non-finite acceleration at t = {t:g} s", "reference")
+            out = valve.filter(q, v, a_ref)
+            if k == 0:
+                energy[0] = out.energy
+            a_a = out.acceleration
+            A_ref[k] = a_ref
+            power[k], power_limit[k], beta[k] = out.power, out.power_limit, out.beta
+            active[k] = out.active
+            status[k] = int(out.status)
+            e_peak = out.energy
+            for j in range(substeps):
+                k1 = accel(q, v, a_a)
+                if j == 0:
+                    A[k] = k1
+                q2 = pin.integrate(m, q, v * (0.5 * h))
+                v2 = v + k1 * (0.5 * h)
+                k2 = accel(q2, v2, a_a)
+                q3 = pin.integrate(m, q, v2 * (0.5 * h))
+                v3 = v + k2 * (0.5 * h)
+                k3 = accel(q3, v3, a_a)
+                q4 = pin.integrate(m, q, v3 * h)
+                v4 = v + k3 * h
+                k4 = accel(q4, v4, a_a)
+                q = pin.integrate(m, q, (v + 2.0 * v2 + 2.0 * v3 + v4) * (h / 6.0))
+                v = v + (k1 + 2.0 * k2 + 2.0 * k3 + k4) * (h / 6.0)
+                e = system.energy(q, v)
+                if e > e_peak:
+                    e_peak = e
+            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+                raise NonFiniteError(f"the simulation diverged at t = {t + dt:g} s", "state")
+            Q[k + 1], V[k + 1] = q, v
+            energy[k + 1] = e
+            peak[k] = e_peak
+            if progress is not None:
+                progress(k + 1, N)
 
     return Trajectory(
         t=T, q=Q, v=V, a=A, a_ref=A_ref, energy=energy, energy_peak=peak, power=power,

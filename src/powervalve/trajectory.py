@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import os
+import zipfile
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -111,9 +112,13 @@ class Trajectory:
         }
 
     def save(self, path: str | os.PathLike[str]) -> None:
-        """Write the .npz result file atomically (loadable with ``allow_pickle=False``)."""
+        """Write the .npz result file atomically (loadable with ``allow_pickle=False``).
+
+        The file is deterministic: the same trajectory gives the same bytes (the zip
+        entries carry a fixed timestamp).
+        """
         arrays = self.arrays()
-        write_atomically(path, lambda fh: np.savez_compressed(fh, **arrays))
+        write_atomically(path, lambda fh: _write_npz(fh, arrays))
 
     def save_csv(self, path: str | os.PathLike[str]) -> None:
         """Write one row per sample k < N: t, q, v, a, a_ref, E_u, peak, P_u, P_umax, β, active."""
@@ -165,6 +170,16 @@ class Trajectory:
             dt=float(z["dt"]), gravity=z["gravity"], mode=str(z.get("mode", "")),
             substeps=int(z.get("substeps", 0)), prismatic=[str(x) for x in z.get("prismatic", [])],
         )  # fmt: skip
+
+
+def _write_npz(fh: Any, arrays: dict[str, np.ndarray]) -> None:
+    """np.savez_compressed, but with fixed zip timestamps, so output is bit-reproducible."""
+    with zipfile.ZipFile(fh, mode="w", compression=zipfile.ZIP_DEFLATED) as zf:
+        for key, value in arrays.items():
+            info = zipfile.ZipInfo(f"{key}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            with zf.open(info, "w", force_zip64=True) as entry:
+                np.lib.format.write_array(entry, np.asanyarray(value), allow_pickle=False)
 
 
 def _actuated_v_names(tr: Trajectory) -> list[str]:
