@@ -3,6 +3,8 @@
     powervalve run SCENARIO.toml [--valve MODE] [--out result.npz] [--csv result.csv] [--plot fig.png]
     powervalve demo [--out DIR]
     powervalve bench [--json FILE]
+    powervalve view RESULT.npz [--original ORIGINAL.npz]
+    powervalve inspect URDF
 
 Bad input ends with one line ``powervalve: error: ...`` on stderr and exit status 2 (usage)
 or 1 (anything else); never a traceback, unless ``--debug`` is given.
@@ -77,13 +79,20 @@ def cmd_run(args: argparse.Namespace) -> int:
         tr.save(args.out)
     if args.csv:
         tr.save_csv(args.csv)
+    original = None
+    if args.plot or args.html:
+        original = tr if tr.mode == "none" else _run_scenario(scenario, "none", "run (none)")
     if args.plot:
         from .plot import figure2
 
-        original = tr if tr.mode == "none" else _run_scenario(scenario, "none", "run (none)")
         figure2(original, tr, args.plot)
+    if args.html:
+        from .viz import animation_html
+
+        animation_html(scenario.system(), tr, args.html, original=None if original is tr else original,
+                       package_dirs=args.package_dir)  # fmt: skip
     _print_table([("result", tr)], elapsed)
-    for path in (args.out, args.csv, args.plot):
+    for path in (args.out, args.csv, args.plot, args.html):
         if path:
             print(f"wrote {path}")
     return 0
@@ -107,7 +116,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
     original.save(out / "original.npz")
     planned.save(out / "valve.npz")
     figure2(original, planned, out / "figure2.png")
-    written = [out / "original.npz", out / "valve.npz", out / "figure2.png"]
+    from .viz import animation_html
+
+    animation_html(scenario.system(), planned, out / "animation.html", original=original)
+    written = [out / "original.npz", out / "valve.npz", out / "figure2.png", out / "animation.html"]
     print(f"The paper's tower-crane scenario (E_umax = {scenario.energy_limit:g} J, "
           f"T_s = {scenario.dt * 1000:g} ms, {scenario.duration:g} s):")
     _print_table([("unfiltered", original), (f"valve ({mode})", planned)], elapsed)
@@ -131,6 +143,31 @@ def _print_table(rows: Sequence[tuple[str, object]], elapsed: float) -> None:
     print(f"(simulated in {elapsed:.2f} s)")
 
 
+def cmd_view(args: argparse.Namespace) -> int:
+    from .system import UnderactuatedSystem
+    from .trajectory import Trajectory
+    from .viz import view
+
+    tr = Trajectory.load(args.result)
+    original = Trajectory.load(args.original) if args.original else None
+    urdf = args.urdf or tr.urdf
+    if not urdf:
+        raise PowerValveError(f"'{args.result}' does not name its URDF; pass --urdf")
+    system = UnderactuatedSystem.from_urdf(
+        urdf, tr.unactuated, free_flyer=any(n.startswith("root_joint") for n in tr.v_names),
+        mimic="independent",
+    )  # fmt: skip
+    view(system, tr, original, package_dirs=args.package_dir, seconds=args.seconds)
+    return 0
+
+
+def cmd_inspect(args: argparse.Namespace) -> int:
+    from .inspection import inspect_urdf
+
+    print(inspect_urdf(args.urdf).text(), end="")
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from .bench import run_bench
 
@@ -148,7 +185,21 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", help="write the result .npz here")
     run.add_argument("--csv", help="write the result as CSV here")
     run.add_argument("--plot", help="write the Fig. 2 style PNG here (runs the unfiltered case too)")
+    run.add_argument("--html", help="write a self-contained Meshcat animation here (with the unfiltered ghost)")
+    run.add_argument("--package-dir", action="append", help="folder for package:// mesh URIs (repeatable)")
     run.set_defaults(func=cmd_run)
+
+    view = sub.add_parser("view", help="play a result file in a live Meshcat viewer on 127.0.0.1")
+    view.add_argument("result", help="result .npz")
+    view.add_argument("--original", help="a second result to show as a translucent ghost")
+    view.add_argument("--urdf", help="the URDF (default: the one the result names)")
+    view.add_argument("--package-dir", action="append", help="folder for package:// mesh URIs (repeatable)")
+    view.add_argument("--seconds", type=float, help="stop after this long (default: until Ctrl-C)")
+    view.set_defaults(func=cmd_view)
+
+    insp = sub.add_parser("inspect", help="list a URDF's joints and links, and suggest the unactuated ones")
+    insp.add_argument("urdf", help="URDF file")
+    insp.set_defaults(func=cmd_inspect)
 
     demo = sub.add_parser("demo", help="the paper's tower-crane scenario, unfiltered and filtered")
     demo.add_argument("--out", default="demo_out", help="output directory (default: demo_out)")

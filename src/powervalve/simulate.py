@@ -168,5 +168,5 @@ def rollout(
         q_names=system.coordinate_names("q"), v_names=system.coordinate_names("v"),
         actuated=list(system.actuated), unactuated=list(system.unactuated),
         energy_limit=valve.energy_limit, dt=dt, gravity=system.gravity, mode=valve.mode,
-        substeps=substeps, prismatic=system.prismatic_joints(),
+        substeps=substeps, prismatic=system.prismatic_joints(), urdf=system.urdf_path or "",
     )  # fmt: skip

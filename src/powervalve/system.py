@@ -206,7 +206,7 @@ class UnderactuatedSystem:
 
             unactuated = suggest_unactuated(text, os.fspath(path))
         system = cls(model, unactuated, rest=rest, gravity=gravity)
-        system.urdf_path = os.fspath(path)
+        system.urdf_path = os.path.abspath(os.fspath(path))
         return system
 
     urdf_path: str | None = None

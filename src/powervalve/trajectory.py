@@ -53,6 +53,8 @@ class Trajectory:
     substeps: int
     prismatic: list[str] = field(default_factory=list)
     """Joints whose coordinate is a length [m] (the others are angles [rad])."""
+    urdf: str = ""
+    """The URDF the system came from, if any (for ``powervalve view``)."""
 
     @property
     def peak_energy(self) -> float:
@@ -109,6 +111,7 @@ class Trajectory:
             "mode": np.array(self.mode),
             "substeps": np.array(int(self.substeps)),
             "prismatic": np.array(self.prismatic, dtype=str),
+            "urdf": np.array(self.urdf),
         }
 
     def save(self, path: str | os.PathLike[str]) -> None:
@@ -169,6 +172,7 @@ class Trajectory:
             unactuated=[str(x) for x in z["unactuated"]], energy_limit=float(z["energy_limit"]),
             dt=float(z["dt"]), gravity=z["gravity"], mode=str(z.get("mode", "")),
             substeps=int(z.get("substeps", 0)), prismatic=[str(x) for x in z.get("prismatic", [])],
+            urdf=str(z.get("urdf", "")),
         )  # fmt: skip
 
 

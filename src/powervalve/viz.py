@@ -1,0 +1,218 @@
+"""Meshcat visualisation (meshcat is imported in this module only).
+
+- :func:`animation_html` writes a self-contained HTML animation of a trajectory, with an
+  optional translucent "ghost" of another one (the unfiltered motion), the payload (the
+  subtree of the deepest unactuated joint) coloured by E_u / E_umax, and a camera that
+  frames the whole motion. The file loads no external URL.
+- :func:`view` serves Meshcat on 127.0.0.1 only and plays a trajectory live.
+
+URDF visuals resolve meshes through ``package_dirs``; a URDF without visuals is drawn with
+markers at its joints.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import PowerValveError
+from .io import write_atomically
+from .system import UnderactuatedSystem
+from .trajectory import Trajectory
+
+#: Colours of E_u / E_umax buckets: 0–25 %, …, ≥ 100 % (green → yellow → red).
+ENERGY_COLORS = [0x2CA02C, 0x7FBF3F, 0xBCBD22, 0xFFBF00, 0xFF7F0E, 0xE8482A, 0xD62728]
+FPS = 30
+
+
+class _Scene:
+    """One robot in a Meshcat scene: its visual geometries (or joint markers)."""
+
+    def __init__(self, vis: Any, system: UnderactuatedSystem, root: str, opacity: float,
+                 package_dirs: Sequence[str] | None) -> None:  # fmt: skip
+        import meshcat.geometry as g
+
+        self.system, self.root = system, root
+        self.model = system.model
+        self.data = self.model.createData()
+        self.geom = None
+        self.nodes: list[tuple[str, int]] = []
+        path = system.urdf_path
+        if path:
+            dirs = list(package_dirs or []) + [os.path.dirname(os.path.abspath(path))]
+            try:
+                self.geom = pin.buildGeomFromUrdf(self.model, path, pin.GeometryType.VISUAL, package_dirs=dirs)
+            except (RuntimeError, ValueError) as exc:
+                raise PowerValveError(f"cannot load the visuals of '{path}': {str(exc).splitlines()[0]}") from None
+        if self.geom is not None and self.geom.ngeoms:
+            from pinocchio.visualize import MeshcatVisualizer
+
+            viz = MeshcatVisualizer(self.model, pin.GeometryModel(), self.geom)
+            viz.initViewer(viewer=vis)
+            viz.loadViewerModel(rootNodeName=root, visual_color=None if opacity >= 1 else [0.6, 0.6, 0.65, opacity])
+            self.geom_data = self.geom.createData()
+            for obj in self.geom.geometryObjects:
+                name = viz.getViewerNodeName(obj, pin.GeometryType.VISUAL)
+                self.nodes.append((name, self.geom.getGeometryId(obj.name)))
+            self.scale = [obj.meshScale for obj in self.geom.geometryObjects]
+        else:
+            self.geom = None
+            mat = g.MeshLambertMaterial(color=0x4477AA, opacity=opacity, transparent=opacity < 1)
+            for j in range(1, self.model.njoints):
+                name = f"{root}/markers/{self.model.names[j]}"
+                vis[name].set_object(g.Sphere(0.03), mat)
+                self.nodes.append((name, -j))
+
+    def poses(self, q: np.ndarray) -> list[tuple[str, np.ndarray]]:
+        pin.forwardKinematics(self.model, self.data, q)
+        out = []
+        if self.geom is not None:
+            pin.updateGeometryPlacements(self.model, self.data, self.geom, self.geom_data)
+            for (name, gid), s in zip(self.nodes, self.scale):
+                T = self.geom_data.oMg[gid].homogeneous.copy()
+                T[:3, :3] = T[:3, :3] @ np.diag(s)
+                out.append((name, T))
+        else:
+            for name, j in self.nodes:
+                out.append((name, self.data.oMi[-j].homogeneous))
+        return out
+
+
+def _payload_position(system: UnderactuatedSystem, data: pin.Data, q: np.ndarray) -> np.ndarray:
+    """World position of the COM of the deepest unactuated joint's subtree (the payload)."""
+    m = system.model
+    j = max(m.getJointId(n) for n in system.unactuated)
+    pin.centerOfMass(m, data, q, True)  # data.com[j]: COM of joint j's subtree, world frame
+    return np.array(data.com[j])
+
+
+def _translation(p: np.ndarray, scale: float = 1.0) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] *= scale
+    T[:3, 3] = p
+    return T
+
+
+def _pose_scene(vis: Any, system: UnderactuatedSystem, main: _Scene, ghost: _Scene | None,
+                planned: Trajectory, original: Trajectory | None, k: int) -> list[np.ndarray]:  # fmt: skip
+    """Place every node at sample k (on ``vis``, or on an animation frame); returns the
+    payload positions, for framing the camera."""
+    for name, T in main.poses(planned.q[k]):
+        vis[name].set_transform(T)
+    p = _payload_position(system, main.data, planned.q[k])
+    ratio = planned.energy[k] / planned.energy_limit
+    bucket = min(len(ENERGY_COLORS) - 1, max(0, int(ratio * 4)))  # 25 % steps; red ≥ 100 %
+    for i in range(len(ENERGY_COLORS)):
+        vis[f"energy/{i}"].set_transform(_translation(p, 1.0 if i == bucket else 1e-6))
+    out = [p]
+    if ghost is not None and original is not None:
+        ko = min(k, original.q.shape[0] - 1)
+        for name, T in ghost.poses(original.q[ko]):
+            vis[name].set_transform(T)
+        out.append(_payload_position(system, ghost.data, original.q[ko]))
+    return out
+
+
+def build_animation(
+    system: UnderactuatedSystem,
+    planned: Trajectory,
+    original: Trajectory | None = None,
+    package_dirs: Sequence[str] | None = None,
+    zmq_url: str | None = None,
+) -> Any:
+    """A meshcat Visualizer with the trajectories as an animation (server on 127.0.0.1)."""
+    import meshcat
+    import meshcat.animation as ma
+    import meshcat.geometry as g
+
+    with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL on start
+        vis = meshcat.Visualizer(zmq_url=zmq_url) if zmq_url else meshcat.Visualizer()
+    vis.delete()
+    main = _Scene(vis, system, "planned", 1.0, package_dirs)
+    ghost = _Scene(vis, system, "original", 0.3, package_dirs) if original is not None else None
+    radius = 0.06
+    for i, c in enumerate(ENERGY_COLORS):
+        vis[f"energy/{i}"].set_object(g.Sphere(radius), g.MeshLambertMaterial(color=c, opacity=0.9, transparent=True))
+
+    step = max(1, int(round(1.0 / (FPS * planned.dt))))
+    frames = range(0, planned.q.shape[0], step)
+    anim = ma.Animation(default_framerate=FPS)
+    points = []
+    for f, k in enumerate(frames):
+        if f == 0:
+            _pose_scene(vis, system, main, ghost, planned, original, 0)
+        with anim.at_frame(vis, f) as fv:
+            for name, T in main.poses(planned.q[k]):
+                fv[name].set_transform(T)
+            points.extend(_pose_scene(fv, system, main, ghost, planned, original, k))
+    # Frame the whole motion: every body origin over the run, plus the payload path.
+    for k in frames:
+        pin.forwardKinematics(main.model, main.data, planned.q[k])
+        points.extend(np.array(main.data.oMi[j].translation) for j in range(1, main.model.njoints))
+    pts = np.array(points)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    center = 0.5 * (lo + hi)
+    size = max(float(np.max(hi - lo)), 0.5)
+    vis["/Cameras/default"].set_transform(_translation(center))
+    # the camera's "rotated" frame is y-up: x, y (up), z
+    vis["/Cameras/default/rotated/<object>"].set_property("position", [1.3 * size, 0.8 * size, 1.3 * size])
+    vis.set_animation(anim, play=True, repetitions=0)
+    return vis
+
+
+def animation_html(
+    system: UnderactuatedSystem,
+    planned: Trajectory,
+    path: str | os.PathLike[str],
+    original: Trajectory | None = None,
+    package_dirs: Sequence[str] | None = None,
+) -> None:
+    """Write a self-contained HTML animation of ``planned`` (and a ghost of ``original``)."""
+    vis = build_animation(system, planned, original, package_dirs)
+    try:
+        html = vis.static_html()
+    finally:
+        _close(vis)
+    write_atomically(path, lambda fh: fh.write(html), mode="w")
+
+
+def view(
+    system: UnderactuatedSystem,
+    planned: Trajectory,
+    original: Trajectory | None = None,
+    package_dirs: Sequence[str] | None = None,
+    seconds: float | None = None,
+) -> str:
+    """Serve the animation on 127.0.0.1 and keep serving (``seconds``, or until Ctrl-C).
+
+    Returns:
+        The URL that was served.
+    """
+    vis = build_animation(system, planned, original, package_dirs)
+    url = vis.url()
+    print(f"Meshcat is serving the animation at {url} (127.0.0.1 only); Ctrl-C to stop")
+    try:
+        deadline = None if seconds is None else time.monotonic() + seconds
+        while deadline is None or time.monotonic() < deadline:
+            time.sleep(0.2)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        _close(vis)
+    return url
+
+
+def _close(vis: Any) -> None:
+    """Stop the meshcat server subprocess the Visualizer started."""
+    window = getattr(vis, "window", None)
+    server = getattr(window, "server_proc", None)
+    if server is not None:
+        server.kill()
+        server.wait()

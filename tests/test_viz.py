@@ -1,0 +1,158 @@
+"""Visualisation: self-contained HTML, drawn in a real headless Chromium; the live viewer
+binds to 127.0.0.1; inspect; example-robot-data helpers."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
+import warnings
+
+import numpy as np
+import pytest
+
+import powervalve as pv
+from powervalve import robots, viz
+
+from .conftest import CRANE_UNACTUATED, CRANE_URDF, PAPER_TOML, cart_pendulum_urdf, write
+
+
+@pytest.fixture(scope="module")
+def short_runs():
+    sc = pv.load_scenario(PAPER_TOML)
+    system = sc.system()
+    q0 = sc.initial_configuration(system)
+    out = {}
+    for mode in ("none", None):
+        valve = pv.PowerValve(system, 0.025, 0.005, mode=mode)
+        out[mode or "valve"] = pv.rollout(system, valve, sc.reference(system), q0, duration=1.5)
+    return system, out
+
+
+def test_html_is_self_contained(tmp_path, short_runs):
+    system, runs = short_runs
+    path = tmp_path / "a.html"
+    viz.animation_html(system, runs["valve"], path, original=runs["none"])
+    html = path.read_text()
+    assert "<html" in html.lower() and len(html) > 100_000
+    urls = set(re.findall(r"""(?:src|href)\s*=\s*["'](https?:)?//""", html))
+    assert not urls, urls
+    assert not re.search(r"""https?://(?!www\\.w3\\.org)[a-z0-9.-]+\\.[a-z]{2,}/[^"' ]*\\.(?:js|css)""", html)
+
+
+def test_urdf_without_visuals_still_animates(tmp_path):
+    system = pv.UnderactuatedSystem.from_urdf(write(tmp_path, cart_pendulum_urdf()), ["pendulum"])
+    valve = pv.PowerValve(system, 0.01, 0.01)
+    ref = pv.PDReference(system, [(0.0, {"cart": 0.5})])
+    tr = pv.rollout(system, valve, ref, system.neutral(), duration=0.5)
+    viz.animation_html(system, tr, tmp_path / "m.html")
+    assert (tmp_path / "m.html").stat().st_size > 50_000
+    import contextlib
+    import io
+
+    import meshcat
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        vis = meshcat.Visualizer()
+    try:
+        scene = viz._Scene(vis, system, "r", 1.0, None)
+        names = [n for n, _ in scene.nodes]
+        assert names == ["r/markers/cart", "r/markers/pendulum"]
+        poses = dict(scene.poses(tr.q[-1]))
+        assert poses["r/markers/cart"][0, 3] == pytest.approx(tr.q[-1][0])
+    finally:
+        viz._close(vis)
+
+
+def _chromium() -> str | None:
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        if shutil.which(name):
+            return shutil.which(name)
+    return None
+
+
+def _screenshot(chromium: str, html_path, png_path, profile) -> np.ndarray:
+    import matplotlib.image as mpimg
+
+    subprocess.run(
+        [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
+         "--enable-unsafe-swiftshader", "--disable-background-networking",
+         "--disable-component-update", "--disable-sync", "--no-first-run",
+         "--disable-default-apps", f"--user-data-dir={profile}", "--window-size=800,600",
+         "--virtual-time-budget=3000", f"--screenshot={png_path}", f"file://{html_path}"],
+        check=True, capture_output=True, timeout=120,
+    )  # fmt: skip
+    return mpimg.imread(str(png_path))[..., :3]
+
+
+@pytest.mark.browser
+def test_crane_is_drawn_in_headless_chromium(tmp_path, short_runs):
+    chromium = _chromium()
+    if chromium is None:
+        msg = "CHROMIUM IS NOT INSTALLED: the browser test did not run (apt-get install chromium)"
+        warnings.warn(msg, stacklevel=1)
+        print(f"\n*** {msg} ***", file=sys.stderr)
+        pytest.skip(msg)
+    system, runs = short_runs
+    viz.animation_html(system, runs["valve"], tmp_path / "crane.html", original=runs["none"])
+    import meshcat
+
+    # an empty Meshcat scene, the same way: the baseline the crane must differ from
+    import contextlib
+    import io
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        empty = meshcat.Visualizer()
+    try:
+        (tmp_path / "empty.html").write_text(empty.static_html())
+    finally:
+        viz._close(empty)
+    crane = _screenshot(chromium, tmp_path / "crane.html", tmp_path / "crane.png", tmp_path / "p1")
+    blank = _screenshot(chromium, tmp_path / "empty.html", tmp_path / "empty.png", tmp_path / "p2")
+    differ = np.abs(crane - blank).sum(axis=2) > 0.1
+    assert crane.shape == blank.shape
+    assert differ.mean() > 0.005, f"only {differ.mean():.2%} of the pixels differ from an empty scene"
+    # the crane's yellow steel is on screen
+    yellow = (crane[..., 0] > 0.6) & (crane[..., 1] > 0.4) & (crane[..., 2] < 0.3)
+    assert yellow.mean() > 0.001
+
+
+def test_live_viewer_binds_to_loopback(short_runs, capsys):
+    system, runs = short_runs
+    url = viz.view(system, runs["valve"], seconds=0.2)
+    assert url.startswith("http://127.0.0.1:")
+
+
+def test_inspect_lists_joints_links_and_suggests(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "powervalve.cli", "inspect", str(CRANE_URDF)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "swing_radial" in r.stdout and "revolute" in r.stdout and "0 -1 0" in r.stdout
+    assert "payload" in r.stdout and "suggested unactuated joints: swing_radial, swing_tangential" in r.stdout
+    broken = write(tmp_path, '<robot name="r"><link name="a"/><joint name="j" type="revolute"><parent link="a"/><child link="nope"/><axis xyz="0 0 1"/><limit effort="1" velocity="1" lower="-1" upper="1"/></joint></robot>')
+    r = subprocess.run([sys.executable, "-m", "powervalve.cli", "inspect", str(broken)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 1 and "child link [nope]" in r.stderr and r.stderr.count("\n") == 1
+
+
+def test_auto_unactuated_uses_the_same_inference():
+    system = pv.UnderactuatedSystem.from_urdf(CRANE_URDF, unactuated="auto")
+    assert system.unactuated == tuple(CRANE_UNACTUATED)
+
+
+def test_transmissions_decide_when_present(tmp_path):
+    urdf = cart_pendulum_urdf().replace(
+        "</robot>",
+        '<transmission name="t"><type>transmission_interface/SimpleTransmission</type>'
+        '<joint name="cart"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>'
+        '<actuator name="m"><mechanicalReduction>1</mechanicalReduction></actuator></transmission></robot>',
+    )
+    system = pv.UnderactuatedSystem.from_urdf(write(tmp_path, urdf), unactuated="auto")
+    assert system.unactuated == ("pendulum",)
+
+
+def test_example_robot_data_helpers():
+    assert robots.urdf_path("ur5").name == "ur5_robot.urdf"
+    talos = robots.load("talos", ["root_joint"], free_flyer=True)
+    assert talos.n_u == 6 and talos.nv == 38
+    with pytest.raises(pv.ModelError, match="did you mean 'ur5'"):
+        robots.urdf_path("ur6")
