@@ -115,3 +115,15 @@ def test_started_above_the_limit_it_comes_down_and_never_rises(path, swing):
     assert tr.energy_peak[k:].max() <= L * (1 + 1e-3)
     assert np.all(tr.status[:k] != pv.ValveStatus.CANNOT_HOLD)
     assert np.mean(tr.status[:k] == pv.ValveStatus.RECOVERING) > 0.9
+
+
+def test_shedding_option_lowers_residual_energy_and_keeps_the_bound():
+    sc = pv.load_scenario(ROOT / "examples" / "tower_crane_paper.toml")
+    system = sc.system()
+    q0 = sc.initial_configuration(system)
+    plain = pv.rollout(system, pv.PowerValve(system, 0.025, 0.005), sc.reference(system), q0, duration=20.0)
+    shed = pv.rollout(system, pv.PowerValve(system, 0.025, 0.005, shed_time=0.5), sc.reference(system), q0, duration=20.0)
+    assert shed.energy_peak.max() <= 0.025 * (1 + 1e-3)
+    assert shed.energy[-1] < 0.9 * plain.energy[-1]
+    with pytest.raises(pv.ValveModeError, match="shed_time"):
+        pv.PowerValve(system, 0.025, 0.005, mode="paper", shed_time=0.5)

@@ -126,6 +126,8 @@ class PowerValve:
         mode: ``"predictive"`` (default), ``"paper"`` or ``"none"``; see the module doc.
         recovery_time: Mode "predictive", started above E_umax: the time constant [s] at
             which it aims to bring E_u down (it never lets E_u rise on the way).
+        shed_time: Mode "predictive": also shed unactuated energy, on this time scale [s],
+            by damping injection added to the reference (None, the default: off).
 
     Raises:
         ConfigurationError: energy_limit or dt is not a positive finite number.
@@ -140,11 +142,15 @@ class PowerValve:
         mode: str | None = None,
         *,
         recovery_time: float = 1.0,
+        shed_time: float | None = None,
     ) -> None:
         self.system = system
         self.energy_limit = _positive("energy_limit", energy_limit, "J")
         self.dt = _positive("dt", dt, "s")
         self.recovery_time = _positive("recovery_time", recovery_time, "s")
+        self.shed_time = None if shed_time is None else _positive("shed_time", shed_time, "s")
+        if shed_time is not None and mode not in (None, "predictive"):
+            raise ValveModeError("shed_time works with mode 'predictive' only", "shed_time", shed_time)
         mode = DEFAULT_MODE if mode is None else mode
         if mode not in MODES:
             from .exceptions import did_you_mean
@@ -254,13 +260,23 @@ class PowerValve:
         P_max = (self.energy_limit - E0) / dt  # eq. (11), reported for comparison
         T = self.energy_limit * (1.0 - TARGET_MARGIN)
         w, b = ev.w, ev.b
-        P_ref = float(w @ a_ref) + b
+        P_ref = P_user = float(w @ a_ref) + b
         ev.prepare_prediction()
+        shed = False
+        if self.shed_time is not None:
+            # Shedding (off by default): damping injection a_ref − κ w, which lowers P_u by
+            # κ |w|². κ = 1 / (shed_time · tr(M_uu⁻¹ M_ua M_uaᵀ)), so that E_u decays on the
+            # time scale shed_time whatever the masses; no frequency is needed.
+            gain = float(np.sum(ev.K * ev.M_ua))
+            if gain > 0.0:
+                a_ref = a_ref - w * (1.0 / (self.shed_time * gain))
+                P_ref = float(w @ a_ref) + b
+                shed = P_ref != P_user
         # f(a): the predicted energy to keep below the target over the coming sample: the
         # larger of E_u at its end and any interior maximum (see _Evaluator.predict).
         f_ref, pk_ref = ev.predict(a_ref, P_ref, dt)
         if f_ref <= T:
-            return ValveOutput(a_ref.copy(), 1.0, P_ref, P_max, E0, False, P_ref, ValveStatus.OK, pk_ref)
+            return ValveOutput(a_ref.copy(), 1.0, P_ref, P_max, E0, shed, P_user, ValveStatus.OK, pk_ref)
 
         a_iso = ev.isolating()  # F_u = 0 (least squares, minimum norm)
         R = max(float(np.linalg.norm(a_ref)), float(np.linalg.norm(a_iso)))  # the ball
@@ -283,14 +299,14 @@ class PowerValve:
             if found is not None:
                 f, beta, a, P, pk = found
                 status = ValveStatus.RECOVERING if E0 > T else ValveStatus.OK
-                return ValveOutput(np.array(a, dtype=float), beta, P, P_max, E0, True, P_ref, status, pk)
+                return ValveOutput(np.array(a, dtype=float), beta, P, P_max, E0, True, P_user, status, pk)
         # Nothing fits: the lowest prediction found, and say so.
         f, beta, a, P, pk = min(cands, key=_first)
         if f <= T * (1.0 + PREDICTION_TOLERANCE):
             status = ValveStatus.RECOVERING if E0 > T else ValveStatus.OK
         else:
             status = ValveStatus.CANNOT_HOLD
-        return ValveOutput(np.array(a, dtype=float), beta, P, P_max, E0, True, P_ref, status, pk)
+        return ValveOutput(np.array(a, dtype=float), beta, P, P_max, E0, True, P_user, status, pk)
 
 
 def _first(t: tuple) -> float:  # type: ignore[type-arg]
