@@ -25,7 +25,7 @@ from .valve import PowerValve
 if TYPE_CHECKING:
     from .scenario import Scenario
 
-DEFAULT_SUBSTEPS = 5
+DEFAULT_SUBSTEPS = 3
 
 
 def simulate(
@@ -107,14 +107,24 @@ def rollout(
     h = dt / substeps
     acc = np.zeros(nv)
 
-    def accel(qs: np.ndarray, vs: np.ndarray, a_a: np.ndarray) -> np.ndarray:
-        acc[:] = 0.0
-        acc[sa] = a_a
-        rhs = pin.rnea(m, d, qs, vs, acc)[su]  # M_ua a_a + nle_u
+    solve = _solver(system.n_u)
+    qr = np.empty(nq)
+    squ, q_rest = system.squ, system.q_rest_u
+    potential = pin.computePotentialEnergy
+
+    def accel(qs: np.ndarray, vs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """[a_a, a_u] with a_a = acc[sa] (held over the sample), and M at qs."""
+        rhs = pin.rnea(m, d, qs, vs, acc)[su]  # M_ua a_a + nle_u (acc has a_u = 0)
         M = pin.crba(m, d, qs)
         out = acc.copy()
-        out[su] = -np.linalg.solve(M[ix_uu], rhs)  # eq. (7)
-        return out
+        out[su] = solve(M[ix_uu], rhs)  # eq. (7): a_u = −M_uu⁻¹ (M_ua a_a + nle_u)
+        return out, M
+
+    def energy_at(qs: np.ndarray, vs: np.ndarray, M: np.ndarray) -> float:
+        vu = vs[su]
+        qr[:] = qs
+        qr[squ] = q_rest
+        return 0.5 * float(vu @ M[ix_uu] @ vu) + potential(m, d, qs) - potential(m, d, qr)
 
     # Divergence is detected and reported below; numpy need not warn on the way there.
     with np.errstate(over="ignore", invalid="ignore"):
@@ -136,24 +146,30 @@ def rollout(
             active[k] = out.active
             status[k] = int(out.status)
             e_peak = out.energy
+            acc[:] = 0.0
+            acc[sa] = a_a
             for j in range(substeps):
-                k1 = accel(q, v, a_a)
+                k1, M1 = accel(q, v)
                 if j == 0:
                     A[k] = k1
+                else:  # E_u on the fine grid, from the M that k1 needed anyway
+                    e = energy_at(q, v, M1)
+                    if e > e_peak:
+                        e_peak = e
                 q2 = pin.integrate(m, q, v * (0.5 * h))
                 v2 = v + k1 * (0.5 * h)
-                k2 = accel(q2, v2, a_a)
+                k2 = accel(q2, v2)[0]
                 q3 = pin.integrate(m, q, v2 * (0.5 * h))
                 v3 = v + k2 * (0.5 * h)
-                k3 = accel(q3, v3, a_a)
+                k3 = accel(q3, v3)[0]
                 q4 = pin.integrate(m, q, v3 * h)
                 v4 = v + k3 * h
-                k4 = accel(q4, v4, a_a)
+                k4 = accel(q4, v4)[0]
                 q = pin.integrate(m, q, (v + 2.0 * v2 + 2.0 * v3 + v4) * (h / 6.0))
                 v = v + (k1 + 2.0 * k2 + 2.0 * k3 + k4) * (h / 6.0)
-                e = system.energy(q, v)
-                if e > e_peak:
-                    e_peak = e
+            e = energy_at(q, v, pin.crba(m, d, q))
+            if e > e_peak:
+                e_peak = e
             if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
                 raise NonFiniteError(f"the simulation diverged at t = {t + dt:g} s", "state")
             Q[k + 1], V[k + 1] = q, v
@@ -170,3 +186,20 @@ def rollout(
         energy_limit=valve.energy_limit, dt=dt, gravity=system.gravity, mode=valve.mode,
         substeps=substeps, prismatic=system.prismatic_joints(), urdf=system.urdf_path or "",
     )  # fmt: skip
+
+
+def _solver(n: int):  # type: ignore[no-untyped-def]
+    """x = −A⁻¹ r for the small SPD block M_uu: closed form for n ≤ 2 (numpy's solve
+    costs microseconds of overhead there), LAPACK otherwise."""
+    if n == 1:
+        return lambda A, r: -r / A[0, 0]
+    if n == 2:
+
+        def solve2(A: np.ndarray, r: np.ndarray) -> np.ndarray:
+            a, b, c, e = A[0, 0], A[0, 1], A[1, 0], A[1, 1]
+            det = a * e - b * c
+            r0, r1 = r[0], r[1]
+            return np.array([(b * r1 - e * r0) / det, (c * r0 - a * r1) / det])
+
+        return solve2
+    return lambda A, r: -np.linalg.solve(A, r)
