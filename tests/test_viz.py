@@ -134,9 +134,11 @@ def test_inspect_lists_joints_links_and_suggests(tmp_path):
     assert r.returncode == 1 and "child link [nope]" in r.stderr and r.stderr.count("\n") == 1
 
 
-def test_auto_unactuated_uses_the_same_inference():
-    system = pv.UnderactuatedSystem.from_urdf(CRANE_URDF, unactuated="auto")
+def test_auto_unactuated_uses_the_same_inference(caplog):
+    with caplog.at_level("INFO", logger="powervalve"):
+        system = pv.UnderactuatedSystem.from_urdf(CRANE_URDF, unactuated="auto")
     assert system.unactuated == tuple(CRANE_UNACTUATED)
+    assert "picked swing_radial, swing_tangential" in caplog.text
 
 
 def test_transmissions_decide_when_present(tmp_path):

@@ -14,6 +14,7 @@ for any chain (DESIGN §2):
 
 from __future__ import annotations
 
+import logging
 import os
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
@@ -189,7 +190,9 @@ class UnderactuatedSystem:
         Args:
             path: The URDF file.
             unactuated: Joint names, or ``"auto"`` to take the joints with
-                ``effort="0"`` (or, when the URDF has transmissions, those without one).
+                ``effort="0"`` (or, when the URDF has transmissions, those without one);
+                the pick is logged (logger ``powervalve``, level INFO) and is
+                ``system.unactuated``.
             rest, gravity: As in the constructor.
             free_flyer: Attach the root link with a free-flyer joint ``root_joint``.
             mimic: ``"reject"`` (default) refuses ``<mimic>`` joints, because Pinocchio's
@@ -205,6 +208,9 @@ class UnderactuatedSystem:
             from .urdf import suggest_unactuated
 
             unactuated = suggest_unactuated(text, os.fspath(path))
+            logging.getLogger("powervalve").info(
+                "unactuated='auto' picked %s in %s", ", ".join(unactuated), os.fspath(path)
+            )
         system = cls(model, unactuated, rest=rest, gravity=gravity)
         system.urdf_path = os.path.abspath(os.fspath(path))
         return system

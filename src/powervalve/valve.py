@@ -205,9 +205,9 @@ class PowerValve:
             self.system.check_state(q, v)
             self.system.check_actuated(a_ref)
             raise
-        # Non-finite input shows in E_u or P_u (both depend on all of q, v and a_ref); one
-        # scalar test instead of three array scans on the hot path.
-        if not math.isfinite(out.energy + out.reference_power + out.acceleration.sum()):
+        # Non-finite input shows in E_u or P_u (they depend on all of q, v, a_ref and the
+        # output acceleration): scalar tests instead of array scans on the hot path.
+        if not math.isfinite(out.energy + out.reference_power + out.power):
             self.system.check_state(q, v)
             self.system.check_actuated(a_ref)
             raise NonFiniteError("the valve produced a non-finite value at a finite state; please report it", "output")
@@ -217,10 +217,8 @@ class PowerValve:
     def _none(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray) -> ValveOutput:
         ev = self._ev
         ev.evaluate(q, v)
-        P = float(ev.w @ a_ref) + ev.b
-        return ValveOutput(
-            a_ref.copy(), 1.0, P, (self.energy_limit - ev.E) / self.dt, ev.E, False, P
-        )
+        P = float(ev.w.dot(a_ref)) + ev.b
+        return ValveOutput(a_ref.copy(), 1.0, P, (self.energy_limit - ev.E) / self.dt, ev.E, False, P)
 
     def _paper(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray) -> ValveOutput:
         ev = self._ev
@@ -228,7 +226,7 @@ class PowerValve:
         E = ev.E
         P_max = (self.energy_limit - E) / self.dt  # eq. (11)
         # eq. (9): the paper's P_u = v_uᵀ F_u (it has no gravity-coupling term P_g)
-        P_paper = float(ev.w @ a_ref) + ev.b - ev.Pg
+        P_paper = float(ev.w.dot(a_ref)) + ev.b - ev.Pg
         P_ref = P_paper + ev.Pg
         if not P_paper > P_max:  # eq. (10), "otherwise" branch
             return ValveOutput(a_ref.copy(), 1.0, P_ref, P_max, E, False, P_ref)
@@ -238,18 +236,13 @@ class PowerValve:
         else:
             beta = math.copysign(PAPER_BETA_CLIP, P_max) * (1.0 if P_paper >= 0 else -1.0)
             status = ValveStatus.UNBOUNDED_BETA
-        rhs = ev.C_ua @ ev.va
-        try:
-            x = np.linalg.solve(ev.M_ua, rhs)  # M_ua⁻¹ C_ua v_a
-            ok = bool(np.all(np.isfinite(x))) and _well_conditioned(ev.M_ua, x, rhs)
-        except np.linalg.LinAlgError:
-            ok = False
-        if not ok:
-            x = np.linalg.lstsq(ev.M_ua, rhs, rcond=1e-10)[0]
+        x = _solve_coupling(ev.M_ua, ev.C_ua.dot(ev.va))  # M_ua⁻¹ C_ua v_a, or None
+        if x is None:
+            x = np.linalg.lstsq(ev.M_ua, ev.C_ua.dot(ev.va), rcond=1e-10)[0]
             if status is ValveStatus.OK:
                 status = ValveStatus.SINGULAR_COUPLING
         a = beta * a_ref + (beta - 1.0) * x  # eq. (10)
-        P = float(ev.w @ a) + ev.b
+        P = float(ev.w.dot(a)) + ev.b
         return ValveOutput(a, beta, P, P_max, E, True, P_ref, status)
 
     def _predictive(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray) -> ValveOutput:
@@ -440,17 +433,34 @@ def _ball_descent(a: np.ndarray, grad: np.ndarray, R: float) -> np.ndarray:
     return grad * (-R / float(np.linalg.norm(grad)))
 
 
-def _well_conditioned(A: np.ndarray, x: np.ndarray, rhs: np.ndarray) -> bool:
-    """Reciprocal condition estimate of A above 1e-10 (1-norm, from the solved system)."""
+#: Mode "paper" treats M_ua as singular below this reciprocal condition number.
+PAPER_RCOND = 1e-10
+
+
+def _solve_coupling(A: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
+    """A⁻¹ rhs for the square M_ua, or None where A is singular (1-norm reciprocal
+    condition number below PAPER_RCOND). Closed form for n ≤ 2, where numpy's overhead
+    dominates."""
     n = A.shape[0]
     if n == 1:
-        return abs(A[0, 0]) > 1e-300 and abs(x[0]) < 1e300
+        a = A[0, 0]
+        return None if a == 0.0 else np.array([rhs[0] / a])
+    if n == 2:
+        a, b, c, e = A[0, 0], A[0, 1], A[1, 0], A[1, 1]
+        det = a * e - b * c
+        norm = max(abs(a) + abs(c), abs(b) + abs(e))
+        inv_norm = max(abs(e) + abs(c), abs(b) + abs(a)) / abs(det) if det != 0.0 else math.inf
+        if not norm * inv_norm < 1.0 / PAPER_RCOND:
+            return None
+        return np.array([(e * rhs[0] - b * rhs[1]) / det, (a * rhs[1] - c * rhs[0]) / det])
     try:
         inv = np.linalg.inv(A)
     except np.linalg.LinAlgError:
-        return False
+        return None
     cond = np.abs(A).sum(axis=0).max() * np.abs(inv).sum(axis=0).max()
-    return bool(np.isfinite(cond) and cond < 1e10)
+    if not (np.isfinite(cond) and cond < 1.0 / PAPER_RCOND):
+        return None
+    return inv.dot(rhs)
 
 
 class _Evaluator:
@@ -491,12 +501,12 @@ class _Evaluator:
             g = pin.computeGeneralizedGravity(m, d, q)[sa].copy()
             Pg = float(va @ (g - pin.computeGeneralizedGravity(m, d, qr)[sa]))
         self.Pg = Pg
-        y = vu @ M[su]  # one product gives v_uᵀ M_ua (at sa) and v_uᵀ M_uu (at su)
+        y = vu.dot(M[su])  # one product gives v_uᵀ M_ua (at sa) and v_uᵀ M_uu (at su)
         # eq. (3) generalised: E_u = ½ v_uᵀ M_uu v_u + U(q) − U(q_a, q_u⁰)
-        self.E = 0.5 * float(y[su] @ vu) + pin.computePotentialEnergy(m, d, q) - pin.computePotentialEnergy(m, d, qr)
+        self.E = 0.5 * y[su].dot(vu) + pin.computePotentialEnergy(m, d, q) - pin.computePotentialEnergy(m, d, qr)
         # eq. (9): P_u = v_uᵀ F_u + P_g = wᵀ a_a + b, w = −M_uaᵀ v_u, b = −v_uᵀ C_ua v_a + P_g
         self.w = -y[sa]
-        self.b = Pg - float((vu @ C[su])[sa] @ va)
+        self.b = Pg - float(vu.dot(self.C_ua).dot(va))
 
     def prepare_prediction(self) -> None:
         """a_u(a_a) = −(K a_a + k) with K = M_uu⁻¹ M_ua, k = M_uu⁻¹ nle_u  (eq. 7)."""

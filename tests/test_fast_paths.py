@@ -1,0 +1,61 @@
+"""Every fast path agrees with the straightforward computation to 1e-10."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import powervalve as pv
+from powervalve.simulate import _solver
+from powervalve.valve import _solve_coupling
+
+from .conftest import CRANE_URDF, CRANE_UNACTUATED, cart_pendulum_urdf, random_state, write
+from .test_power_identities import free_flyer_arm_urdf
+
+
+def systems(tmp_path):
+    yield pv.UnderactuatedSystem.from_urdf(CRANE_URDF, CRANE_UNACTUATED)
+    yield pv.UnderactuatedSystem.from_urdf(write(tmp_path, cart_pendulum_urdf()), ["pendulum"])
+    yield pv.UnderactuatedSystem.from_urdf(write(tmp_path, free_flyer_arm_urdf(), "f.urdf"), ["shoulder"], free_flyer=True)
+    yield pv.UnderactuatedSystem.from_urdf(write(tmp_path, free_flyer_arm_urdf(), "g.urdf"), ["root_joint"], free_flyer=True)
+
+
+def test_valve_evaluation_matches_system_dynamics(tmp_path):
+    rng = np.random.default_rng(7)
+    for s in systems(tmp_path):
+        ev = pv.PowerValve(s, 1.0, 0.005)._ev
+        for _ in range(10):
+            q, v = random_state(s, rng)
+            dyn = s.dynamics(q, v)
+            ev.evaluate(q, v)
+            assert ev.E == pytest.approx(dyn.energy, rel=1e-10, abs=1e-12)
+            np.testing.assert_allclose(ev.w, dyn.w, rtol=1e-10, atol=1e-12)
+            assert ev.b == pytest.approx(dyn.b, rel=1e-10, abs=1e-12)
+            ev.prepare_prediction()
+            a_a = rng.uniform(-2, 2, s.n_a)
+            np.testing.assert_allclose(-(ev.K @ a_a + ev.k), s.unactuated_acceleration(q, v, a_a), rtol=1e-10, atol=1e-10)
+
+
+def test_closed_form_solves_match_lapack():
+    rng = np.random.default_rng(8)
+    for n in (1, 2, 3):
+        for _ in range(50):
+            X = rng.normal(size=(n, n))
+            A = X @ X.T + 0.1 * np.eye(n)
+            r = rng.normal(size=n)
+            np.testing.assert_allclose(_solver(n)(A, r), -np.linalg.solve(A, r), rtol=1e-10, atol=1e-12)
+            B = rng.normal(size=(n, n)) + 2 * np.eye(n)
+            np.testing.assert_allclose(_solve_coupling(B, r), np.linalg.solve(B, r), rtol=1e-10, atol=1e-12)
+    assert _solve_coupling(np.array([[1.0, 2.0], [2.0, 4.0]]), np.ones(2)) is None
+
+
+def test_default_substeps_agree_with_a_fine_integration():
+    """3 RK4 substeps (the default) against 20, on the paper's scenario."""
+    from .conftest import PAPER_TOML
+
+    sc = pv.load_scenario(PAPER_TOML)
+    s = sc.system()
+    q0 = sc.initial_configuration(s)
+    runs = [pv.rollout(s, pv.PowerValve(s, 0.025, 0.005, mode="paper"), sc.reference(s), q0, duration=8.0, substeps=n) for n in (3, 20)]
+    np.testing.assert_allclose(runs[0].q, runs[1].q, atol=1e-8)
+    np.testing.assert_allclose(runs[0].energy, runs[1].energy, atol=1e-9)
