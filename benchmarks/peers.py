@@ -177,9 +177,14 @@ def run_variant(name: str, scenario: pv.Scenario, urdf: Path | None, design_syst
         return tr
 
     trajectories = {}
-    for label, mode in (("PD unfiltered", "none"), ("paper valve", "paper"), ("power valve (default)", None)):
+    for label, mode, shed in (
+        ("PD unfiltered", "none", None),
+        ("paper valve", "paper", None),
+        ("power valve (default)", None, None),
+        ("power valve, shed_time = 0.5 s", None, 0.5),
+    ):
         try:
-            valve = TimedValve(system, L, dt, mode=mode)
+            valve = TimedValve(system, L, dt, mode=mode, shed_time=shed)
         except pv.ValveModeError:
             rows.append({"method": label, "peak_ratio": None, "settle_s": [], "residual_J": None, "step_us": None, "note": "refused: M_ua not square"})
             continue

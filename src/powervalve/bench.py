@@ -67,6 +67,14 @@ def bench_system(
 
     floor_us = median_us(floor, number, repeats)
     dyn = system.dynamics(q, v)
+    if dyn.energy <= 1e-6:
+        # E_u can be negative (U below its rest value): speed the unactuated joints up until
+        # E_u > 0, so that a limit just above it is positive
+        kinetic = 0.5 * float(v[system.idx_u] @ dyn.M_uu @ v[system.idx_u])
+        scale = np.sqrt((abs(dyn.energy) + kinetic + 1e-3) / max(kinetic, 1e-12))
+        v = v.copy()
+        v[system.idx_u] *= scale
+        dyn = system.dynamics(q, v)
     E = dyn.energy
     dt = 0.005
     w = dyn.w
