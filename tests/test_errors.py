@@ -8,7 +8,7 @@ import pytest
 
 import powervalve as pv
 
-from .conftest import CRANE_URDF, CRANE_UNACTUATED, cart_pendulum_urdf, inertial, joint, write
+from .conftest import CRANE_UNACTUATED, CRANE_URDF, cart_pendulum_urdf, inertial, joint, write
 
 CRANE_JOINTS = "slew, trolley, swing_radial, swing_tangential"
 

@@ -9,7 +9,7 @@ import powervalve as pv
 from powervalve.simulate import _solver
 from powervalve.valve import _solve_coupling
 
-from .conftest import CRANE_URDF, CRANE_UNACTUATED, cart_pendulum_urdf, random_state, write
+from .conftest import CRANE_UNACTUATED, CRANE_URDF, cart_pendulum_urdf, random_state, write
 from .test_power_identities import free_flyer_arm_urdf
 
 

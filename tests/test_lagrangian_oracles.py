@@ -9,7 +9,7 @@ import sympy as sp
 
 import powervalve as pv
 
-from .conftest import CRANE_URDF, CRANE_UNACTUATED, cart_pendulum_urdf, write
+from .conftest import CRANE_UNACTUATED, CRANE_URDF, cart_pendulum_urdf, write
 
 G = 9.81
 
@@ -44,7 +44,7 @@ def crane_oracle():
 
     def vel(x):
         xt = x.subs(sub)
-        back = {sp.diff(f, t): dqi for f, dqi in zip(sub.values(), dq)}
+        back = {sp.diff(f, t): dqi for f, dqi in zip(sub.values(), dq, strict=True)}
         back.update({f: qi for qi, f in sub.items()})
         return sp.diff(xt, t).subs(back)
 

@@ -8,7 +8,15 @@ import pytest
 
 import powervalve as pv
 
-from .conftest import CRANE_URDF, CRANE_UNACTUATED, cart_pendulum_urdf, inertial, joint, random_state, write
+from .conftest import (
+    CRANE_UNACTUATED,
+    CRANE_URDF,
+    cart_pendulum_urdf,
+    inertial,
+    joint,
+    random_state,
+    write,
+)
 
 
 def free_flyer_arm_urdf() -> str:

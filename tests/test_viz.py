@@ -73,17 +73,30 @@ def _chromium() -> str | None:
 
 
 def _screenshot(chromium: str, html_path, png_path, profile) -> np.ndarray:
+    """Screenshot a page in headless Chromium. Headless Chromium now and then hangs on
+    WebGL pages: each attempt runs in its own process group, is killed whole after 45 s,
+    and is retried (three attempts) with a fresh profile."""
+    import os
+    import signal
+
     import matplotlib.image as mpimg
 
-    subprocess.run(
-        [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
-         "--enable-unsafe-swiftshader", "--disable-background-networking",
-         "--disable-component-update", "--disable-sync", "--no-first-run",
-         "--disable-default-apps", f"--user-data-dir={profile}", "--window-size=800,600",
-         "--virtual-time-budget=3000", f"--screenshot={png_path}", f"file://{html_path}"],
-        check=True, capture_output=True, timeout=120,
-    )  # fmt: skip
-    return mpimg.imread(str(png_path))[..., :3]
+    for attempt in range(3):
+        cmd = [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
+               "--enable-unsafe-swiftshader", "--disable-background-networking",
+               "--disable-component-update", "--disable-sync", "--no-first-run",
+               "--disable-default-apps", f"--user-data-dir={profile}-{attempt}", "--window-size=800,600",
+               "--virtual-time-budget=3000", f"--screenshot={png_path}", f"file://{html_path}"]  # fmt: skip
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        try:
+            proc.wait(timeout=45)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+            continue
+        if proc.returncode == 0 and os.path.exists(png_path):
+            return mpimg.imread(str(png_path))[..., :3]
+    raise AssertionError(f"headless Chromium did not produce {png_path} in 3 attempts")
 
 
 @pytest.mark.browser
@@ -96,11 +109,11 @@ def test_crane_is_drawn_in_headless_chromium(tmp_path, short_runs):
         pytest.skip(msg)
     system, runs = short_runs
     viz.animation_html(system, runs["valve"], tmp_path / "crane.html", original=runs["none"])
-    import meshcat
-
     # an empty Meshcat scene, the same way: the baseline the crane must differ from
     import contextlib
     import io
+
+    import meshcat
 
     with contextlib.redirect_stdout(io.StringIO()):
         empty = meshcat.Visualizer()

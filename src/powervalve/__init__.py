@@ -9,6 +9,7 @@ Systems With Unactuated Mechanical Energy Limits: A Power Regulation Perspective
     out = valve.filter(q, v, a_ref)
 """
 
+from . import urdf
 from .exceptions import (
     ConfigurationError,
     FixedJointError,
@@ -28,7 +29,6 @@ from .exceptions import (
 )
 from .references import CallableReference, PDReference, Reference, SampledReference
 from .scenario import Scenario, load_scenario, parse_scenario
-from . import urdf
 from .simulate import rollout, simulate
 from .system import PartitionedDynamics, UnderactuatedSystem
 from .trajectory import Trajectory
@@ -70,4 +70,5 @@ __all__ = [
     "parse_scenario",
     "rollout",
     "simulate",
+    "urdf",
 ]

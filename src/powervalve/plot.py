@@ -37,7 +37,7 @@ def figure2(
     panels = act + una
     fig, axes = plt.subplots(3, 2, figsize=(11, 9), sharex=True)
     t = planned.t
-    for ax, (name, idx, angular) in zip(axes.flat[:4], panels):
+    for ax, (name, idx, angular) in zip(axes.flat[:4], panels, strict=False):
         scale = 180.0 / np.pi if angular else 1.0
         ax.plot(original.t, original.q[:, idx] * scale, **ORIGINAL)
         ax.plot(t, planned.q[:, idx] * scale, **PLANNED)

@@ -13,7 +13,13 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import ConfigurationError, JointError, NonFiniteError, ShapeError, UnknownJointError
+from .exceptions import (
+    ConfigurationError,
+    JointError,
+    NonFiniteError,
+    ShapeError,
+    UnknownJointError,
+)
 from .system import UnderactuatedSystem
 
 Gains = float | Mapping[str, float | Sequence[float]]
@@ -80,7 +86,7 @@ class PDReference:
     def target(self, t: float) -> np.ndarray:
         """The full configuration whose actuated part is the target at time t."""
         goal = self._before
-        for time, q in zip(self._times, self._goals):
+        for time, q in zip(self._times, self._goals, strict=True):
             if t >= time:
                 goal = q
             else:

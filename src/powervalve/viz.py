@@ -75,7 +75,7 @@ class _Scene:
         out = []
         if self.geom is not None:
             pin.updateGeometryPlacements(self.model, self.data, self.geom, self.geom_data)
-            for (name, gid), s in zip(self.nodes, self.scale):
+            for (name, gid), s in zip(self.nodes, self.scale, strict=True):
                 T = self.geom_data.oMg[gid].homogeneous.copy()
                 T[:3, :3] = T[:3, :3] @ np.diag(s)
                 out.append((name, T))
@@ -163,7 +163,7 @@ def build_animation(
     vis["/Cameras/default"].set_transform(_translation(center))
     # the camera's "rotated" frame is y-up: x, y (up), z
     vis["/Cameras/default/rotated/<object>"].set_property("position", [1.3 * size, 0.8 * size, 1.3 * size])
-    vis.set_animation(anim, play=True, repetitions=0)
+    vis.set_animation(anim, play=True, repetitions=1)  # play once; the controls replay it
     return vis
 
 
