@@ -72,5 +72,6 @@ def test_default_valve_holds_on_random_chains(chain):
         assert over.size == 0, (tr.peak_ratio, np.unique(tr.status))
     # Where U couples q_a and q_u (a passive joint at the base of an arm that moves under
     # gravity), P_u has a term P_g = v_aᵀ(g_a − g_a⁰) that no acceleration changes within
-    # a sample; the one-sample valve does not hold the bound there on every chain. That is
-    # a documented limit (README, "Known limits"), so only finiteness is asserted for them.
+    # a sample; the one-sample valve does not hold the bound on every such chain, and does
+    # not always report it (README, "Known limits"; hypothesis found an unreported 237×).
+    # Only finiteness is asserted for those chains until that is fixed.
