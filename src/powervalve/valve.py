@@ -4,18 +4,22 @@ unactuated mechanical energy E_u at or below E_umax.
 Modes
 -----
 ``"predictive"`` (default)
-    The library's valve. It searches the path of accelerations
-    reference (β = 1) → isolating a_iso (β = 0, F_u = 0) → energy-extracting (β = −1),
-    and takes the point nearest the reference whose *predicted* E_u over the coming sample
-    stays within the bound. The prediction is a second-order model of the sample
-    (E_u at the start, P_u at the start, E_u at the end of a Taylor step of the full
-    dynamics), so the bound holds between samples too, not only at them. Every candidate
-    lies in the ball of radius max(‖a_ref‖, ‖a_iso‖): no blow-up, on any chain (M_ua
-    singular or not square). See :class:`PredictiveValve`.
+    The library's valve. It predicts E_u over the coming sample (trapezoid rule on P_u at
+    the sample and at a Taylor-predicted end state, so the bound holds between samples,
+    not only at them) and, when the reference would break the bound, takes in order:
+    the largest β ∈ [0, 1] toward the isolating acceleration a_iso (F_u = 0, damped least
+    squares); energy extraction toward the point of the ball with the lowest P_u; a
+    Gauss-Newton projection of the reference onto the predicted-safe set. Every candidate
+    lies in the ball of radius max(‖a_ref‖, ‖a_iso‖), on any chain (M_ua singular or not
+    square). Started above E_umax it never lets E_u rise and brings it down at the rate
+    1/recovery_time as far as the ball allows. Where nothing fits it applies the lowest
+    prediction and reports ``ValveStatus.CANNOT_HOLD``. Known limit: chains whose
+    potential couples q_a and q_u (README).
 ``"paper"``
     Eqs. (10)–(11) exactly as published. Needs a square M_ua; where M_ua is singular it
     falls back to the minimum-norm least-squares solution and reports
-    ``ValveStatus.SINGULAR_COUPLING``.
+    ``ValveStatus.SINGULAR_COUPLING``; where P_u → 0 makes β unbounded it clips |β| at
+    1e6 and reports ``ValveStatus.UNBOUNDED_BETA``.
 ``"none"``
     Passes the reference through, and still reports E_u and P_u.
 """
