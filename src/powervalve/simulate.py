@@ -108,9 +108,7 @@ def rollout(
     acc = np.zeros(nv)
 
     solve = _solver(system.n_u)
-    qr = np.empty(nq)
-    squ, q_rest = system.squ, system.q_rest_u
-    potential = pin.computePotentialEnergy
+    energy_at = system.energy  # E_u(q, v, M): reuses the M that the stage computed
 
     def accel(qs: np.ndarray, vs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """[a_a, a_u] with a_a = acc[sa] (held over the sample), and M at qs."""
@@ -119,12 +117,6 @@ def rollout(
         out = acc.copy()
         out[su] = solve(M[ix_uu], rhs)  # eq. (7): a_u = −M_uu⁻¹ (M_ua a_a + nle_u)
         return out, M
-
-    def energy_at(qs: np.ndarray, vs: np.ndarray, M: np.ndarray) -> float:
-        vu = vs[su]
-        qr[:] = qs
-        qr[squ] = q_rest
-        return 0.5 * float(vu @ M[ix_uu] @ vu) + potential(m, d, qs) - potential(m, d, qr)
 
     # Divergence is detected and reported below; numpy need not warn on the way there.
     with np.errstate(over="ignore", invalid="ignore"):

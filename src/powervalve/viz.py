@@ -149,12 +149,8 @@ def build_animation(
         if f == 0:
             _pose_scene(vis, system, main, ghost, planned, original, 0)
         with anim.at_frame(vis, f) as fv:
-            for name, T in main.poses(planned.q[k]):
-                fv[name].set_transform(T)
             points.extend(_pose_scene(fv, system, main, ghost, planned, original, k))
-    # Frame the whole motion: every body origin over the run, plus the payload path.
-    for k in frames:
-        pin.forwardKinematics(main.model, main.data, planned.q[k])
+        # frame the whole motion: every body origin over the run, plus the payload paths
         points.extend(np.array(main.data.oMi[j].translation) for j in range(1, main.model.njoints))
     pts = np.array(points)
     lo, hi = pts.min(axis=0), pts.max(axis=0)
