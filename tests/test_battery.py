@@ -84,8 +84,11 @@ def test_paper_mode_diverges_on_brisk_cranes(name):
 def test_paper_mode_overshoots_on_the_cart_pendulum():
     sc = pv.load_scenario(BATTERY / "cart_pendulum.toml")
     tr = pv.simulate(sc, mode="paper")
-    assert tr.peak_energy > 100 * sc.energy_limit  # beta unbounded where P_u -> 0
-    assert np.abs(tr.a[:, 0]).max() > 100 * np.abs(tr.a_ref).max() / 10
+    # where P_u -> 0 at the limit, eq. (10)'s beta = P_max / P_u leaves [0, 1] by far and
+    # amplifies the reference; the run is chaotic there, so only the orders are asserted
+    assert tr.beta.min() < -10 and tr.beta.max() > 10
+    assert np.abs(tr.a[:, 0]).max() > 10 * np.abs(tr.a_ref).max()
+    assert tr.peak_energy > 10 * sc.energy_limit
 
 
 @pytest.mark.parametrize(

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import powervalve as pv
+from powervalve import valve as valve_mod
 from powervalve.simulate import _solver
 from powervalve.valve import _solve_coupling
 
@@ -34,6 +35,35 @@ def test_valve_evaluation_matches_system_dynamics(tmp_path):
             ev.prepare_prediction()
             a_a = rng.uniform(-2, 2, s.n_a)
             np.testing.assert_allclose(-(ev.K @ a_a + ev.k), s.unactuated_acceleration(q, v, a_a), rtol=1e-10, atol=1e-10)
+            # RNEA polarization against the Coriolis matrix: C_ua v_a
+            np.testing.assert_allclose(ev.C_ua_va, dyn.C_ua @ v[s.idx_a], rtol=1e-10, atol=1e-12)
+
+
+def test_prediction_matches_the_dynamics_at_the_predicted_state(tmp_path):
+    """predict() takes P_u at the Taylor end state from two RNEA passes; here from
+    system.power (CRBA + Coriolis matrix + gravity) at the same state."""
+    import pinocchio as pin
+
+    rng = np.random.default_rng(9)
+    dt = 0.005
+    for s in systems(tmp_path):
+        ev = pv.PowerValve(s, 1.0, dt)._ev
+        for _ in range(10):
+            q, v = random_state(s, rng)
+            a_a = rng.uniform(-2, 2, s.n_a)
+            ev.evaluate(q, v)
+            ev.prepare_prediction()
+            P0 = float(ev.w @ a_a) + ev.b
+            E1 = ev.predict(a_a, P0, dt)[0]
+            acc = s.acceleration(q, v, a_a)
+            q1 = pin.integrate(s.model, q, v * dt + acc * (0.5 * dt * dt))
+            v1 = v + acc * dt
+            P1 = s.power(q1, v1, a_a)
+            E1_ref = ev.E + 0.5 * dt * (P0 + P1)
+            if P0 > 0.0 > P1:
+                E1_ref = max(E1_ref, ev.E + 0.5 * P0 * (P0 * dt / (P0 - P1)))
+            E1_ref += valve_mod.PREDICTION_MARGIN * dt * abs(P1 - P0)
+            assert E1 == pytest.approx(E1_ref, rel=1e-10, abs=1e-12)
 
 
 def test_closed_form_solves_match_lapack():

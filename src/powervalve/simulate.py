@@ -17,6 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import ConfigurationError, NonFiniteError
+from .linalg import solve
 from .references import Reference, as_reference
 from .system import UnderactuatedSystem
 from .trajectory import Trajectory
@@ -194,4 +195,4 @@ def _solver(n: int):  # type: ignore[no-untyped-def]
             return np.array([(b * r1 - e * r0) / det, (c * r0 - a * r1) / det])
 
         return solve2
-    return lambda A, r: -np.linalg.solve(A, r)
+    return lambda A, r: -solve(A, r)

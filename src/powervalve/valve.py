@@ -34,6 +34,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import ConfigurationError, NonFiniteError, ValveModeError
+from .linalg import solve
 from .system import UnderactuatedSystem, isolating_solution
 
 DEFAULT_MODE = "predictive"
@@ -220,29 +221,30 @@ class PowerValve:
     # ------------------------------------------------------------------ modes
     def _none(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray) -> ValveOutput:
         ev = self._ev
-        ev.evaluate(q, v)
-        P = float(ev.w.dot(a_ref)) + ev.b
+        ev.evaluate(q, v, a_ref, blocks=False)
+        P = ev.P_ref
         return ValveOutput(a_ref.copy(), 1.0, P, (self.energy_limit - ev.E) / self.dt, ev.E, False, P)
 
     def _paper(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray) -> ValveOutput:
         ev = self._ev
-        ev.evaluate(q, v)
+        ev.evaluate(q, v, a_ref, blocks=False)
         E = ev.E
         P_max = (self.energy_limit - E) / self.dt  # eq. (11)
         # eq. (9): the paper's P_u = v_uᵀ F_u (it has no gravity-coupling term P_g)
-        P_paper = float(ev.w.dot(a_ref)) + ev.b - ev.Pg
-        P_ref = P_paper + ev.Pg
+        P_paper = ev.P_paper
+        P_ref = ev.P_ref
         if not P_paper > P_max:  # eq. (10), "otherwise" branch
             return ValveOutput(a_ref.copy(), 1.0, P_ref, P_max, E, False, P_ref)
+        ev.blocks()
         status = ValveStatus.OK
         if abs(P_max) < PAPER_BETA_CLIP * abs(P_paper):
             beta = P_max / P_paper  # eq. (10)
         else:
             beta = math.copysign(PAPER_BETA_CLIP, P_max) * (1.0 if P_paper >= 0 else -1.0)
             status = ValveStatus.UNBOUNDED_BETA
-        x = _solve_coupling(ev.M_ua, ev.C_ua.dot(ev.va))  # M_ua⁻¹ C_ua v_a, or None
+        x = _solve_coupling(ev.M_ua, ev.C_ua_va)  # M_ua⁻¹ C_ua v_a, or None
         if x is None:
-            x = np.linalg.lstsq(ev.M_ua, ev.C_ua.dot(ev.va), rcond=1e-10)[0]
+            x = np.linalg.lstsq(ev.M_ua, ev.C_ua_va, rcond=1e-10)[0]
             if status is ValveStatus.OK:
                 status = ValveStatus.SINGULAR_COUPLING
         a = beta * a_ref + (beta - 1.0) * x  # eq. (10)
@@ -251,19 +253,19 @@ class PowerValve:
 
     def _predictive(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray) -> ValveOutput:
         ev = self._ev
-        ev.evaluate(q, v)
+        ev.evaluate(q, v, a_ref)
         E0 = ev.E
         dt = self.dt
         P_max = (self.energy_limit - E0) / dt  # eq. (11), reported for comparison
         T = self.energy_limit * (1.0 - TARGET_MARGIN)
         w, b = ev.w, ev.b
-        P_ref = P_user = float(w @ a_ref) + b
-        ev.prepare_prediction()
+        P_ref = P_user = ev.P_ref
         shed = False
         if self.shed_time is not None:
             # Shedding (off by default): damping injection a_ref − κ w, which lowers P_u by
             # κ |w|². κ = 1 / (shed_time · tr(M_uu⁻¹ M_ua M_uaᵀ)), so that E_u decays on the
             # time scale shed_time whatever the masses; no frequency is needed.
+            ev.prepare_prediction()
             gain = float(np.sum(ev.K * ev.M_ua))
             if gain > 0.0:
                 a_ref = a_ref - w * (1.0 / (self.shed_time * gain))
@@ -271,9 +273,11 @@ class PowerValve:
                 shed = P_ref != P_user
         # f(a): the predicted energy to keep below the target over the coming sample: the
         # larger of E_u at its end and any interior maximum (see _Evaluator.predict).
-        f_ref, pk_ref = ev.predict(a_ref, P_ref, dt)
+        f_ref, pk_ref = ev.predict(a_ref, P_ref, dt, ev.unactuated(a_ref))
         if f_ref <= T:
             return ValveOutput(a_ref.copy(), 1.0, P_ref, P_max, E0, shed, P_user, ValveStatus.OK, pk_ref)
+        if ev.K is None:
+            ev.prepare_prediction()  # the search predicts many candidates
 
         a_iso = ev.isolating()  # F_u = 0 (least squares, minimum norm)
         R = max(float(np.linalg.norm(a_ref)), float(np.linalg.norm(a_iso)))  # the ball
@@ -468,93 +472,153 @@ def _solve_coupling(A: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
 
 
 class _Evaluator:
-    """Per-state work of the valve, on preallocated buffers (the hot path)."""
+    """Per-state work of the valve, on preallocated buffers (the hot path).
+
+    O(n) formulation (issue 5): besides one CRBA for the blocks M_ua and M_uu, it needs
+    only RNEA passes, never the O(n²) Coriolis matrix. Write y = [v_a; 0], z = [0; v_u]
+    (so v = y + z) and h(x) = rnea(q, x, 0) − g(q) = C(q, x) x. The Christoffel C(q, x) y
+    is symmetric bilinear in x and y, so h(½ (v + y)) − h(½ (v − y)) = C(q, v) y, and
+
+        rnea(q, [v_a; ½ v_u], [a_a; 0]) − rnea(q, [0; ½ v_u], 0) = M_:a a_a + C(q, v) y
+
+    (gravity cancels). Its u-rows are M_ua a_a + C_ua v_a, so P_u = −v_uᵀ (them) + P_g:
+    two RNEA passes per state (the tests check them against the Coriolis matrix).
+    """
 
     def __init__(self, system: UnderactuatedSystem) -> None:
         s = system
         self.s = s
         self.model, self.data = s.model, s.data
         self.sa, self.su, self.squ = s.sa, s.su, s.squ
-        self.ix_ua, self.q_rest_u = s.ix_ua, s.q_rest_u
-        self._a_full = np.zeros(s.nv)
-        self._qr = np.zeros(s.nq)
+        self.ix_ua, self.ix_uu, self.q_rest_u = s.ix_ua, s.ix_uu, s.q_rest_u
+        nv = s.nv
+        actuated = np.zeros(nv, dtype=bool)
+        actuated[s.idx_a] = True
+        self._half_vy = np.where(actuated, 1.0, 0.5)  # v ∘ this = ½ (v + y) = [v_a; ½ v_u]
+        self._half_z = np.where(actuated, 0.0, 0.5)  # v ∘ this = ½ z = [0; ½ v_u]
+        self._zeros = np.zeros(nv)
+        self._acc = np.zeros(nv)  # [a_a; a_u]
+        self._acc_a = np.zeros(nv)  # [a_a; 0]
+        self._qr = s.neutral()  # the u-part holds q_u⁰; _rest writes the a-part
+        self.sqa = s.sqa
         self.gravity_separates = _gravity_separates(s)
+        self.K: np.ndarray | None = None
+        self.a_ref: np.ndarray | None = None
 
-    def evaluate(self, q: np.ndarray, v: np.ndarray) -> None:
-        """Compute E_u, w, b and the blocks the modes need at (q, v).
+    def _rest(self, q: np.ndarray) -> np.ndarray:
+        """(q_a, q_u⁰) in a scratch buffer (its u-part always holds q_u⁰)."""
+        qr = self._qr
+        qr[self.sqa] = q[self.sqa]
+        return qr
 
-        Written for the hot path: three Pinocchio calls (CRBA, Coriolis, two potential
-        energies) and four small products; block views instead of copies.
+    def _gravity_power(self, q: np.ndarray, va: np.ndarray) -> float:
+        """P_g = v_aᵀ (g_a(q) − g_a(q_a, q_u⁰)); zero when U separates."""
+        if self.gravity_separates:
+            return 0.0
+        m, d, sa = self.model, self.data, self.sa
+        g = pin.computeGeneralizedGravity(m, d, q)[sa]  # a fresh array: the next call keeps it
+        return float(va @ (g - pin.computeGeneralizedGravity(m, d, self._rest(q))[sa]))
+
+    def _coupling(self, q: np.ndarray, v: np.ndarray, acc_a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(½ z, M acc_a + C(q, v) y): two RNEA passes (see the class doc)."""
+        m, d = self.model, self.data
+        half_z = v * self._half_z
+        r = pin.rnea(m, d, q, v * self._half_vy, acc_a)
+        r -= pin.rnea(m, d, q, half_z, self._zeros)
+        return half_z, r
+
+    def evaluate(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray | None = None, blocks: bool = True) -> None:
+        """E_u at (q, v), and P_u of the reference a_ref (zeros when None).
+
+        Sets ``E``, ``Pg``, ``P_ref`` = P_u(a_ref) and ``P_paper`` = P_ref − P_g (eq. 9 as
+        published) from two RNEA passes and two potential energies (plus two gravity
+        passes when U couples q_a and q_u). With ``blocks`` it also runs the CRBA for
+        ``M_ua``, ``w``, ``b`` and ``C_ua_va`` (see :meth:`blocks`); without, the kinetic
+        energy comes from ``computeMechanicalEnergy`` and :meth:`blocks` can follow later.
         """
         m, d = self.model, self.data
-        sa, su = self.sa, self.su
-        M = pin.crba(m, d, q)
-        C = pin.computeCoriolisMatrix(m, d, q, v)
-        self.q, self.v, self.M, self.C = q, v, M, C
-        va = v[sa]
-        vu = v[su]
-        self.va, self.vu = va, vu
-        self.M_ua = M[self.ix_ua]
-        self.C_ua = C[self.ix_ua]
-        qr = self._qr
-        qr[:] = q
-        qr[self.squ] = self.q_rest_u
-        if self.gravity_separates:
-            Pg = 0.0
+        self.q, self.v = q, v
+        if a_ref is None:
+            acc = self._zeros
         else:
-            g = pin.computeGeneralizedGravity(m, d, q)[sa].copy()
-            Pg = float(va @ (g - pin.computeGeneralizedGravity(m, d, qr)[sa]))
-        self.Pg = Pg
-        y = vu.dot(M[su])  # one product gives v_uᵀ M_ua (at sa) and v_uᵀ M_uu (at su)
+            acc = self._acc_a
+            acc[self.sa] = a_ref
+        self.a_ref = a_ref
+        half_z, r = self._coupling(q, v, acc)  # r = M_:a a_ref + C(q, v) y
+        self.half_z, self.r = half_z, r
+        self.P_paper = P_paper = -2.0 * float(half_z.dot(r))
+        self.Pg = Pg = 0.0 if self.gravity_separates else self._gravity_power(q, v[self.sa])
+        self.P_ref = P_paper + Pg
         # eq. (3) generalised: E_u = ½ v_uᵀ M_uu v_u + U(q) − U(q_a, q_u⁰)
-        self.E = 0.5 * y[su].dot(vu) + pin.computePotentialEnergy(m, d, q) - pin.computePotentialEnergy(m, d, qr)
-        # eq. (9): P_u = v_uᵀ F_u + P_g = wᵀ a_a + b, w = −M_uaᵀ v_u, b = −v_uᵀ C_ua v_a + P_g
-        self.w = -y[sa]
-        self.b = Pg - float(vu.dot(self.C_ua).dot(va))
+        if blocks:
+            self.blocks()
+            U = pin.computePotentialEnergy(m, d, q)
+            kinetic = self._kinetic
+        else:  # one pass for T(½ z) = ¼ T_u and U(q)
+            pin.computeMechanicalEnergy(m, d, q, half_z)
+            U, kinetic = d.potential_energy, 4.0 * d.kinetic_energy
+        self.E = kinetic + U - pin.computePotentialEnergy(m, d, self._rest(q))
+
+    def blocks(self) -> None:
+        """The CRBA and what follows from it at the evaluated state: ``M``, ``M_ua``,
+        ``C_ua_va``, and P_u = wᵀ a_a + b with w = −M_uaᵀ v_u, b = −v_uᵀ C_ua v_a + P_g."""
+        su = self.su
+        M = pin.crba(self.model, self.data, self.q)
+        self.M = M
+        self.M_ua = M_ua = M[self.ix_ua]
+        self.K = None
+        vu = self.v[su]
+        Cy = self.r[su]
+        if self.a_ref is not None:
+            Cy = Cy - M_ua @ self.a_ref
+        self.C_ua_va = Cy
+        y = vu.dot(M[su])  # one product gives v_uᵀ M_ua (at sa) and v_uᵀ M_uu (at su)
+        self._kinetic = 0.5 * y[su].dot(vu)
+        self.w = -y[self.sa]
+        self.b = self.Pg - float(vu.dot(Cy))
+
+    def unactuated(self, a_a: np.ndarray) -> np.ndarray:
+        """a_u = −M_uu⁻¹ (M_ua a_a + nle_u) (eq. 7) for one a_a: one RNEA pass."""
+        acc = self._acc_a
+        acc[self.sa] = a_a
+        r = pin.rnea(self.model, self.data, self.q, self.v, acc)[self.su]
+        return -solve(self.M[self.ix_uu], r)
 
     def prepare_prediction(self) -> None:
-        """a_u(a_a) = −(K a_a + k) with K = M_uu⁻¹ M_ua, k = M_uu⁻¹ nle_u  (eq. 7)."""
-        s, m, d = self.s, self.model, self.data
-        a = self._a_full
-        a[:] = 0.0
-        nle_u = pin.rnea(m, d, self.q, self.v, a)[s.su]
-        # rnea does not touch data.M / data.C, so the blocks are still this state's
-        rhs = np.column_stack((self.M_ua, nle_u))
-        sol = np.linalg.solve(self.M[s.ix_uu], rhs)
+        """For many a_a: a_u(a_a) = −(K a_a + k), K = M_uu⁻¹ M_ua, k = M_uu⁻¹ nle_u (eq. 7)."""
+        nle_u = pin.rnea(self.model, self.data, self.q, self.v, self._zeros)[self.su]
+        sol = solve(self.M[self.ix_uu], np.column_stack((self.M_ua, nle_u)))
         self.K = sol[:, :-1]
         self.k = sol[:, -1]
 
     def isolating(self) -> np.ndarray:
         """a_iso: M_ua a = −C_ua v_a (F_u = 0), damped least squares."""
-        return isolating_solution(self.M_ua, self.C_ua @ self.va)
+        return isolating_solution(self.M_ua, self.C_ua_va)
 
-    def predict(self, a_a: np.ndarray, P0: float, dt: float) -> tuple[float, float]:
+    def predict(self, a_a: np.ndarray, P0: float, dt: float, a_u: np.ndarray | None = None) -> tuple[float, float]:
         """Predicted E_u over [0, dt] under constant a_a: (f, peak).
 
-        The state x1 at dt comes from a second-order Taylor step (a_u from eq. 7); P_u(dt)
-        is evaluated there exactly, and E_u(dt) = E0 + ½ dt (P0 + P1) (trapezoid rule,
-        error O(dt³)). P_u(τ) is taken linear in between, so E_u(τ) is the quadratic with
-        E(0) = E0, Ė(0) = P0, Ė(dt) = P1. ``peak`` is its largest value on [0, dt]; ``f``
-        the same without the start point E0 (the part the valve can still change).
+        The state x1 at dt comes from a second-order Taylor step (a_u from eq. 7, given or
+        from :meth:`prepare_prediction`); P_u(dt) is evaluated there exactly, and
+        E_u(dt) = E0 + ½ dt (P0 + P1) (trapezoid rule, error O(dt³)). P_u(τ) is taken
+        linear in between, so E_u(τ) is the quadratic with E(0) = E0, Ė(0) = P0,
+        Ė(dt) = P1. ``peak`` is its largest value on [0, dt]; ``f`` the same without the
+        start point E0 (the part the valve can still change).
         """
-        s, m, d = self.s, self.model, self.data
-        acc = self._a_full
-        acc[s.sa] = a_a
-        acc[s.su] = -(self.K @ a_a + self.k)
+        sa = self.sa
+        acc = self._acc
+        acc[sa] = a_a
+        acc[self.su] = -(self.K @ a_a + self.k) if a_u is None else a_u
         v = self.v
-        q1 = pin.integrate(m, self.q, v * dt + acc * (0.5 * dt * dt))
+        q1 = pin.integrate(self.model, self.q, (v + acc * (0.5 * dt)) * dt)
         v1 = v + acc * dt
-        M1 = pin.crba(m, d, q1)
-        C1 = pin.computeCoriolisMatrix(m, d, q1, v1)
-        vu1, va1 = v1[s.su], v1[s.sa]
-        # eq. (9) at x1: P_u = v_uᵀ (−M_ua a_a − C_ua v_a) + P_g
-        P1 = -float(vu1 @ (M1[s.ix_ua] @ a_a + C1[s.ix_ua] @ va1))
+        acc_a = self._acc_a
+        acc_a[sa] = a_a
+        half_z, r = self._coupling(q1, v1, acc_a)
+        # eq. (9) at x1: P_u = −v_uᵀ (M_ua a_a + C_ua v_a) + P_g
+        P1 = -2.0 * float(half_z.dot(r))
         if not self.gravity_separates:
-            qr = self._qr
-            qr[:] = q1
-            qr[s.squ] = s.q_rest_u
-            g1 = pin.computeGeneralizedGravity(m, d, q1)[s.sa].copy()
-            P1 += float(va1 @ (g1 - pin.computeGeneralizedGravity(m, d, qr)[s.sa]))
+            P1 += self._gravity_power(q1, v1[sa])
         E0 = self.E
         E1 = E0 + 0.5 * dt * (P0 + P1)
         f = E1

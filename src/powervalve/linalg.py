@@ -1,0 +1,40 @@
+"""Small dense solves on the hot path.
+
+``numpy.linalg.solve`` spends about 3 µs in its Python wrapper (argument checks, error
+state) on the 2×2 to 6×6 blocks the valve solves, several times the LAPACK call itself.
+:func:`solve` calls numpy's LAPACK gufunc directly, and falls back to the public
+``numpy.linalg.solve`` (which raises ``LinAlgError``) when the gufunc is missing or its
+result is not finite, as for a singular matrix.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+try:  # numpy's own gufuncs, behind numpy.linalg.solve since numpy 1.8
+    from numpy.linalg import _umath_linalg as _gufuncs
+
+    _solve_vector = _gufuncs.solve1
+    _solve_matrix = _gufuncs.solve
+except (ImportError, AttributeError):  # pragma: no cover - other numpy builds
+    _solve_vector = _solve_matrix = None
+
+
+def solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """A⁻¹ b for a square float64 A and b of shape (n,) or (n, k).
+
+    Raises:
+        numpy.linalg.LinAlgError: A is singular.
+    """
+    fn = _solve_vector if b.ndim == 1 else _solve_matrix
+    if fn is not None:
+        try:
+            x = fn(A, b)
+        except RuntimeWarning:  # warnings raised as errors: A is singular
+            pass
+        else:
+            if math.isfinite(float(np.vdot(x, x))):  # NaN or inf: singular A
+                return x
+    return np.linalg.solve(A, b)
