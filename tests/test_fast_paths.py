@@ -89,3 +89,15 @@ def test_default_substeps_agree_with_a_fine_integration():
     runs = [pv.rollout(s, pv.PowerValve(s, 0.025, 0.005, mode="paper"), sc.reference(s), q0, duration=8.0, substeps=n) for n in (3, 20)]
     np.testing.assert_allclose(runs[0].q, runs[1].q, atol=1e-8)
     np.testing.assert_allclose(runs[0].energy, runs[1].energy, atol=1e-9)
+
+
+def test_gufunc_solve_matches_numpy_and_raises_on_singular():
+    from powervalve.linalg import solve
+
+    rng = np.random.default_rng(10)
+    for n in (1, 2, 6):
+        A = rng.normal(size=(n, n)) + 3 * np.eye(n)
+        for b in (rng.normal(size=n), rng.normal(size=(n, 4))):
+            np.testing.assert_allclose(solve(A, b), np.linalg.solve(A, b), rtol=1e-12, atol=1e-14)
+    with pytest.raises(np.linalg.LinAlgError):
+        solve(np.array([[1.0, 2.0], [2.0, 4.0]]), np.ones(2))
