@@ -40,29 +40,36 @@ def test_valve_evaluation_matches_system_dynamics(tmp_path):
 
 
 def test_prediction_matches_the_dynamics_at_the_predicted_state(tmp_path):
-    """predict() takes P_u at the Taylor end state from two RNEA passes; here from
-    system.power (CRBA + Coriolis matrix + gravity) at the same state."""
+    """predict() takes P_u at the end state from two RNEA passes; here from system.power
+    (CRBA + Coriolis matrix + gravity) at the same state, Taylor and Heun end states."""
     import pinocchio as pin
 
     rng = np.random.default_rng(9)
     dt = 0.005
     for s in systems(tmp_path):
         ev = pv.PowerValve(s, 1.0, dt)._ev
-        for _ in range(10):
+        for k in range(20):
             q, v = random_state(s, rng)
             a_a = rng.uniform(-2, 2, s.n_a)
             ev.evaluate(q, v)
             ev.prepare_prediction()
+            ev.heun = k % 2 == 1
             P0 = float(ev.w @ a_a) + ev.b
             E1 = ev.predict(a_a, P0, dt)[0]
             acc = s.acceleration(q, v, a_a)
             q1 = pin.integrate(s.model, q, v * dt + acc * (0.5 * dt * dt))
             v1 = v + acc * dt
+            if ev.heun:
+                acc1 = s.acceleration(q1, v1, a_a)
+                q1 = pin.integrate(s.model, q, v * dt + dt * dt * (acc / 3 + acc1 / 6))
+                v1 = v + 0.5 * dt * (acc + acc1)
             P1 = s.power(q1, v1, a_a)
             E1_ref = ev.E + 0.5 * dt * (P0 + P1)
             if P0 > 0.0 > P1:
                 E1_ref = max(E1_ref, ev.E + 0.5 * P0 * (P0 * dt / (P0 - P1)))
-            E1_ref += valve_mod.PREDICTION_MARGIN * dt * abs(P1 - P0)
+            Pg0, Pg1 = s.gravity_power(q, v), s.gravity_power(q1, v1)
+            flow = abs(P0 - Pg0) + abs(Pg0) + abs(P1 - Pg1) + abs(Pg1)
+            E1_ref += valve_mod.PREDICTION_MARGIN * dt * abs(P1 - P0) + valve_mod.FLOW_MARGIN * dt * flow
             assert E1 == pytest.approx(E1_ref, rel=1e-10, abs=1e-12)
 
 

@@ -1,5 +1,6 @@
-"""Property: on random serial chains, the default valve never exceeds the bound on the fine
-grid by more than 1e-3 relative, and never produces a non-finite value.
+"""Property: on random serial chains, the default valve never produces a non-finite value,
+and never exceeds the bound on the fine grid by more than 1e-3 relative without reporting
+CANNOT_HOLD (or UNRESOLVED) at that sample.
 
 Examples: POWERVALVE_HYPOTHESIS_EXAMPLES (default 25); e.g. 500 for a long run.
 POWERVALVE_HYPOTHESIS_MODE=paper (or none) runs the same property on another mode, to see
@@ -65,13 +66,29 @@ def test_default_valve_holds_on_random_chains(chain):
     for arr in (tr.q, tr.v, tr.a, tr.energy, tr.energy_peak, tr.power, tr.beta):
         assert np.all(np.isfinite(arr))
     separable = valve._ev.gravity_separates
-    over = np.nonzero(tr.energy_peak > limit * (1 + 1e-3) + 1e-12)[0]
-    event(f"separable={separable}, active={tr.active.any()}, exceeded={over.size > 0}")
-    if separable:
-        # U = U_a + U_u (every crane, cart and pendulum): the bound holds on the fine grid.
-        assert over.size == 0, (tr.peak_ratio, np.unique(tr.status))
-    # Where U couples q_a and q_u (a passive joint at the base of an arm that moves under
-    # gravity), P_u has a term P_g = v_aᵀ(g_a − g_a⁰) that no acceleration changes within
-    # a sample; the one-sample valve does not hold the bound on every such chain, and does
-    # not always report it (README, "Known limits"; hypothesis found an unreported 237×).
-    # Only finiteness is asserted for those chains until that is fixed.
+    silent = unreported_excursions(tr.energy_peak, tr.status, limit)
+    over = tr.energy_peak > limit * (1 + 1e-3) + 1e-12
+    event(f"separable={separable}, active={tr.active.any()}, exceeded={over.any()}, silent={silent.size > 0}")
+    # Never silently: every excursion over the bound on the fine grid starts at a sample
+    # where the valve reported CANNOT_HOLD or UNRESOLVED. (It does exceed on some chains: stiff ones,
+    # where a sample moves E_u by more than the limit, and chains whose potential couples
+    # q_a and q_u, where the one-sample valve notices too late; README, "Known limits".)
+    assert silent.size == 0, (tr.peak_ratio, silent[:5], np.unique(tr.status))
+
+
+def unreported_excursions(peak: np.ndarray, status: np.ndarray, limit: float, tol: float = 1e-3) -> np.ndarray:
+    """First samples of the runs of samples whose fine-grid peak exceeds limit (1 + tol)
+    without a CANNOT_HOLD or UNRESOLVED report at the run's first sample."""
+    over = peak > limit * (1 + tol) + 1e-12
+    starts = np.nonzero(over & ~np.concatenate(([False], over[:-1])))[0]
+    reported = (status[starts] == pv.ValveStatus.CANNOT_HOLD) | (status[starts] == pv.ValveStatus.UNRESOLVED)
+    return starts[~reported]
+
+
+def test_the_excursion_check_can_fail():
+    """The property's check flags an excess that was not reported, and passes a reported one."""
+    peak = np.array([0.5, 1.2, 1.3, 0.9, 1.5])
+    status = np.array([0, 2, 1, 0, 0], dtype=np.int8)
+    np.testing.assert_array_equal(unreported_excursions(peak, status, 1.0), [4])
+    status[4] = pv.ValveStatus.UNRESOLVED
+    assert unreported_excursions(peak, status, 1.0).size == 0

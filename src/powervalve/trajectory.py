@@ -73,10 +73,11 @@ class Trajectory:
 
     @property
     def cannot_hold_steps(self) -> int:
-        """Samples where the valve reported that it could not hold the bound."""
+        """Samples where the valve reported that the bound may not hold (CANNOT_HOLD or
+        UNRESOLVED)."""
         from .valve import ValveStatus
 
-        return int(np.count_nonzero(self.status == ValveStatus.CANNOT_HOLD))
+        return int(np.count_nonzero((self.status == ValveStatus.CANNOT_HOLD) | (self.status == ValveStatus.UNRESOLVED)))
 
     def coordinate(self, name: str) -> np.ndarray:
         """The time series of one q coordinate, by name."""

@@ -47,6 +47,19 @@ TARGET_MARGIN = 5e-4
 #: Safety margin of the prediction: it adds PREDICTION_MARGIN · dt · |P_u(dt) − P_u(0)|,
 #: which bounds the O(dt³) error of the trapezoid rule where P_u varies within a sample.
 PREDICTION_MARGIN = 0.05
+#: Mode "predictive" accepts the reference on the cheap (Taylor) prediction only when the
+#: predicted energy plus this fraction of the energy that flows over the sample stays
+#: below the target; otherwise the step predicts from the Heun end state.
+HEUN_FRACTION = 0.5
+#: Mode "predictive" reports UNRESOLVED where the Taylor and Heun predictions of the
+#: reference's sample differ by more than this fraction of E_umax (on the battery they
+#: differ by at most 6e-5).
+UNRESOLVED_GAP = 0.01
+#: Relative error of the prediction in the energy that flows over a sample: it adds
+#: FLOW_MARGIN · dt · (|P_u| + |P_g| at both ends, the kinetic part P_u − P_g apart), as the
+#: Heun end state errs by a few 1e-4 of it on stiff chains, where one sample moves E_u by
+#: several times E_umax.
+FLOW_MARGIN = 1e-3
 MODES = ("predictive", "paper", "none")
 
 
@@ -64,6 +77,10 @@ class ValveStatus(enum.IntEnum):
     """Mode "paper": M_ua is singular here, so eq. (10) used the least-squares inverse."""
     UNBOUNDED_BETA = 4
     """Mode "paper": P_u → 0 made eq. (10)'s beta unbounded; it was clipped to ±1e6."""
+    UNRESOLVED = 5
+    """Mode "predictive": the motion is too fast for the sampling period (the Taylor and Heun
+    predictions of the sample disagree by more than 1 % of E_umax), so the one-sample
+    prediction cannot be trusted and the bound may not hold."""
 
     @property
     def reason(self) -> str:
@@ -76,6 +93,7 @@ _REASONS = {
     ValveStatus.CANNOT_HOLD: "no admissible acceleration keeps E_u within E_umax over this sample",
     ValveStatus.SINGULAR_COUPLING: "M_ua is singular; eq. (10) used its least-squares inverse",
     ValveStatus.UNBOUNDED_BETA: "P_u -> 0 made eq. (10)'s beta unbounded; clipped to +-1e6",
+    ValveStatus.UNRESOLVED: "the motion is too fast for the sampling period; the one-sample prediction is unreliable",
 }
 
 #: Mode "paper": |beta| is clipped here, so that eq. (10) stays finite as P_u → 0.
@@ -112,8 +130,9 @@ class ValveOutput(NamedTuple):
 
     @property
     def holds(self) -> bool:
-        """True unless the valve reported that it could not hold the bound."""
-        return self.status is not ValveStatus.CANNOT_HOLD
+        """True unless the valve reported that it could not hold the bound, or could not
+        predict whether it holds (CANNOT_HOLD, UNRESOLVED)."""
+        return self.status is not ValveStatus.CANNOT_HOLD and self.status is not ValveStatus.UNRESOLVED
 
     @property
     def reason(self) -> str:
@@ -273,11 +292,24 @@ class PowerValve:
                 shed = P_ref != P_user
         # f(a): the predicted energy to keep below the target over the coming sample: the
         # larger of E_u at its end and any interior maximum (see _Evaluator.predict).
+        ev.heun = False
         f_ref, pk_ref = ev.predict(a_ref, P_ref, dt, ev.unactuated(a_ref))
-        if f_ref <= T:
-            return ValveOutput(a_ref.copy(), 1.0, P_ref, P_max, E0, shed, P_user, ValveStatus.OK, pk_ref)
+        # Clearly inside: even an error of half the energy that flows over the sample (the
+        # Taylor end state errs by O(dt²) in v) would keep E_u below the target.
+        if f_ref + HEUN_FRACTION * dt * ev.flow <= T:
+            return ValveOutput(a_ref.copy(), 1.0, P_ref, P_max, E0, shed, P_user, _ok_or_recovering(E0, T), pk_ref)
         if ev.K is None:
             ev.prepare_prediction()  # the search predicts many candidates
+        # Near the limit: predict from the more accurate Heun end state (see predict)
+        ev.heun = True
+        f_taylor = f_ref
+        f_ref, pk_ref = ev.predict(a_ref, P_ref, dt)
+        # Taylor and Heun disagree by a good part of the limit: the sample is too long for
+        # this motion, and the (next-order) error of the Heun prediction is not small either
+        unresolved = abs(f_ref - f_taylor) > UNRESOLVED_GAP * self.energy_limit
+        holding = ValveStatus.UNRESOLVED if unresolved else _ok_or_recovering(E0, T)
+        if f_ref <= T:
+            return ValveOutput(a_ref.copy(), 1.0, P_ref, P_max, E0, shed, P_user, holding, pk_ref)
 
         a_iso = ev.isolating()  # F_u = 0 (least squares, minimum norm)
         R = max(float(np.linalg.norm(a_ref)), float(np.linalg.norm(a_iso)))  # the ball
@@ -299,15 +331,19 @@ class PowerValve:
             found = _search(ev, a_ref, cands, R, target, dt)
             if found is not None:
                 f, beta, a, P, pk = found
-                status = ValveStatus.RECOVERING if E0 > T else ValveStatus.OK
-                return ValveOutput(np.array(a, dtype=float), beta, P, P_max, E0, True, P_user, status, pk)
+                return ValveOutput(np.array(a, dtype=float), beta, P, P_max, E0, True, P_user, holding, pk)
         # Nothing fits: the lowest prediction found, and say so.
         f, beta, a, P, pk = min(cands, key=_first)
         if f <= T * (1.0 + PREDICTION_TOLERANCE):
-            status = ValveStatus.RECOVERING if E0 > T else ValveStatus.OK
+            status = holding
         else:
             status = ValveStatus.CANNOT_HOLD
         return ValveOutput(np.array(a, dtype=float), beta, P, P_max, E0, True, P_user, status, pk)
+
+
+def _ok_or_recovering(E0: float, T: float) -> ValveStatus:
+    """The status of a step that holds the bound: RECOVERING when it started above it."""
+    return ValveStatus.RECOVERING if E0 > T else ValveStatus.OK
 
 
 def _first(t: tuple) -> float:  # type: ignore[type-arg]
@@ -504,6 +540,9 @@ class _Evaluator:
         self.gravity_separates = _gravity_separates(s)
         self.K: np.ndarray | None = None
         self.a_ref: np.ndarray | None = None
+        self.heun = False  # predict from the Heun end state instead of the Taylor one
+        self.P1 = 0.0  # P_u at the end state of the last prediction
+        self.flow = 0.0  # the energy rates that flow over the last predicted sample [W]
 
     def _rest(self, q: np.ndarray) -> np.ndarray:
         """(q_a, q_u⁰) in a scratch buffer (its u-part always holds q_u⁰)."""
@@ -605,20 +644,34 @@ class _Evaluator:
         Ė(dt) = P1. ``peak`` is its largest value on [0, dt]; ``f`` the same without the
         start point E0 (the part the valve can still change).
         """
-        sa = self.sa
+        sa, su, m = self.sa, self.su, self.model
         acc = self._acc
         acc[sa] = a_a
-        acc[self.su] = -(self.K @ a_a + self.k) if a_u is None else a_u
+        acc[su] = -(self.K @ a_a + self.k) if a_u is None else a_u
         v = self.v
-        q1 = pin.integrate(self.model, self.q, (v + acc * (0.5 * dt)) * dt)
+        q1 = pin.integrate(m, self.q, (v + acc * (0.5 * dt)) * dt)
         v1 = v + acc * dt
         acc_a = self._acc_a
         acc_a[sa] = a_a
+        if self.heun:
+            # Heun: a_u again at the Taylor end state, then the end state under a constant
+            # jerk (error O(dt³) in v instead of O(dt²)). One CRBA and one RNEA more.
+            acc1 = acc.copy()
+            rhs = pin.rnea(m, self.data, q1, v1, acc_a)[su]
+            acc1[su] = -solve(pin.crba(m, self.data, q1)[self.ix_uu], rhs)
+            q1 = pin.integrate(m, self.q, (v + acc * (dt / 3.0) + acc1 * (dt / 6.0)) * dt)
+            v1 = v + (acc + acc1) * (0.5 * dt)
         half_z, r = self._coupling(q1, v1, acc_a)
         # eq. (9) at x1: P_u = −v_uᵀ (M_ua a_a + C_ua v_a) + P_g
         P1 = -2.0 * float(half_z.dot(r))
+        # the energy that flows over the sample, kinetic and potential parts apart: the
+        # scale of the prediction's error where they nearly cancel
+        flow = abs(P0 - self.Pg) + abs(self.Pg) + abs(P1)
         if not self.gravity_separates:
-            P1 += self._gravity_power(q1, v1[sa])
+            Pg1 = self._gravity_power(q1, v1[sa])
+            flow += abs(Pg1)
+            P1 += Pg1
+        self.P1, self.flow = P1, flow
         E0 = self.E
         E1 = E0 + 0.5 * dt * (P0 + P1)
         f = E1
@@ -626,8 +679,9 @@ class _Evaluator:
             f = max(E1, E0 + 0.5 * P0 * (P0 * dt / (P0 - P1)))
         # The trapezoid rule errs by dt³ P̈ / 12: where P_u swings within the sample, that
         # error can push E_u up a little every sample and ratchet it over the bound. Bound
-        # it by a fraction of the swing of P_u across the sample.
-        f += PREDICTION_MARGIN * dt * abs(P1 - P0)
+        # it by a fraction of the swing of P_u across the sample, plus a fraction of the
+        # energy that flows (where a sample moves E_u by several times the limit).
+        f += PREDICTION_MARGIN * dt * abs(P1 - P0) + FLOW_MARGIN * dt * flow
         return f, max(f, E0)
 
 
