@@ -54,6 +54,7 @@ def test_prediction_matches_the_dynamics_at_the_predicted_state(tmp_path):
             ev.evaluate(q, v)
             ev.prepare_prediction()
             ev.heun = k % 2 == 1
+            ev.brake = float(np.linalg.norm(a_a))
             P0 = float(ev.w @ a_a) + ev.b
             E1 = ev.predict(a_a, P0, dt)[0]
             acc = s.acceleration(q, v, a_a)
@@ -70,6 +71,8 @@ def test_prediction_matches_the_dynamics_at_the_predicted_state(tmp_path):
             Pg0, Pg1 = s.gravity_power(q, v), s.gravity_power(q1, v1)
             flow = abs(P0 - Pg0) + abs(Pg0) + abs(P1 - Pg1) + abs(Pg1)
             E1_ref += valve_mod.PREDICTION_MARGIN * dt * abs(P1 - P0) + valve_mod.FLOW_MARGIN * dt * flow
+            if Pg1 > 0.0 and ev.brake > 0.0:  # the braking reserve (coupled potentials)
+                E1_ref += valve_mod.BRAKING_RESERVE * Pg1 * np.linalg.norm(v1[s.idx_a]) / ev.brake
             assert E1 == pytest.approx(E1_ref, rel=1e-10, abs=1e-12)
 
 

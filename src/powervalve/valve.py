@@ -55,6 +55,12 @@ HEUN_FRACTION = 0.5
 #: reference's sample differ by more than this fraction of E_umax (on the battery they
 #: differ by at most 6e-5).
 UNRESOLVED_GAP = 0.01
+#: Where U couples q_a and q_u, the prediction also counts the energy that P_g > 0 would
+#: still bring in while the actuated joints brake to rest at the reference's acceleration:
+#: ½ P_g · |v_a| / |a_ref| (P_g falls linearly to zero as v_a does). P_g depends on a_a only
+#: through v_a, so without this reserve the valve notices too late (random chains: 32 % of
+#: the active runs on such chains exceeded without it, 25 % with it; all were reported).
+BRAKING_RESERVE = 0.5
 #: Relative error of the prediction in the energy that flows over a sample: it adds
 #: FLOW_MARGIN · dt · (|P_u| + |P_g| at both ends, the kinetic part P_u − P_g apart), as the
 #: Heun end state errs by a few 1e-4 of it on stiff chains, where one sample moves E_u by
@@ -293,6 +299,8 @@ class PowerValve:
         # f(a): the predicted energy to keep below the target over the coming sample: the
         # larger of E_u at its end and any interior maximum (see _Evaluator.predict).
         ev.heun = False
+        if not ev.gravity_separates:
+            ev.brake = float(np.linalg.norm(a_ref))
         f_ref, pk_ref = ev.predict(a_ref, P_ref, dt, ev.unactuated(a_ref))
         # Clearly inside: even an error of half the energy that flows over the sample (the
         # Taylor end state errs by O(dt²) in v) would keep E_u below the target.
@@ -542,6 +550,7 @@ class _Evaluator:
         self.a_ref: np.ndarray | None = None
         self.heun = False  # predict from the Heun end state instead of the Taylor one
         self.P1 = 0.0  # P_u at the end state of the last prediction
+        self.brake = 0.0  # |a_ref| [m/s² or rad/s²], for the braking reserve
         self.flow = 0.0  # the energy rates that flow over the last predicted sample [W]
 
     def _rest(self, q: np.ndarray) -> np.ndarray:
@@ -664,6 +673,7 @@ class _Evaluator:
         half_z, r = self._coupling(q1, v1, acc_a)
         # eq. (9) at x1: P_u = −v_uᵀ (M_ua a_a + C_ua v_a) + P_g
         P1 = -2.0 * float(half_z.dot(r))
+        reserve = 0.0
         # the energy that flows over the sample, kinetic and potential parts apart: the
         # scale of the prediction's error where they nearly cancel
         flow = abs(P0 - self.Pg) + abs(self.Pg) + abs(P1)
@@ -671,6 +681,8 @@ class _Evaluator:
             Pg1 = self._gravity_power(q1, v1[sa])
             flow += abs(Pg1)
             P1 += Pg1
+            if Pg1 > 0.0 and self.brake > 0.0:
+                reserve = BRAKING_RESERVE * Pg1 * float(np.linalg.norm(v1[sa])) / self.brake
         self.P1, self.flow = P1, flow
         E0 = self.E
         E1 = E0 + 0.5 * dt * (P0 + P1)
@@ -681,7 +693,7 @@ class _Evaluator:
         # error can push E_u up a little every sample and ratchet it over the bound. Bound
         # it by a fraction of the swing of P_u across the sample, plus a fraction of the
         # energy that flows (where a sample moves E_u by several times the limit).
-        f += PREDICTION_MARGIN * dt * abs(P1 - P0) + FLOW_MARGIN * dt * flow
+        f += PREDICTION_MARGIN * dt * abs(P1 - P0) + FLOW_MARGIN * dt * flow + reserve
         return f, max(f, E0)
 
 
