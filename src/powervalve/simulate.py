@@ -10,6 +10,7 @@ largest value inside each sample.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
@@ -128,7 +129,7 @@ def rollout(
                 raise ConfigurationError(
                     f"the reference returned shape {a_ref.shape}, expected ({na},)", "reference"
                 )
-            if not np.all(np.isfinite(a_ref)):
+            if not math.isfinite(a_ref.dot(a_ref)):  # NaN or inf anywhere (a scalar test)
                 raise NonFiniteError(f"the reference returned a non-finite acceleration at t = {t:g} s", "reference")
             out = valve.filter(q, v, a_ref)
             if k == 0:
@@ -163,7 +164,7 @@ def rollout(
             e = energy_at(q, v, pin.crba(m, d, q))
             if e > e_peak:
                 e_peak = e
-            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            if not math.isfinite(q.dot(q) + v.dot(v)):
                 raise NonFiniteError(f"the simulation diverged at t = {t + dt:g} s", "state")
             Q[k + 1], V[k + 1] = q, v
             energy[k + 1] = e
