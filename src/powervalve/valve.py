@@ -5,15 +5,17 @@ Modes
 -----
 ``"predictive"`` (default)
     The library's valve. It predicts E_u over the coming sample (trapezoid rule on P_u at
-    the sample and at a Taylor-predicted end state, so the bound holds between samples,
-    not only at them) and, when the reference would break the bound, takes in order:
+    the sample and at a predicted end state: a Taylor step far from the limit, a Heun step
+    near it; so the bound holds between samples, not only at them) and, when the
+    reference would break the bound, takes in order:
     the largest β ∈ [0, 1] toward the isolating acceleration a_iso (F_u = 0, damped least
     squares); energy extraction toward the point of the ball with the lowest P_u; a
     Gauss-Newton projection of the reference onto the predicted-safe set. Every candidate
     lies in the ball of radius max(‖a_ref‖, ‖a_iso‖), on any chain (M_ua singular or not
     square). Started above E_umax it never lets E_u rise and brings it down at the rate
     1/recovery_time as far as the ball allows. Where nothing fits it applies the lowest
-    prediction and reports ``ValveStatus.CANNOT_HOLD``. Known limit: chains whose
+    prediction and reports ``ValveStatus.CANNOT_HOLD``; where the motion is too fast for
+    the sampling period to predict, ``ValveStatus.UNRESOLVED``. Known limit: chains whose
     potential couples q_a and q_u (README).
 ``"paper"``
     Eqs. (10)–(11) exactly as published. Needs a square M_ua; where M_ua is singular it
