@@ -111,3 +111,18 @@ def test_gufunc_solve_matches_numpy_and_raises_on_singular():
             np.testing.assert_allclose(solve(A, b), np.linalg.solve(A, b), rtol=1e-12, atol=1e-14)
     with pytest.raises(np.linalg.LinAlgError):
         solve(np.array([[1.0, 2.0], [2.0, 4.0]]), np.ones(2))
+
+
+def test_isolating_solution_uses_the_smaller_system_and_agrees():
+    """Wide M_ua (n_a > n_u, e.g. a free-flyer base): the n_u × n_u form equals the
+    n_a × n_a damped least squares."""
+    from powervalve.system import ISOLATION_DAMPING, isolating_solution
+
+    rng = np.random.default_rng(11)
+    for n_u, n_a in ((1, 3), (2, 5), (6, 32), (3, 3), (4, 2)):
+        A = rng.normal(size=(n_u, n_a))
+        r = rng.normal(size=n_u)
+        lam2 = ISOLATION_DAMPING**2 * float(np.sum(A * A))
+        primal = -np.linalg.solve(A.T @ A + lam2 * np.eye(n_a), A.T @ r)
+        # to 1e-10 of the solution's norm (the n_a × n_a form is the worse conditioned one)
+        np.testing.assert_allclose(isolating_solution(A, r), primal, rtol=0, atol=1e-10 * np.linalg.norm(primal))

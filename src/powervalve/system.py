@@ -31,6 +31,7 @@ from .exceptions import (
     SingularInertiaError,
     UnknownJointError,
 )
+from .linalg import solve
 from .urdf import build_model, read_urdf
 
 FloatArray = np.ndarray
@@ -446,13 +447,18 @@ def isolating_solution(M_ua: np.ndarray, C_ua_va: np.ndarray) -> np.ndarray:
     where M_ua is singular, as on the crane with the payload above the slew axis: there,
     isolating exactly would take an unbounded acceleration.
     """
-    n = M_ua.shape[1]
+    n_u, n = M_ua.shape
     lam2 = ISOLATION_DAMPING**2 * float(np.sum(M_ua * M_ua))
     if not lam2 > 0.0:
         return np.zeros(n)
-    A = M_ua.T @ M_ua
-    A[np.diag_indices(n)] += lam2
-    return -np.linalg.solve(A, M_ua.T @ C_ua_va)
+    if n <= n_u:
+        A = M_ua.T @ M_ua
+        A[np.diag_indices(n)] += lam2
+        return -solve(A, M_ua.T @ C_ua_va)
+    # the same solution from the smaller system: (AᵀA + λ²I)⁻¹ Aᵀ = Aᵀ (AAᵀ + λ²I)⁻¹
+    B = M_ua @ M_ua.T
+    B[np.diag_indices(n_u)] += lam2
+    return -(M_ua.T @ solve(B, C_ua_va))
 
 
 def _as_index(idx: np.ndarray) -> Index:

@@ -414,7 +414,7 @@ def _largest_feasible(
     d = a_hi - a_lo
     dP = P_hi - P_lo
     best_s = 0.0
-    best_pk = ev.predict(a_lo, P_lo, dt)[1]
+    best_pk = max(f_lo, ev.E)  # predict() gives peak = max(f, E0)
     for _ in range(iterations):
         s = s_lo + (s_hi - s_lo) * (-g_lo) / (g_hi - g_lo)
         s = s_lo + 0.9995 * (s - s_lo)  # a hair inside, so the accepted side is reached
