@@ -12,8 +12,8 @@ Modes
     squares); energy extraction toward the point of the ball with the lowest P_u; a
     Gauss-Newton projection of the reference onto the predicted-safe set. Every candidate
     lies in the ball of radius max(‖a_ref‖, ‖a_iso‖), on any chain (M_ua singular or not
-    square). Started above E_umax it never lets E_u rise and brings it down at the rate
-    1/recovery_time as far as the ball allows. Where nothing fits it applies the lowest
+    square). Above E_umax it never lets E_u rise, and damping injection on the time scale
+    recovery_time brings it down. Where nothing fits it applies the lowest
     prediction and reports ``ValveStatus.CANNOT_HOLD``; where the motion is too fast for
     the sampling period to predict, ``ValveStatus.UNRESOLVED``. Known limit: chains whose
     potential couples q_a and q_u (README).
@@ -156,8 +156,8 @@ class PowerValve:
         energy_limit: E_umax [J], > 0.
         dt: Sampling period T_s [s], > 0.
         mode: ``"predictive"`` (default), ``"paper"`` or ``"none"``; see the module doc.
-        recovery_time: Mode "predictive", started above E_umax: the time constant [s] at
-            which it aims to bring E_u down (it never lets E_u rise on the way).
+        recovery_time: Mode "predictive", above E_umax: the time scale [s] of the damping
+            injection that brings E_u down (it never lets E_u rise on the way).
         shed_time: Mode "predictive": also shed unactuated energy, on this time scale [s],
             by damping injection added to the reference (None, the default: off).
 
@@ -288,14 +288,27 @@ class PowerValve:
         w, b = ev.w, ev.b
         P_ref = P_user = ev.P_ref
         shed = False
-        if self.shed_time is not None:
-            # Shedding (off by default): damping injection a_ref − κ w, which lowers P_u by
-            # κ |w|². κ = 1 / (shed_time · tr(M_uu⁻¹ M_ua M_uaᵀ)), so that E_u decays on the
-            # time scale shed_time whatever the masses; no frequency is needed.
+        # Damping injection a_ref − κ w lowers P_u by κ |w|², κ = 1 / (τ tr(M_uu⁻¹ M_ua M_uaᵀ))
+        # so that the scale does not depend on the masses; no frequency is needed. Above the
+        # limit it is how the valve comes down (τ = recovery_time); below it, only with the
+        # shedding option (τ = shed_time).
+        tau = self.shed_time
+        if E0 > T:
+            tau = self.recovery_time if tau is None else min(tau, self.recovery_time)
+        a_user = a_ref
+        a_iso = None
+        if tau is not None:
             ev.prepare_prediction()
             gain = float(np.sum(ev.K * ev.M_ua))
-            if gain > 0.0:
-                a_ref = a_ref - w * (1.0 / (self.shed_time * gain))
+            ww = float(w @ w)
+            if gain > 0.0 and ww > 0.0:
+                # within the ball max(|a_ref|, |a_iso|): the largest κ' ≤ κ with
+                # |a_ref − κ' w| ≤ R, the larger root of |a_ref − κ w|² = R²
+                a_iso = ev.isolating()
+                R2 = max(float(a_ref @ a_ref), float(a_iso @ a_iso))
+                aw = float(a_ref @ w)
+                kmax = (aw + math.sqrt(max(aw * aw - ww * (float(a_ref @ a_ref) - R2), 0.0))) / ww
+                a_ref = a_ref - w * min(1.0 / (tau * gain), kmax)
                 P_ref = float(w @ a_ref) + b
                 shed = P_ref != P_user
         # f(a): the predicted energy to keep below the target over the coming sample: the
@@ -321,8 +334,9 @@ class PowerValve:
         if f_ref <= T:
             return ValveOutput(a_ref.copy(), 1.0, P_ref, P_max, E0, shed, P_user, holding, pk_ref)
 
-        a_iso = ev.isolating()  # F_u = 0 (least squares, minimum norm)
-        R = max(float(np.linalg.norm(a_ref)), float(np.linalg.norm(a_iso)))  # the ball
+        if a_iso is None:
+            a_iso = ev.isolating()  # F_u = 0 (least squares, minimum norm)
+        R = max(float(np.linalg.norm(a_user)), float(np.linalg.norm(a_iso)))  # the ball
         P_iso = float(w @ a_iso) + b
         cands = [(f_ref, 1.0, a_ref, P_ref, pk_ref), (ev.predict(a_iso, P_iso, dt) + (0.0, a_iso, P_iso))]
         cands[1] = (cands[1][0], 0.0, a_iso, P_iso, cands[1][1])
@@ -332,16 +346,11 @@ class PowerValve:
             P_ext = float(w @ a_ext) + b
             f_ext, pk_ext = ev.predict(a_ext, P_ext, dt)
             cands.append((f_ext, -1.0, a_ext, P_ext, pk_ext))
-        if E0 <= T:
-            targets = (T,)
-        else:
-            # Above the limit: come down at the rate 1/recovery_time, else at least never rise.
-            targets = (max(T, E0 - (E0 - T) * min(1.0, dt / self.recovery_time)), E0)
-        for target in targets:
-            found = _search(ev, a_ref, cands, R, target, dt)
-            if found is not None:
-                f, beta, a, P, pk = found
-                return ValveOutput(np.array(a, dtype=float), beta, P, P_max, E0, True, P_user, holding, pk)
+        # Above the limit: never rise (the damping injection brings E_u down)
+        found = _search(ev, a_ref, cands, R, T if E0 <= T else E0, dt)
+        if found is not None:
+            f, beta, a, P, pk = found
+            return ValveOutput(np.array(a, dtype=float), beta, P, P_max, E0, True, P_user, holding, pk)
         # Nothing fits: the lowest prediction found, and say so.
         f, beta, a, P, pk = min(cands, key=_first)
         if f <= T * (1.0 + PREDICTION_TOLERANCE):
@@ -372,12 +381,15 @@ def _search(
 
     ``cands`` holds (f, beta, a, P_u, peak) for the reference (beta = 1), the isolating
     acceleration (0) and, when it exists, the extracting one (−1). Tried in order:
+    0. the reference itself (above the limit it may already come down fast enough);
     1. the segment isolating → reference (the paper's idea with beta in [0, 1]);
     2. the segment extracting → isolating;
     3. a Gauss-Newton projection of a_ref onto {f ≤ target} within the ball.
     Returns None when none fits. A failed projection's points join ``cands``.
     """
     ref, iso = cands[0], cands[1]
+    if ref[0] <= target:  # above the limit, the reference itself already comes down
+        return ref
     if iso[0] <= target:
         s_, a, P, pk = _largest_feasible(ev, iso[2], ref[2], iso[3], ref[3], iso[0], ref[0], target, dt)
         return (target, s_, a, P, pk)
