@@ -302,13 +302,16 @@ class PowerValve:
             gain = float(np.sum(ev.K * ev.M_ua))
             ww = float(w @ w)
             if gain > 0.0 and ww > 0.0:
-                # within the ball max(|a_ref|, |a_iso|): the largest κ' ≤ κ with
-                # |a_ref − κ' w| ≤ R, the larger root of |a_ref − κ w|² = R²
-                a_iso = ev.isolating()
-                R2 = max(float(a_ref @ a_ref), float(a_iso @ a_iso))
-                aw = float(a_ref @ w)
-                kmax = (aw + math.sqrt(max(aw * aw - ww * (float(a_ref @ a_ref) - R2), 0.0))) / ww
-                a_ref = a_ref - w * min(1.0 / (tau * gain), kmax)
+                kappa = 1.0 / (tau * gain)
+                if self.shed_time is None:
+                    # recovery alone keeps to the ball max(|a_ref|, |a_iso|): the largest
+                    # κ' ≤ κ with |a_ref − κ' w| ≤ R (the larger root of |a_ref − κ w| = R).
+                    # The shedding option, which the user asks for, is not bounded so.
+                    a_iso = ev.isolating()
+                    R2 = max(float(a_ref @ a_ref), float(a_iso @ a_iso))
+                    aw = float(a_ref @ w)
+                    kappa = min(kappa, (aw + math.sqrt(max(aw * aw - ww * (float(a_ref @ a_ref) - R2), 0.0))) / ww)
+                a_ref = a_ref - w * kappa
                 P_ref = float(w @ a_ref) + b
                 shed = P_ref != P_user
         # f(a): the predicted energy to keep below the target over the coming sample: the
@@ -336,7 +339,8 @@ class PowerValve:
 
         if a_iso is None:
             a_iso = ev.isolating()  # F_u = 0 (least squares, minimum norm)
-        R = max(float(np.linalg.norm(a_user)), float(np.linalg.norm(a_iso)))  # the ball
+        # the ball (with the shedding option: that of the shed reference)
+        R = max(float(np.linalg.norm(a_user)), float(np.linalg.norm(a_ref)), float(np.linalg.norm(a_iso)))
         P_iso = float(w @ a_iso) + b
         cands = [(f_ref, 1.0, a_ref, P_ref, pk_ref), (ev.predict(a_iso, P_iso, dt) + (0.0, a_iso, P_iso))]
         cands[1] = (cands[1][0], 0.0, a_iso, P_iso, cands[1][1])
