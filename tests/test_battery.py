@@ -96,11 +96,14 @@ def test_paper_mode_overshoots_on_the_cart_pendulum():
     [
         (ROOT / "examples" / "tower_crane_paper.toml", {"trolley": 0.3, "swing_radial": 0.25, "swing_tangential": 0.1}),
         (BATTERY / "cart_pendulum.toml", {"pendulum": 0.5}),
+        (BATTERY / "tower_crane_brisk.toml", {"swing_radial": 0.25, "swing_tangential": 0.1}),
+        (BATTERY / "double_pendulum_crane.toml", {"hook_swing": 0.3}),
     ],
 )
 def test_started_above_the_limit_it_comes_down_and_never_rises(path, swing):
-    """(Known limit, in the README: on the brisk cranes, recovery from far above the limit
-    is slow or costs tracking; these two come down within the run.)"""
+    """Recovery by damping injection: down to the limit, never rising, and no runaway of the
+    actuated joints. (Known limit, in the README: on the 3-D overhead crane it stops above
+    the limit once the reference has settled; see the next test.)"""
     sc = pv.load_scenario(path)
     system = sc.system()
     valve = sc.valve(system, pv.DEFAULT_MODE)
@@ -118,6 +121,28 @@ def test_started_above_the_limit_it_comes_down_and_never_rises(path, swing):
     assert tr.energy_peak[k:].max() <= L * (1 + 1e-3)
     assert np.all(tr.status[:k] != pv.ValveStatus.CANNOT_HOLD)
     assert np.mean(tr.status[:k] == pv.ValveStatus.RECOVERING) > 0.9
+    assert_converged(sc, tr)
+
+
+def assert_converged(sc: pv.Scenario, tr: pv.Trajectory, tol: float = 0.01) -> None:
+    for joint, goal in sc.targets[-1][1].items():
+        assert abs(tr.coordinate(joint)[-1] - goal) < tol, joint
+
+
+def test_recovery_on_the_overhead_crane_never_rises_and_does_not_run_away():
+    """Started at 16x the limit, E_u falls while the reference moves and then stays (the
+    ball max(|a_ref|, |a_iso|) is nearly empty once the reference has settled); the bridge
+    and the trolley still reach their targets."""
+    sc = pv.load_scenario(BATTERY / "overhead_crane_3d.toml")
+    system = sc.system()
+    q0 = system.configuration({**sc.initial, "swing_x": 0.2, "swing_y": 0.15})
+    tr = pv.rollout(system, sc.valve(system), sc.reference(system), q0, duration=sc.duration)
+    L = sc.energy_limit
+    assert tr.energy[0] > 15 * L
+    assert np.all(tr.energy_peak - tr.energy[:-1] <= 1e-5 * L)
+    assert tr.energy[-1] < 0.25 * tr.energy[0]
+    assert tr.cannot_hold_steps == 0
+    assert_converged(sc, tr)
 
 
 def test_shedding_option_lowers_residual_energy_and_keeps_the_bound():
