@@ -549,10 +549,9 @@ class _Evaluator:
 
     def __init__(self, system: UnderactuatedSystem) -> None:
         s = system
-        self.s = s
         self.model, self.data = s.model, s.data
-        self.sa, self.su, self.squ = s.sa, s.su, s.squ
-        self.ix_ua, self.ix_uu, self.q_rest_u = s.ix_ua, s.ix_uu, s.q_rest_u
+        self.sa, self.su = s.sa, s.su
+        self.ix_ua, self.ix_uu = s.ix_ua, s.ix_uu
         nv = s.nv
         actuated = np.zeros(nv, dtype=bool)
         actuated[s.idx_a] = True
@@ -611,7 +610,7 @@ class _Evaluator:
             acc[self.sa] = a_ref
         self.a_ref = a_ref
         half_z, r = self._coupling(q, v, acc)  # r = M_:a a_ref + C(q, v) y
-        self.half_z, self.r = half_z, r
+        self.r = r
         self.P_paper = P_paper = -2.0 * float(half_z.dot(r))
         self.Pg = Pg = 0.0 if self.gravity_separates else self._gravity_power(q, v[self.sa])
         self.P_ref = P_paper + Pg
