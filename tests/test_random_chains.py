@@ -53,7 +53,7 @@ def chains(draw):
 
 @settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
 @given(chains())
-def test_default_valve_holds_on_random_chains(chain):
+def test_default_valve_holds_or_reports_on_random_chains(chain):
     urdf, unactuated, targets, kp, kd, limit, dt = chain
     model = pv.urdf.build_model(urdf)
     try:
@@ -70,9 +70,10 @@ def test_default_valve_holds_on_random_chains(chain):
     over = tr.energy_peak > limit * (1 + 1e-3) + 1e-12
     event(f"separable={separable}, active={tr.active.any()}, exceeded={over.any()}, silent={silent.size > 0}")
     # Never silently: every excursion over the bound on the fine grid starts at a sample
-    # where the valve reported CANNOT_HOLD or UNRESOLVED. (It does exceed on some chains: stiff ones,
-    # where a sample moves E_u by more than the limit, and chains whose potential couples
-    # q_a and q_u, where the one-sample valve notices too late; README, "Known limits".)
+    # where the valve reported CANNOT_HOLD or UNRESOLVED. (It does exceed on some chains:
+    # stiff ones, where a sample moves E_u by more than the limit, and chains whose
+    # potential couples q_a and q_u, where the one-sample valve notices too late; README,
+    # "Known limits".)
     assert silent.size == 0, (tr.peak_ratio, silent[:5], np.unique(tr.status))
 
 
