@@ -171,7 +171,7 @@ class UnderactuatedSystem:
             self._set_joint(q0, name, value, "rest")
         self.q_rest_u: np.ndarray = q0[self.squ].copy()
         """Rest configuration q_u⁰ of the unactuated coordinates."""
-        self._qr = np.zeros(m.nq)  # scratch: (q_a, q_u⁰)
+        self._qr = q0.copy()  # scratch (q_a, q_u⁰): its u-part always holds q_u⁰
         self._check_inertia(pin.neutral(m))
 
     # ------------------------------------------------------------------ construction
@@ -332,8 +332,7 @@ class UnderactuatedSystem:
     def rest_configuration(self, q: FloatArray) -> np.ndarray:
         """(q_a, q_u⁰): q with the unactuated joints at rest. Returns a scratch buffer."""
         qr = self._qr
-        qr[:] = q
-        qr[self.squ] = self.q_rest_u
+        qr[self.sqa] = np.asarray(q, dtype=float)[self.sqa]
         return qr
 
     def energy(self, q: FloatArray, v: FloatArray, M: FloatArray | None = None) -> float:

@@ -560,8 +560,8 @@ class _Evaluator:
         self._zeros = np.zeros(nv)
         self._acc = np.zeros(nv)  # [a_a; a_u]
         self._acc_a = np.zeros(nv)  # [a_a; 0]
-        self._qr = s.neutral()  # the u-part holds q_u⁰; _rest writes the a-part
-        self.sqa = s.sqa
+        self._rest = s.rest_configuration  # (q_a, q_u⁰) in the system's scratch buffer
+        self._gravity_power = s.gravity_power  # P_g(q, v); called only where U couples
         self.gravity_separates = _gravity_separates(s)
         self.K: np.ndarray | None = None
         self.a_ref: np.ndarray | None = None
@@ -569,20 +569,6 @@ class _Evaluator:
         self.P1 = 0.0  # P_u at the end state of the last prediction
         self.brake = 0.0  # |a_ref| [m/s² or rad/s²], for the braking reserve
         self.flow = 0.0  # the energy rates that flow over the last predicted sample [W]
-
-    def _rest(self, q: np.ndarray) -> np.ndarray:
-        """(q_a, q_u⁰) in a scratch buffer (its u-part always holds q_u⁰)."""
-        qr = self._qr
-        qr[self.sqa] = q[self.sqa]
-        return qr
-
-    def _gravity_power(self, q: np.ndarray, va: np.ndarray) -> float:
-        """P_g = v_aᵀ (g_a(q) − g_a(q_a, q_u⁰)); zero when U separates."""
-        if self.gravity_separates:
-            return 0.0
-        m, d, sa = self.model, self.data, self.sa
-        g = pin.computeGeneralizedGravity(m, d, q)[sa]  # a fresh array: the next call keeps it
-        return float(va @ (g - pin.computeGeneralizedGravity(m, d, self._rest(q))[sa]))
 
     def _coupling(self, q: np.ndarray, v: np.ndarray, acc_a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(½ z, M acc_a + C(q, v) y): two RNEA passes (see the class doc)."""
@@ -612,7 +598,7 @@ class _Evaluator:
         half_z, r = self._coupling(q, v, acc)  # r = M_:a a_ref + C(q, v) y
         self.r = r
         self.P_paper = P_paper = -2.0 * float(half_z.dot(r))
-        self.Pg = Pg = 0.0 if self.gravity_separates else self._gravity_power(q, v[self.sa])
+        self.Pg = Pg = 0.0 if self.gravity_separates else self._gravity_power(q, v)
         self.P_ref = P_paper + Pg
         # eq. (3) generalised: E_u = ½ v_uᵀ M_uu v_u + U(q) − U(q_a, q_u⁰)
         if blocks:
@@ -695,7 +681,7 @@ class _Evaluator:
         # scale of the prediction's error where they nearly cancel
         flow = abs(P0 - self.Pg) + abs(self.Pg) + abs(P1)
         if not self.gravity_separates:
-            Pg1 = self._gravity_power(q1, v1[sa])
+            Pg1 = self._gravity_power(q1, v1)
             flow += abs(Pg1)
             P1 += Pg1
             if Pg1 > 0.0 and self.brake > 0.0:
