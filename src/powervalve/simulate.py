@@ -85,6 +85,7 @@ def rollout(
     if not np.isfinite(duration) or duration <= 0:
         raise ConfigurationError(f"duration must be positive and finite [s], got {duration}", "duration", duration)
     dt = valve.dt
+    valve.reset()
     N = max(1, int(round(duration / dt)))
     m, d = system.model, system.data
     q, v = system.check_state(q0, np.zeros(system.nv) if v0 is None else v0)

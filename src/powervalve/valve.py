@@ -35,6 +35,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from .braking import HORIZON, BrakingLookahead, brake
 from .exceptions import ConfigurationError, NonFiniteError, ValveModeError
 from .linalg import solve
 from .system import UnderactuatedSystem, isolating_solution
@@ -68,6 +69,21 @@ BRAKING_RESERVE = 0.5
 #: Heun end state errs by a few 1e-4 of it on stiff chains, where one sample moves E_u by
 #: several times E_umax.
 FLOW_MARGIN = 1e-3
+#: Where U couples q_a and q_u, the braking lookahead brakes at this fraction of the ball's
+#: radius, so that the ball can shrink a little between samples and still hold the brake.
+BRAKE_FRACTION = 0.8
+#: ... and keeps that radius while its check comes within this fraction of E_umax of the
+#: target.
+ENGAGED_FRACTION = 0.1
+#: The braking lookahead is skipped where this many times a rough account of the energy
+#: the brake could bring in (see _braking_guard) stays below the target.
+STATIC_SAFETY = 10.0
+#: Regula-falsi steps between the brake and the one-sample choice.
+BRAKE_ITERATIONS = 3
+#: ... aiming this fraction of the brake's headroom below the target.
+BRAKE_SLACK = 0.1
+#: ValveOutput.beta of the pure brake (a blend toward the one-sample choice lies between).
+BRAKE_BETA = -2.0
 MODES = ("predictive", "paper", "none")
 
 
@@ -160,6 +176,10 @@ class PowerValve:
             injection that brings E_u down (it never lets E_u rise on the way).
         shed_time: Mode "predictive": also shed unactuated energy, on this time scale [s],
             by damping injection added to the reference (None, the default: off).
+        braking_lookahead: Mode "predictive": check each step against a brake of the
+            actuated joints to rest (:mod:`powervalve.braking`). None (the default): on
+            where the potential couples q_a and q_u, the chains that need it. Off saves its
+            cost (about 1–2 ms on an active step of a 6-joint arm) and loses the bound there.
 
     Raises:
         ConfigurationError: energy_limit or dt is not a positive finite number.
@@ -175,6 +195,7 @@ class PowerValve:
         *,
         recovery_time: float = 1.0,
         shed_time: float | None = None,
+        braking_lookahead: bool | None = None,
     ) -> None:
         self.system = system
         self.energy_limit = _positive("energy_limit", energy_limit, "J")
@@ -204,6 +225,13 @@ class PowerValve:
         self.mode: str = mode
         self._ev = _Evaluator(system)
         self._shape_q, self._shape_v, self._shape_a = (system.nq,), (system.nv,), (system.n_a,)
+        if braking_lookahead is None:
+            braking_lookahead = mode == "predictive" and not self._ev.gravity_separates
+        elif braking_lookahead and mode != "predictive":
+            raise ValveModeError("braking_lookahead works with mode 'predictive' only", "braking_lookahead", braking_lookahead)
+        self._lookahead = BrakingLookahead(system, self.dt) if braking_lookahead else None
+        self._brake_radius: float | None = None
+        self._gate = _LookaheadGate()
         self._step = {"predictive": self._predictive, "paper": self._paper, "none": self._none}[mode]
 
     def __repr__(self) -> str:
@@ -278,7 +306,99 @@ class PowerValve:
         P = float(ev.w.dot(a)) + ev.b
         return ValveOutput(a, beta, P, P_max, E, True, P_ref, status)
 
+    def reset(self) -> None:
+        """Forget the braking radius carried between steps (see :mod:`powervalve.braking`).
+        :func:`powervalve.rollout` calls it at the start of every run."""
+        self._brake_radius = None
+        self._gate = _LookaheadGate()
+
     def _predictive(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray) -> ValveOutput:
+        out = self._one_sample(q, v, a_ref)
+        if self._lookahead is None:
+            return out
+        return self._braking_guard(q, v, a_ref, out)
+
+    def _braking_guard(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, out: ValveOutput) -> ValveOutput:
+        """Where U couples q_a and q_u: keep the state after the sample one from which
+        braking v_a to rest holds the bound (:mod:`powervalve.braking`), else blend the
+        one-sample choice toward the brake."""
+        ev = self._ev
+        E0 = out.energy
+        T = self.energy_limit * (1.0 - TARGET_MARGIN)
+        target = T if E0 <= T else E0
+        # the brake's radius: the reference's magnitude (a PD reference's changes slowly,
+        # while |a_iso| can collapse within a few samples), within the ball
+        R = float(np.linalg.norm(a_ref))
+        if R == 0.0:
+            R = float(np.linalg.norm(ev.isolating()))
+        radius = BRAKE_FRACTION * R
+        if self._brake_radius is not None:
+            # while engaged, keep braking at the radius the last check assumed: then the
+            # brake from here is the tail of that check's rollout (recursively safe)
+            radius = min(self._brake_radius, R)
+        busy = out.active or E0 > T
+        if not busy:
+            # Far from the limit: STATIC_SAFETY times a rough account of what the brake
+            # could bring in stays below the target. Its parts: the kick of an instant stop
+            # (v_u jumps by M_uu⁻¹ M_ua v_a), P_g kept up for the brake, and the sample's
+            # energy flow kept up for it.
+            sa, su = self.system.sa, self.system.su
+            va = v[sa]
+            speed = math.sqrt(float(va @ va))
+            t_brake = min(speed / radius, HORIZON) if radius > 0.0 else HORIZON
+            y = ev.M_ua @ va
+            kick = float(v[su] @ y) + 0.5 * float(y @ solve(ev.M[ev.ix_uu], y))
+            rough = max(kick, 0.0) + abs(ev.Pg) * t_brake + 0.5 * ev.flow * (self.dt + t_brake)
+            if out.predicted_peak + STATIC_SAFETY * rough <= T:
+                self._brake_radius = None
+                return out
+        gate = self._gate
+        if gate.skip(radius, busy):
+            return out
+        w, b = ev.w, ev.b
+        look = self._lookahead
+        a = out.acceleration
+        G = look.peak(q, v, a, radius)
+        if G <= target:
+            # engaged once the rollout comes near the target
+            engaged = G > target - ENGAGED_FRACTION * T
+            self._brake_radius = radius if engaged else None
+            gate.checked(G, target, radius, engaged)
+            return out
+        self._brake_radius = radius
+        gate.checked(G, target, radius, True)
+        a_b = brake(v[self.system.sa], radius, self.dt)
+        G_b = look.peak(q, v, a_b, radius)
+        first_b = look.first
+        if G_b > target:
+            # even braking now cannot hold the bound: brake or go on, whichever peaks lower
+            if G < G_b:
+                return out._replace(status=ValveStatus.CANNOT_HOLD)
+            P = float(w @ a_b) + b
+            return out._replace(acceleration=a_b, beta=BRAKE_BETA, power=P, active=True,
+                                status=ValveStatus.CANNOT_HOLD, predicted_peak=max(E0, first_b))
+        # regula falsi on s in a_b + s (a − a_b): G(0) = G_b ≤ target < G(1) = G, nearly
+        # affine in s (s moves only the first sample)
+        # (aiming a little below the target: the next sample's check then has room for
+        # what this one's rollout missed)
+        aim = target - BRAKE_SLACK * (target - G_b)
+        s_lo, g_lo, s_hi, g_hi, first = 0.0, G_b, 1.0, G, first_b
+        d = a - a_b
+        for _ in range(BRAKE_ITERATIONS):
+            s_ = s_lo + (s_hi - s_lo) * max(aim - g_lo, 0.0) / (g_hi - g_lo)
+            g = look.peak(q, v, a_b + s_ * d, radius)
+            if g <= target:
+                s_lo, g_lo, first = s_, g, look.first
+                if g >= aim:
+                    break
+            else:
+                s_hi, g_hi = s_, g
+        a = a_b + s_lo * d
+        P = float(w @ a) + b
+        beta = BRAKE_BETA + s_lo * (out.beta - BRAKE_BETA)
+        return out._replace(acceleration=a, beta=beta, power=P, active=True, predicted_peak=max(E0, first))
+
+    def _one_sample(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray) -> ValveOutput:
         ev = self._ev
         ev.evaluate(q, v, a_ref)
         E0 = ev.E
@@ -362,6 +482,42 @@ class PowerValve:
         else:
             status = ValveStatus.CANNOT_HOLD
         return ValveOutput(np.array(a, dtype=float), beta, P, P_max, E0, True, P_user, status, pk)
+
+
+class _LookaheadGate:
+    """When the braking lookahead may be skipped: after a check that left headroom H below
+    the target, for as many samples as an eighth of H lasts at the rate its peak drifted
+    between the last two checks (at most MAX_SKIP); never while the valve is active, above
+    the limit, engaged, or when the brake's radius moved by more than 5 %."""
+
+    MAX_SKIP = 8
+    SAFETY = 8.0
+
+    def __init__(self) -> None:
+        self.G = math.nan  # the peak of the last check
+        self.radius = math.nan
+        self.gap = 0  # samples since it
+        self.left = 0  # samples that may still be skipped
+        self.drift = math.inf  # per-sample change of the peak, last estimate
+
+    def skip(self, radius: float, busy: bool) -> bool:
+        self.gap += 1
+        if busy or self.left <= 0 or not abs(radius - self.radius) <= 0.05 * self.radius:
+            return False
+        self.left -= 1
+        return True
+
+    def checked(self, G: float, target: float, radius: float, engaged: bool) -> None:
+        drift = abs(G - self.G) / self.gap if math.isfinite(self.G) else math.inf
+        if self.left == 0 and self.gap == 1:  # consecutive checks: the freshest estimate
+            self.drift = drift
+        else:  # after skipping: the drift may have grown, never trust less than before
+            self.drift = drift = max(drift, self.drift)
+        headroom = target - G
+        self.left = 0
+        if not engaged and drift > 0.0 and headroom > 0.0:
+            self.left = int(min(self.MAX_SKIP, headroom / (self.SAFETY * drift)))
+        self.G, self.radius, self.gap = G, radius, 0
 
 
 def _ok_or_recovering(E0: float, T: float) -> ValveStatus:

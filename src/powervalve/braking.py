@@ -1,0 +1,115 @@
+"""Braking lookahead: a backup policy that keeps the valve's promise where the potential
+couples q_a and q_u.
+
+There, P_u = wᵀ a_a + b contains P_g = v_aᵀ (g_a(q) − g_a(q_a, q_u⁰)), which depends on the
+actuated acceleration only through v_a. A valve that looks one sample ahead notices too
+late: by the time the one-sample prediction reaches E_umax, P_g carries E_u over it
+whatever the valve commands. The cure is a *backup policy* whose end is known to be safe:
+brake the actuated joints to rest (a_a = −v_a min(1/T_s, r/|v_a|)). Once v_a = 0 and
+a_a = 0, q_a is frozen, the unactuated subsystem is conservative, and E_u stays constant.
+So a state is safe when braking from it keeps E_u within the bound until v_a = 0, and an
+acceleration is safe when the state it leads to after one sample is safe. Applying the
+brake from a safe state leads to a safe state (the tail of its own rollout), so the set of
+safe states is invariant: this is the backup-set construction of control-barrier-function
+safety filters, here with a closed-form backup policy and a rollout of the model's own
+dynamics.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from .linalg import solve
+from .system import UnderactuatedSystem
+
+#: The lookahead brakes for at most this long [s]; a brake that needs longer is checked
+#: over this horizon only.
+HORIZON = 1.0
+#: RK4 steps per sample for the first sample; E_u is checked at each (the bound is on the
+#: fine grid).
+SUBSTEPS = 2
+#: The brake is one constant deceleration along −v_a over whole samples (v_a falls along a
+#: straight line to zero), integrated in steps of half a sample, or in at most this many
+#: steps when it is longer (the cost of a check stays bounded on slow brakes).
+BRAKE_STEPS = 32
+
+
+def brake_samples(speed: float, radius: float, dt: float) -> int:
+    """How many whole samples the brake takes from |v_a| = ``speed``: the fewest at which a
+    deceleration of at most ``radius`` stops it (the acceleration is held per sample)."""
+    return max(1, math.ceil(speed / (radius * dt) - 1e-9))
+
+
+def brake(v_a: np.ndarray, radius: float, dt: float) -> np.ndarray:
+    """The backup policy over one sample: a constant deceleration along −v_a, of at most
+    ``radius``, that brings v_a to zero at the end of a whole sample. Applied at the next
+    sample, it gives the same deceleration again: the brake is one constant acceleration."""
+    n = math.sqrt(float(v_a @ v_a))
+    if n == 0.0 or radius <= 0.0:
+        return np.zeros_like(v_a)
+    return v_a * (-1.0 / (brake_samples(n, radius, dt) * dt))
+
+
+class BrakingLookahead:
+    """Rolls a candidate acceleration over one sample and then the brake out on the model's
+    dynamics (classical RK4; a_a is constant on each step, so q_a and v_a are integrated
+    exactly, and v_a reaches zero exactly); E_u at every step."""
+
+    def __init__(self, system: UnderactuatedSystem, dt: float, horizon: float = HORIZON) -> None:
+        self.system = system
+        self.dt = dt
+        self.horizon = horizon
+        self._acc = np.zeros(system.nv)
+        self.first = math.nan  # E_u at the end of the first sample of the last rollout
+
+    def _accel(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """[a_a; a_u] for the held a_a (eq. 7), and M(q)."""
+        s = self.system
+        m, d = s.model, s.data
+        rhs = pin.rnea(m, d, q, v, self._acc)[s.su]  # M_ua a_a + nle_u
+        M = pin.crba(m, d, q)
+        out = self._acc.copy()
+        out[s.su] = -solve(M[s.ix_uu], rhs)
+        return out, M
+
+    def _run(self, q: np.ndarray, v: np.ndarray, h: float, n: int, peak: float, stop: bool) -> tuple:  # type: ignore[type-arg]
+        """n RK4 steps of h under the held a_a; the largest E_u after each (E_u at a step's
+        start reuses the M of its first stage). With ``stop``, v_a ends at zero."""
+        s, m = self.system, self.system.model
+        for i in range(n):
+            k1, M = self._accel(q, v)
+            if i > 0:
+                peak = max(peak, s.energy(q, v, M))
+            v2 = v + k1 * (0.5 * h)
+            k2 = self._accel(pin.integrate(m, q, v * (0.5 * h)), v2)[0]
+            v3 = v + k2 * (0.5 * h)
+            k3 = self._accel(pin.integrate(m, q, v2 * (0.5 * h)), v3)[0]
+            v4 = v + k3 * h
+            k4 = self._accel(pin.integrate(m, q, v3 * h), v4)[0]
+            q = pin.integrate(m, q, (v + 2.0 * v2 + 2.0 * v3 + v4) * (h / 6.0))
+            v = v + (k1 + 2.0 * k2 + 2.0 * k3 + k4) * (h / 6.0)
+        if stop:
+            v[s.sa] = 0.0  # the brake ends at rest (removes the rounding)
+        e = s.energy(q, v)
+        return q, v, max(peak, e), e
+
+    def peak(self, q: np.ndarray, v: np.ndarray, a_first: np.ndarray, radius: float) -> float:
+        """The largest E_u on the steps of: one sample under ``a_first``, then the brake at
+        ``radius`` until v_a = 0 (or the horizon). Sets ``first`` to E_u after one sample."""
+        sa = self.system.sa
+        acc = self._acc
+        acc[sa] = a_first
+        h = self.dt / SUBSTEPS
+        q, v, peak, self.first = self._run(q, v, h, SUBSTEPS, -math.inf, False)
+        va = v[sa]
+        speed = math.sqrt(float(va @ va))
+        if speed == 0.0 or radius <= 0.0:
+            return peak
+        duration = brake_samples(speed, radius, self.dt) * self.dt
+        horizon = min(duration, self.horizon)
+        n = min(BRAKE_STEPS, max(1, math.ceil(horizon / h - 1e-9)))
+        acc[sa] = va * (-1.0 / duration)
+        return self._run(q, v, horizon / n, n, peak, duration <= self.horizon)[2]
