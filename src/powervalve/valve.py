@@ -72,8 +72,8 @@ FLOW_MARGIN = 1e-3
 #: Where U couples q_a and q_u, the braking lookahead brakes at this fraction of the ball's
 #: radius, so that the ball can shrink a little between samples and still hold the brake.
 BRAKE_FRACTION = 0.8
-#: ... and keeps that radius while its check comes within this fraction of E_umax of the
-#: target.
+#: ... and keeps that radius while its check comes within this fraction of E_umax (or of
+#: the check's rise above E_u, when larger) of the target.
 ENGAGED_FRACTION = 0.1
 #: The braking lookahead is skipped where this many times a rough account of the energy
 #: the brake could bring in (see _braking_guard) stays below the target.
@@ -360,8 +360,10 @@ class PowerValve:
         a = out.acceleration
         G = look.peak(q, v, a, radius)
         if G <= target:
-            # engaged once the rollout comes near the target
-            engaged = G > target - ENGAGED_FRACTION * T
+            # engaged once the rollout comes near the target: within a fraction of E_umax,
+            # or of the rise of the rollout (a brake that lifts E_u by several limits is
+            # that much more sensitive to its radius)
+            engaged = target - G < ENGAGED_FRACTION * max(T, G - E0)
             self._brake_radius = radius if engaged else None
             gate.checked(G, target, radius, engaged)
             return out
@@ -370,6 +372,15 @@ class PowerValve:
         a_b = brake(v[self.system.sa], radius, self.dt)
         G_b = look.peak(q, v, a_b, radius)
         first_b = look.first
+        if G_b > target:
+            # the whole ball may still brake hard enough
+            R_ball = max(R, float(np.linalg.norm(ev.isolating())))
+            if R_ball > radius * 1.01:
+                a_hard = brake(v[self.system.sa], R_ball, self.dt)
+                G_hard = look.peak(q, v, a_hard, R_ball)
+                if G_hard < G_b:
+                    radius, a_b, G_b, first_b = R_ball, a_hard, G_hard, look.first
+                    self._brake_radius = radius
         if G_b > target:
             # even braking now cannot hold the bound: brake or go on, whichever peaks lower
             if G < G_b:
