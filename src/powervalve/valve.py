@@ -382,12 +382,14 @@ class PowerValve:
                     radius, a_b, G_b, first_b = R_ball, a_hard, G_hard, look.first
                     self._brake_radius = radius
         if G_b > target:
-            # even braking now cannot hold the bound: brake or go on, whichever peaks lower
+            # even braking now cannot hold the bound: brake or go on, whichever peaks lower;
+            # report it unless that peak is within the prediction's tolerance
+            status = out.status if min(G, G_b) <= target + PREDICTION_TOLERANCE * T else ValveStatus.CANNOT_HOLD
             if G < G_b:
-                return out._replace(status=ValveStatus.CANNOT_HOLD)
+                return out._replace(status=status)
             P = float(w @ a_b) + b
             return out._replace(acceleration=a_b, beta=BRAKE_BETA, power=P, active=True,
-                                status=ValveStatus.CANNOT_HOLD, predicted_peak=max(E0, first_b))
+                                status=status, predicted_peak=max(E0, first_b))
         # regula falsi on s in a_b + s (a − a_b): G(0) = G_b ≤ target < G(1) = G, nearly
         # affine in s (s moves only the first sample)
         # (aiming a little below the target: the next sample's check then has room for
@@ -852,7 +854,8 @@ class _Evaluator:
             flow += abs(Pg1)
             P1 += Pg1
             if Pg1 > 0.0 and self.brake > 0.0:
-                reserve = BRAKING_RESERVE * Pg1 * float(np.linalg.norm(v1[sa])) / self.brake
+                t_brake = min(float(np.linalg.norm(v1[sa])) / self.brake, HORIZON)
+                reserve = BRAKING_RESERVE * Pg1 * t_brake
         self.P1, self.flow = P1, flow
         E0 = self.E
         E1 = E0 + 0.5 * dt * (P0 + P1)
