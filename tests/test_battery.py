@@ -18,7 +18,12 @@ CHAINS = {
     "passive_elbow_arm": "refused",  # M_ua is 1 x 2
     "cart_pendulum": "overshoots",  # beta unbounded as P_u -> 0
     "tower_crane_brisk": "diverges",
+    "pendubot": "diverges",  # the potential couples q_a and q_u: the braking lookahead's case
 }
+#: Chains whose potential couples q_a and q_u. There the braking lookahead reports
+#: CANNOT_HOLD conservatively: where even braking at once is predicted to exceed the limit
+#: within the brake, although the run then holds it.
+COUPLED = {"pendubot"}
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +48,10 @@ def test_default_valve_holds_the_bound_on_the_fine_grid(runs, name):
     assert tr.energy_peak.max() <= sc.energy_limit * (1 + 1e-3)
     for arr in (tr.q, tr.v, tr.a, tr.energy, tr.energy_peak, tr.power, tr.beta):
         assert np.all(np.isfinite(arr))
-    assert tr.cannot_hold_steps == 0
+    if name in COUPLED:
+        assert tr.cannot_hold_steps < 0.05 * tr.status.size
+    else:
+        assert tr.cannot_hold_steps == 0
 
 
 @pytest.mark.parametrize("name", CHAINS)
@@ -75,7 +83,7 @@ def test_paper_mode_is_refused_where_m_ua_is_not_square(name):
 
 
 @pytest.mark.parametrize("name", [n for n, how in CHAINS.items() if how == "diverges"])
-def test_paper_mode_diverges_on_brisk_cranes(name):
+def test_paper_mode_diverges_on_brisk_chains(name):
     sc = pv.load_scenario(BATTERY / f"{name}.toml")
     with pytest.raises(pv.NonFiniteError, match="diverged"):
         pv.simulate(sc, mode="paper")

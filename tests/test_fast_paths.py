@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import powervalve as pv
+from powervalve import braking
 from powervalve import valve as valve_mod
 from powervalve.simulate import _solver
 from powervalve.valve import _solve_coupling
@@ -72,7 +73,8 @@ def test_prediction_matches_the_dynamics_at_the_predicted_state(tmp_path):
             flow = abs(P0 - Pg0) + abs(Pg0) + abs(P1 - Pg1) + abs(Pg1)
             E1_ref += valve_mod.PREDICTION_MARGIN * dt * abs(P1 - P0) + valve_mod.FLOW_MARGIN * dt * flow
             if Pg1 > 0.0 and ev.brake > 0.0:  # the braking reserve (coupled potentials)
-                E1_ref += valve_mod.BRAKING_RESERVE * Pg1 * np.linalg.norm(v1[s.idx_a]) / ev.brake
+                t_brake = min(np.linalg.norm(v1[s.idx_a]) / ev.brake, braking.HORIZON)
+                E1_ref += valve_mod.BRAKING_RESERVE * Pg1 * t_brake
             assert E1 == pytest.approx(E1_ref, rel=1e-10, abs=1e-12)
 
 

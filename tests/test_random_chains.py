@@ -4,11 +4,12 @@ CANNOT_HOLD (or UNRESOLVED) at that sample.
 
 Examples: POWERVALVE_HYPOTHESIS_EXAMPLES (default 25); e.g. 500 for a long run.
 POWERVALVE_HYPOTHESIS_MODE=paper (or none) runs the same property on another mode, to see
-it fail.
+it fail. POWERVALVE_HYPOTHESIS_LOG=FILE appends every chain that exceeded, as JSON lines.
 """
 
 from __future__ import annotations
 
+import json
 import os
 
 import numpy as np
@@ -75,6 +76,9 @@ def test_default_valve_holds_or_reports_on_random_chains(chain):
     # potential couples q_a and q_u, where the one-sample valve notices too late; README,
     # "Known limits".)
     assert silent.size == 0, (tr.peak_ratio, silent[:5], np.unique(tr.status))
+    if over.any() and os.environ.get("POWERVALVE_HYPOTHESIS_LOG"):  # for diagnosis
+        with open(os.environ["POWERVALVE_HYPOTHESIS_LOG"], "a") as f:
+            f.write(json.dumps([urdf, unactuated, targets, kp, kd, limit, dt, float(tr.peak_ratio)]) + "\n")
 
 
 def unreported_excursions(peak: np.ndarray, status: np.ndarray, limit: float, tol: float = 1e-3) -> np.ndarray:

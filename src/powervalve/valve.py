@@ -13,10 +13,12 @@ Modes
     Gauss-Newton projection of the reference onto the predicted-safe set. Every candidate
     lies in the ball of radius max(‖a_ref‖, ‖a_iso‖), on any chain (M_ua singular or not
     square). Above E_umax it never lets E_u rise, and damping injection on the time scale
-    recovery_time brings it down. Where nothing fits it applies the lowest
-    prediction and reports ``ValveStatus.CANNOT_HOLD``; where the motion is too fast for
-    the sampling period to predict, ``ValveStatus.UNRESOLVED``. Known limit: chains whose
-    potential couples q_a and q_u (README).
+    recovery_time brings it down. Where the potential couples q_a and q_u, a braking
+    lookahead (:mod:`powervalve.braking`) also checks that braking the actuated joints to
+    rest after the sample would keep the bound, and blends toward that brake where it
+    would not. Where nothing fits it applies the lowest prediction and reports
+    ``ValveStatus.CANNOT_HOLD``; where the motion is too fast for the sampling period to
+    predict, ``ValveStatus.UNRESOLVED``. Known limits: README.
 ``"paper"``
     Eqs. (10)–(11) exactly as published. Needs a square M_ua; where M_ua is singular it
     falls back to the minimum-norm least-squares solution and reports
@@ -95,8 +97,9 @@ class ValveStatus(enum.IntEnum):
     RECOVERING = 1
     """E_u started above E_umax; the valve holds E_u from rising while it comes down."""
     CANNOT_HOLD = 2
-    """No admissible acceleration keeps E_u within the bound over this sample; the valve
-    applied the one with the lowest predicted energy."""
+    """No admissible acceleration keeps E_u within the bound over this sample (or, with the
+    braking lookahead, over the brake to rest that would follow it); the valve applied the
+    one with the lowest predicted energy."""
     SINGULAR_COUPLING = 3
     """Mode "paper": M_ua is singular here, so eq. (10) used the least-squares inverse."""
     UNBOUNDED_BETA = 4
@@ -131,7 +134,8 @@ class ValveOutput(NamedTuple):
         acceleration: Planned actuated acceleration a_a* (order of ``system.actuated``)
             [m/s² or rad/s²].
         beta: The valve's β. Mode "paper": eq. (10). Mode "predictive": the position on the
-            path reference (1) → isolating (0) → extracting (−1).
+            path reference (1) → isolating (0) → extracting (−1); −2 is the braking
+            lookahead's brake, and values between −2 and the one-sample β blend toward it.
         power: P_u = dE_u/dt after the valve, at the sample [W].
         power_limit: P_umax = (E_umax − E_u(k)) / T_s, eq. (11) [W].
         energy: E_u(k) at the sample [J].
@@ -340,10 +344,10 @@ class PowerValve:
         if not busy:
             # Far from the limit: STATIC_SAFETY times a rough account of what the brake
             # could bring in stays below the target. Its parts: the kick of an instant stop
-            # (v_u jumps by M_uu⁻¹ M_ua v_a), P_g kept up for the brake, and the sample's
-            # energy flow kept up for it.
+            # after the sample (v_u jumps by M_uu⁻¹ M_ua v_a), P_g kept up for the brake, and
+            # the sample's energy flow kept up for it.
             sa, su = self.system.sa, self.system.su
-            va = v[sa]
+            va = v[sa] + out.acceleration * self.dt  # v_a where the brake would start
             speed = math.sqrt(float(va @ va))
             t_brake = min(speed / radius, HORIZON) if radius > 0.0 else HORIZON
             y = ev.M_ua @ va

@@ -1,0 +1,136 @@
+"""The braking lookahead (powervalve.braking): its backup policy, its rollout against an
+independent simulation, the physics it rests on, and what it buys on chains whose
+potential couples q_a and q_u."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import powervalve as pv
+from powervalve.braking import BrakingLookahead, brake, brake_samples
+
+from .conftest import ROOT
+
+DATA = Path(__file__).parent / "data"
+PENDUBOT = ROOT / "examples" / "battery" / "pendubot.toml"
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_brake_is_one_constant_deceleration_that_ends_at_rest(seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 4))
+    v_a = rng.uniform(-2.0, 2.0, n)
+    radius = float(rng.uniform(0.05, 5.0))
+    dt = float(rng.choice([0.001, 0.005, 0.01]))
+    steps = brake_samples(float(np.linalg.norm(v_a)), radius, dt)
+    first = brake(v_a, radius, dt)
+    v = v_a.copy()
+    for _ in range(steps):
+        a = brake(v, radius, dt)
+        assert np.linalg.norm(a) <= radius * (1 + 1e-12)  # within the radius
+        np.testing.assert_allclose(a, first, rtol=1e-9, atol=1e-12)  # the same every sample
+        v = v + a * dt
+    np.testing.assert_allclose(v, 0.0, atol=1e-12)  # at rest after a whole number of samples
+    assert not brake(np.zeros(n), radius, dt).any()
+
+
+def test_energy_is_conserved_once_the_actuated_joints_rest():
+    """The backup's premise: with v_a = 0 and a_a = 0 the unactuated subsystem is
+    conservative, even though U couples q_a and q_u (an independent RK4 simulation)."""
+    sc = pv.load_scenario(PENDUBOT)
+    system = sc.system()
+    valve = pv.PowerValve(system, energy_limit=1.0, dt=0.005, mode="none")
+    q = system.configuration({"shoulder": 0.7, "elbow": 0.4})
+    v = np.zeros(system.nv)
+    v[system.idx_u] = 1.5
+    tr = pv.rollout(system, valve, lambda t, qa, va: np.zeros(1), q, v, duration=2.0, substeps=4)
+    assert valve._ev.gravity_separates is False
+    swing = np.ptp(tr.energy) / (np.abs(tr.energy).max())
+    assert swing < 1e-6
+    # and it is not conserved when the shoulder moves (the test can fail)
+    moved = pv.rollout(system, valve, lambda t, qa, va: np.array([2.0]), q, v, duration=2.0, substeps=4)
+    assert np.ptp(moved.energy) / np.abs(moved.energy).max() > 1e-2
+
+
+@pytest.mark.parametrize("radius", [0.3, 2.0, 8.0])
+def test_lookahead_matches_an_independent_rollout(radius):
+    """peak() against pv.rollout with 16 RK4 substeps per sample and the brake applied per
+    sample by a reference callable: the same largest E_u to 1e-3 of the energy swing."""
+    sc = pv.load_scenario(PENDUBOT)
+    system = sc.system()
+    dt = sc.dt
+    q = system.configuration({"shoulder": 0.3, "elbow": -0.2})
+    v = np.array([-0.8, 1.1])
+    a_first = np.array([1.3])
+    look = BrakingLookahead(system, dt)
+    got = look.peak(q, v, a_first, radius)
+
+    def policy(t: float, q_a: np.ndarray, v_a: np.ndarray) -> np.ndarray:
+        return a_first if t < 0.5 * dt else brake(v_a, radius, dt)
+
+    speed = abs(v[0] + a_first[0] * dt)
+    duration = dt * (1 + brake_samples(speed, radius, dt))
+    ref = pv.rollout(system, pv.PowerValve(system, 1.0, dt, mode="none"), policy, q, v, duration=duration, substeps=16)
+    assert abs(ref.v[-1][system.idx_a]).max() < 1e-9  # the brake ended at rest
+    expected = ref.energy_peak.max()
+    scale = np.ptp(np.concatenate(([ref.energy[0]], ref.energy_peak)))
+    assert scale > 0.0
+    assert abs(got - expected) <= 1e-3 * scale, (got, expected, scale)
+    assert abs(look.first - ref.energy[1]) <= 1e-6 * scale
+
+
+def test_pendubot_holds_with_the_lookahead_and_not_without():
+    sc = pv.load_scenario(PENDUBOT)
+    system = sc.system()
+    limit = sc.energy_limit
+
+    def run(**kw):
+        valve = pv.PowerValve(system, limit, sc.dt, **kw)
+        return pv.rollout(system, valve, sc.reference(system), sc.initial_configuration(system),
+                          duration=sc.duration, substeps=sc.substeps)
+
+    held, one_sample = run(), run(braking_lookahead=False)
+    assert held.energy_peak.max() <= limit * (1 + 1e-3)
+    assert one_sample.energy_peak.max() > 5 * limit  # the one-sample valve notices too late
+
+
+@pytest.mark.parametrize("seed", [130, 173, 187])
+def test_random_coupled_chains_that_ran_away_now_hold(seed):
+    """Chains from the developers' random generator where the one-sample valve let E_u
+    reach thousands of times the limit (reported as CANNOT_HOLD, but not held)."""
+    sc = pv.load_scenario(DATA / f"coupled_chain_{seed}.toml")
+    system = sc.system()
+
+    def run(**kw):
+        valve = pv.PowerValve(system, sc.energy_limit, sc.dt, **kw)
+        return pv.rollout(system, valve, sc.reference(system), sc.initial_configuration(system),
+                          duration=sc.duration, substeps=sc.substeps)
+
+    held = run()
+    assert held.energy_peak.max() <= sc.energy_limit * (1 + 1e-3)
+    assert np.all(np.isfinite(held.a)) and np.all(np.isfinite(held.energy_peak))
+    assert run(braking_lookahead=False).energy_peak.max() > 100 * sc.energy_limit
+
+
+def test_a_reused_valve_gives_the_same_run():
+    """The lookahead keeps a braking radius between steps; rollout() resets it."""
+    sc = pv.load_scenario(DATA / "coupled_chain_173.toml")
+    system = sc.system()
+    valve = pv.PowerValve(system, sc.energy_limit, sc.dt)
+    runs = [pv.rollout(system, valve, sc.reference(system), sc.initial_configuration(system), duration=1.0,
+                       substeps=sc.substeps) for _ in range(2)]
+    np.testing.assert_array_equal(runs[0].a, runs[1].a)
+    np.testing.assert_array_equal(runs[0].status, runs[1].status)
+
+
+def test_lookahead_option_is_checked():
+    sc = pv.load_scenario(PENDUBOT)
+    system = sc.system()
+    with pytest.raises(pv.ValveModeError, match="braking_lookahead"):
+        pv.PowerValve(system, 0.01, 0.005, mode="paper", braking_lookahead=True)
+    assert pv.PowerValve(system, 0.01, 0.005)._lookahead is not None  # on: U couples
+    crane = pv.load_scenario(ROOT / "examples" / "tower_crane_paper.toml").system()
+    assert pv.PowerValve(crane, 0.01, 0.005)._lookahead is None  # off: U separates
