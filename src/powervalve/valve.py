@@ -332,7 +332,7 @@ class PowerValve:
         target = T if E0 <= T else E0
         # the brake's radius: the reference's magnitude (a PD reference's changes slowly,
         # while |a_iso| can collapse within a few samples), within the ball
-        R = float(np.linalg.norm(a_ref))
+        R = math.sqrt(float(a_ref @ a_ref))
         if R == 0.0:
             R = float(np.linalg.norm(ev.isolating()))
         radius = BRAKE_FRACTION * R
