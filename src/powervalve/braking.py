@@ -22,6 +22,7 @@ import math
 import numpy as np
 import pinocchio as pin
 
+from .integrate import rk4_step
 from .linalg import solve
 from .system import UnderactuatedSystem
 
@@ -83,14 +84,7 @@ class BrakingLookahead:
             k1, M = self._accel(q, v)
             if i > 0:
                 peak = max(peak, s.energy(q, v, M))
-            v2 = v + k1 * (0.5 * h)
-            k2 = self._accel(pin.integrate(m, q, v * (0.5 * h)), v2)[0]
-            v3 = v + k2 * (0.5 * h)
-            k3 = self._accel(pin.integrate(m, q, v2 * (0.5 * h)), v3)[0]
-            v4 = v + k3 * h
-            k4 = self._accel(pin.integrate(m, q, v3 * h), v4)[0]
-            q = pin.integrate(m, q, (v + 2.0 * v2 + 2.0 * v3 + v4) * (h / 6.0))
-            v = v + (k1 + 2.0 * k2 + 2.0 * k3 + k4) * (h / 6.0)
+            q, v = rk4_step(m, q, v, h, self._accel, k1)
         if stop:
             v[s.sa] = 0.0  # the brake ends at rest (removes the rounding)
         e = s.energy(q, v)

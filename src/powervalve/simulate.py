@@ -18,6 +18,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import ConfigurationError, NonFiniteError
+from .integrate import rk4_step
 from .linalg import solve
 from .references import Reference, as_reference
 from .system import UnderactuatedSystem
@@ -151,17 +152,7 @@ def rollout(
                     e = energy_at(q, v, M1)
                     if e > e_peak:
                         e_peak = e
-                q2 = pin.integrate(m, q, v * (0.5 * h))
-                v2 = v + k1 * (0.5 * h)
-                k2 = accel(q2, v2)[0]
-                q3 = pin.integrate(m, q, v2 * (0.5 * h))
-                v3 = v + k2 * (0.5 * h)
-                k3 = accel(q3, v3)[0]
-                q4 = pin.integrate(m, q, v3 * h)
-                v4 = v + k3 * h
-                k4 = accel(q4, v4)[0]
-                q = pin.integrate(m, q, (v + 2.0 * v2 + 2.0 * v3 + v4) * (h / 6.0))
-                v = v + (k1 + 2.0 * k2 + 2.0 * k3 + k4) * (h / 6.0)
+                q, v = rk4_step(m, q, v, h, accel, k1)
             e = energy_at(q, v, pin.crba(m, d, q))
             if e > e_peak:
                 e_peak = e
