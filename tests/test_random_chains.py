@@ -71,9 +71,9 @@ def test_default_valve_holds_or_reports_on_random_chains(chain):
     over = tr.energy_peak > limit * (1 + 1e-3) + 1e-12
     event(f"separable={separable}, active={tr.active.any()}, exceeded={over.any()}, silent={silent.size > 0}")
     # Never silently: every excursion over the bound on the fine grid starts at a sample
-    # where the valve reported CANNOT_HOLD or UNRESOLVED. (It does exceed on some chains:
-    # stiff ones, where a sample moves E_u by more than the limit, and chains whose
-    # potential couples q_a and q_u, where the one-sample valve notices too late; README,
+    # where the valve reported CANNOT_HOLD or UNRESOLVED. (It does exceed on a few chains:
+    # stiff ones, where a sample moves E_u by more than the limit, and ones where the
+    # brake the ball allows shrinks faster than the braking lookahead assumed; README,
     # "Known limits".)
     assert silent.size == 0, (tr.peak_ratio, silent[:5], np.unique(tr.status))
     if over.any() and os.environ.get("POWERVALVE_HYPOTHESIS_LOG"):  # for diagnosis
