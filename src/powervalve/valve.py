@@ -62,17 +62,19 @@ HEUN_FRACTION = 0.5
 UNRESOLVED_GAP = 0.01
 #: Where U couples q_a and q_u, the prediction also counts the energy that P_g > 0 would
 #: still bring in while the actuated joints brake to rest at the reference's acceleration:
-#: ½ P_g · |v_a| / |a_ref| (P_g falls linearly to zero as v_a does). P_g depends on a_a only
-#: through v_a, so without this reserve the valve notices too late (random chains: 32 % of
-#: the active runs on such chains exceeded without it, 25 % with it; all were reported).
+#: ½ P_g · min(|v_a| / |a_ref|, braking.HORIZON) (P_g falls linearly to zero as v_a does).
+#: P_g depends on a_a only through v_a, so without this reserve the one-sample valve notices
+#: too late (random chains: 32 % of the active runs on such chains exceeded without it,
+#: 25 % with it). The braking lookahead, on by default there, does the rest.
 BRAKING_RESERVE = 0.5
 #: Relative error of the prediction in the energy that flows over a sample: it adds
 #: FLOW_MARGIN · dt · (|P_u| + |P_g| at both ends, the kinetic part P_u − P_g apart), as the
 #: Heun end state errs by a few 1e-4 of it on stiff chains, where one sample moves E_u by
 #: several times E_umax.
 FLOW_MARGIN = 1e-3
-#: Where U couples q_a and q_u, the braking lookahead brakes at this fraction of the ball's
-#: radius, so that the ball can shrink a little between samples and still hold the brake.
+#: Where U couples q_a and q_u, the braking lookahead brakes at this fraction of |a_ref|
+#: (of |a_iso| where a_ref = 0), so that the ball can shrink a little between samples and
+#: still hold the brake; where that brake fails it tries the whole ball.
 BRAKE_FRACTION = 0.8
 #: ... and keeps that radius while its check comes within this fraction of E_umax (or of
 #: the check's rise above E_u, when larger) of the target.
