@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import powervalve as pv
+from powervalve import braking
 from powervalve.braking import BrakingLookahead, brake, brake_samples
 
 from .conftest import ROOT
@@ -55,10 +56,11 @@ def test_energy_is_conserved_once_the_actuated_joints_rest():
     assert np.ptp(moved.energy) / np.abs(moved.energy).max() > 1e-2
 
 
-@pytest.mark.parametrize("radius", [0.3, 2.0, 8.0])
+@pytest.mark.parametrize("radius", [0.0, 0.3, 2.0, 8.0])
 def test_lookahead_matches_an_independent_rollout(radius):
     """peak() against pv.rollout with 16 RK4 substeps per sample and the brake applied per
-    sample by a reference callable: the same largest E_u to 1e-3 of the energy swing."""
+    sample by a reference callable: the same largest E_u to 1e-3 of the energy swing.
+    (Radius 0: no brake is allowed, and the lookahead coasts for its horizon.)"""
     sc = pv.load_scenario(PENDUBOT)
     system = sc.system()
     dt = sc.dt
@@ -72,9 +74,10 @@ def test_lookahead_matches_an_independent_rollout(radius):
         return a_first if t < 0.5 * dt else brake(v_a, radius, dt)
 
     speed = abs(v[0] + a_first[0] * dt)
-    duration = dt * (1 + brake_samples(speed, radius, dt))
+    duration = dt + (dt * brake_samples(speed, radius, dt) if radius > 0 else braking.HORIZON)
     ref = pv.rollout(system, pv.PowerValve(system, 1.0, dt, mode="none"), policy, q, v, duration=duration, substeps=16)
-    assert abs(ref.v[-1][system.idx_a]).max() < 1e-9  # the brake ended at rest
+    if radius > 0:
+        assert abs(ref.v[-1][system.idx_a]).max() < 1e-9  # the brake ended at rest
     expected = ref.energy_peak.max()
     scale = np.ptp(np.concatenate(([ref.energy[0]], ref.energy_peak)))
     assert scale > 0.0

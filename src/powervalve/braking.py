@@ -100,10 +100,14 @@ class BrakingLookahead:
         q, v, peak, self.first = self._run(q, v, h, SUBSTEPS, -math.inf, False)
         va = v[sa]
         speed = math.sqrt(float(va @ va))
-        if speed == 0.0 or radius <= 0.0:
-            return peak
-        duration = brake_samples(speed, radius, self.dt) * self.dt
+        if speed == 0.0:
+            return peak  # at rest: E_u stays constant from here
+        if radius > 0.0:
+            duration = brake_samples(speed, radius, self.dt) * self.dt
+            acc[sa] = va * (-1.0 / duration)
+        else:  # no brake allowed: coast for the horizon
+            duration = math.inf
+            acc[sa] = 0.0
         horizon = min(duration, self.horizon)
         n = min(BRAKE_STEPS, max(1, math.ceil(horizon / h - 1e-9)))
-        acc[sa] = va * (-1.0 / duration)
         return self._run(q, v, horizon / n, n, peak, duration <= self.horizon)[2]
