@@ -481,16 +481,18 @@ class PowerValve:
         # the ball (with the shedding option: that of the shed reference)
         R = max(float(np.linalg.norm(a_user)), float(np.linalg.norm(a_ref)), float(np.linalg.norm(a_iso)))
         P_iso = float(w @ a_iso) + b
-        cands = [(f_ref, 1.0, a_ref, P_ref, pk_ref), (ev.predict(a_iso, P_iso, dt) + (0.0, a_iso, P_iso))]
-        cands[1] = (cands[1][0], 0.0, a_iso, P_iso, cands[1][1])
+        f_iso, pk_iso = ev.predict(a_iso, P_iso, dt)
+        cands = [(f_ref, 1.0, a_ref, P_ref, pk_ref), (f_iso, 0.0, a_iso, P_iso, pk_iso)]
+        # Above the limit: never rise (the damping injection brings E_u down)
+        target = T if E0 <= T else E0
         wn = float(np.linalg.norm(w))
-        if wn > 1e-300 and R > 0.0:
+        if wn > 1e-300 and R > 0.0 and f_iso > target and f_ref > target:
+            # needed only where neither the reference nor a_iso fits
             a_ext = w * (-R / wn)  # the point of the ball with the lowest P_u
             P_ext = float(w @ a_ext) + b
             f_ext, pk_ext = ev.predict(a_ext, P_ext, dt)
             cands.append((f_ext, -1.0, a_ext, P_ext, pk_ext))
-        # Above the limit: never rise (the damping injection brings E_u down)
-        found = _search(ev, a_ref, cands, R, T if E0 <= T else E0, dt)
+        found = _search(ev, a_ref, cands, R, target, dt)
         if found is not None:
             f, beta, a, P, pk = found
             return ValveOutput(np.array(a, dtype=float), beta, P, P_max, E0, True, P_user, holding, pk)
@@ -599,13 +601,16 @@ def _largest_feasible(
 ) -> tuple[float, np.ndarray, float, float]:
     """Largest s in [0, 1] with f(a_lo + s (a_hi − a_lo)) ≤ target, given f_lo ≤ target
     < f_hi. Regula falsi on the nearly affine f(s) (P_u is affine in a; the rest is
-    O(dt²)); returns (s, a, P_u, predicted peak), always a point that was checked."""
+    O(dt²)), Illinois variant: where f(s) bends and the same end is kept twice, that end's
+    weight halves, so it does not creep in from one side. Returns (s, a, P_u, predicted
+    peak), always a point that was checked."""
     s_lo, s_hi = 0.0, 1.0
     g_lo, g_hi = f_lo - target, f_hi - target
     d = a_hi - a_lo
     dP = P_hi - P_lo
     best_s = 0.0
     best_pk = max(f_lo, ev.E)  # predict() gives peak = max(f, E0)
+    side = 1  # +1: the last point replaced the low end (as if so at the start), −1: the high end
     for _ in range(iterations):
         s = s_lo + (s_hi - s_lo) * (-g_lo) / (g_hi - g_lo)
         s = s_lo + 0.9995 * (s - s_lo)  # a hair inside, so the accepted side is reached
@@ -618,8 +623,14 @@ def _largest_feasible(
             s_lo, g_lo = s, g
             if g > -1e-4 * (f_hi - f_lo):  # within 0.01 % of the span: close enough
                 break
+            if side == 1:
+                g_hi *= 0.5
+            side = 1
         else:
             s_hi, g_hi = s, g
+            if side == -1:
+                g_lo *= 0.5
+            side = -1
     return best_s, a_lo + best_s * d, P_lo + best_s * dP, best_pk
 
 
