@@ -118,15 +118,26 @@ def test_random_coupled_chains_that_ran_away_now_hold(seed):
     assert run(braking_lookahead=False).energy_peak.max() > 100 * sc.energy_limit
 
 
-def test_a_reused_valve_gives_the_same_run():
-    """The lookahead keeps a braking radius between steps; rollout() resets it."""
-    sc = pv.load_scenario(DATA / "coupled_chain_173.toml")
+def test_the_braking_radius_carries_over_and_reset_forgets_it():
+    """Engaged, the lookahead keeps the radius its last check assumed (so the next brake is
+    the tail of that check's rollout): a valve's next output depends on its history, and
+    reset() (which rollout() calls) makes it that of a fresh valve again."""
+    sc = pv.load_scenario(PENDUBOT)
     system = sc.system()
+    tr = pv.simulate(sc)
     valve = pv.PowerValve(system, sc.energy_limit, sc.dt)
-    runs = [pv.rollout(system, valve, sc.reference(system), sc.initial_configuration(system), duration=1.0,
-                       substeps=sc.substeps) for _ in range(2)]
-    np.testing.assert_array_equal(runs[0].a, runs[1].a)
-    np.testing.assert_array_equal(runs[0].status, runs[1].status)
+    for k in range(len(tr.beta)):  # replay the run's states through the valve
+        state = tr.q[k], tr.v[k], tr.a_ref[k]
+        engaged = valve._brake_radius is not None
+        carried = valve.filter(*state)
+        if engaged:
+            fresh = pv.PowerValve(system, sc.energy_limit, sc.dt).filter(*state)
+            if not np.array_equal(carried.acceleration, fresh.acceleration):
+                break
+    else:
+        pytest.fail("the carried braking radius never changed an output")
+    valve.reset()
+    np.testing.assert_array_equal(valve.filter(*state).acceleration, fresh.acceleration)
 
 
 def test_lookahead_option_is_checked():
