@@ -85,9 +85,16 @@ def test_lookahead_matches_an_independent_rollout(radius):
     assert abs(look.first - ref.energy[1]) <= 1e-6 * scale
 
 
-def test_pendubot_holds_with_the_lookahead_and_not_without():
+@pytest.mark.parametrize("elbow", ["revolute", "continuous"])
+def test_pendubot_holds_with_the_lookahead_and_not_without(elbow):
+    """Also with the passive elbow on a continuous joint (nq = 3, nv = 2)."""
     sc = pv.load_scenario(PENDUBOT)
     system = sc.system()
+    if elbow == "continuous":
+        urdf = (ROOT / "urdf" / "pendubot.urdf").read_text()
+        urdf = urdf.replace('<joint name="elbow" type="revolute">', '<joint name="elbow" type="continuous">')
+        system = pv.UnderactuatedSystem(pv.urdf.build_model(urdf), ["elbow"])
+        assert (system.nq, system.nv) == (3, 2)
     limit = sc.energy_limit
 
     def run(**kw):
