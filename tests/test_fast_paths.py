@@ -8,7 +8,7 @@ import pytest
 import powervalve as pv
 from powervalve import braking
 from powervalve import valve as valve_mod
-from powervalve.simulate import _solver
+from powervalve.linalg import negated_solver
 from powervalve.valve import _solve_coupling
 
 from .conftest import CRANE_UNACTUATED, CRANE_URDF, cart_pendulum_urdf, random_state, write
@@ -85,7 +85,7 @@ def test_closed_form_solves_match_lapack():
             X = rng.normal(size=(n, n))
             A = X @ X.T + 0.1 * np.eye(n)
             r = rng.normal(size=n)
-            np.testing.assert_allclose(_solver(n)(A, r), -np.linalg.solve(A, r), rtol=1e-10, atol=1e-12)
+            np.testing.assert_allclose(negated_solver(n)(A, r), -np.linalg.solve(A, r), rtol=1e-10, atol=1e-12)
             B = rng.normal(size=(n, n)) + 2 * np.eye(n)
             np.testing.assert_allclose(_solve_coupling(B, r), np.linalg.solve(B, r), rtol=1e-10, atol=1e-12)
     assert _solve_coupling(np.array([[1.0, 2.0], [2.0, 4.0]]), np.ones(2)) is None

@@ -5,7 +5,8 @@ There, P_u = wᵀ a_a + b contains P_g = v_aᵀ (g_a(q) − g_a(q_a, q_u⁰)), w
 actuated acceleration only through v_a. A valve that looks one sample ahead notices too
 late: by the time the one-sample prediction reaches E_umax, P_g carries E_u over it
 whatever the valve commands. The cure is a *backup policy* whose end is known to be safe:
-brake the actuated joints to rest (a_a = −v_a min(1/T_s, r/|v_a|)). Once v_a = 0 and
+brake the actuated joints to rest (a_a = −v_a / (n T_s), the fewest whole samples n at
+which |a_a| ≤ r; see :func:`brake`). Once v_a = 0 and
 a_a = 0, q_a is frozen, the unactuated subsystem is conservative, and E_u stays constant.
 So a state is safe when braking from it keeps E_u within the bound until v_a = 0, and an
 acceleration is safe when the state it leads to after one sample is safe. Applying the
@@ -20,10 +21,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pinocchio as pin
 
-from .integrate import rk4_step
-from .linalg import solve
+from .integrate import held_acceleration, rk4_step
 from .system import UnderactuatedSystem
 
 #: The lookahead brakes for at most this long [s]; a brake that needs longer is checked
@@ -63,18 +62,9 @@ class BrakingLookahead:
         self.system = system
         self.dt = dt
         self.horizon = horizon
-        self._acc = np.zeros(system.nv)
+        self._acc = np.zeros(system.nv)  # [a_a; 0]: the held acceleration
+        self._accel = held_acceleration(system, self._acc)
         self.first = math.nan  # E_u at the end of the first sample of the last rollout
-
-    def _accel(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """[a_a; a_u] for the held a_a (eq. 7), and M(q)."""
-        s = self.system
-        m, d = s.model, s.data
-        rhs = pin.rnea(m, d, q, v, self._acc)[s.su]  # M_ua a_a + nle_u
-        M = pin.crba(m, d, q)
-        out = self._acc.copy()
-        out[s.su] = -solve(M[s.ix_uu], rhs)
-        return out, M
 
     def _run(self, q: np.ndarray, v: np.ndarray, h: float, n: int, peak: float, stop: bool) -> tuple:  # type: ignore[type-arg]
         """n RK4 steps of h under the held a_a; the largest E_u after each (E_u at a step's
@@ -104,7 +94,7 @@ class BrakingLookahead:
             return peak  # at rest: E_u stays constant from here
         if radius > 0.0:
             duration = brake_samples(speed, radius, self.dt) * self.dt
-            acc[sa] = va * (-1.0 / duration)
+            acc[sa] = brake(va, radius, self.dt)
         else:  # no brake allowed: coast for the horizon
             duration = math.inf
             acc[sa] = 0.0

@@ -7,12 +7,35 @@ a_a over a step and take a_u from eq. (7).
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
+from .linalg import negated_solver
+
+if TYPE_CHECKING:
+    from .system import UnderactuatedSystem
+
 #: accel(q, v) -> ([a_a; a_u], M(q))
 Accel = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
+
+
+def held_acceleration(system: UnderactuatedSystem, acc: np.ndarray) -> Accel:
+    """accel(q, v) for the actuated acceleration held in ``acc[sa]`` (``acc[su]`` must be
+    zero): [a_a; a_u] with eq. (7), a_u = −M_uu⁻¹ (M_ua a_a + nle_u), and M(q)."""
+    m, d = system.model, system.data
+    su, ix_uu = system.su, system.ix_uu
+    solve = negated_solver(system.n_u)
+
+    def accel(q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        rhs = pin.rnea(m, d, q, v, acc)[su]  # M_ua a_a + nle_u in one O(n) pass
+        M = pin.crba(m, d, q)
+        out = acc.copy()
+        out[su] = solve(M[ix_uu], rhs)
+        return out, M
+
+    return accel
 
 
 def rk4_step(model: pin.Model, q: np.ndarray, v: np.ndarray, h: float, accel: Accel, k1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

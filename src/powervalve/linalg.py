@@ -10,6 +10,7 @@ result is not finite, as for a singular matrix.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -38,3 +39,20 @@ def solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
             if math.isfinite(float(np.vdot(x, x))):  # NaN or inf: singular A
                 return x
     return np.linalg.solve(A, b)
+
+
+def negated_solver(n: int) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """x = −A⁻¹ r for the small SPD block M_uu (n × n): closed form for n ≤ 2 (numpy's
+    solve costs microseconds of overhead there), LAPACK otherwise."""
+    if n == 1:
+        return lambda A, r: -r / A[0, 0]
+    if n == 2:
+
+        def solve2(A: np.ndarray, r: np.ndarray) -> np.ndarray:
+            a, b, c, e = A[0, 0], A[0, 1], A[1, 0], A[1, 1]
+            det = a * e - b * c
+            r0, r1 = r[0], r[1]
+            return np.array([(b * r1 - e * r0) / det, (c * r0 - a * r1) / det])
+
+        return solve2
+    return lambda A, r: -solve(A, r)

@@ -18,8 +18,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import ConfigurationError, NonFiniteError
-from .integrate import rk4_step
-from .linalg import solve
+from .integrate import held_acceleration, rk4_step
 from .references import Reference, as_reference
 from .system import UnderactuatedSystem
 from .trajectory import Trajectory
@@ -92,8 +91,7 @@ def rollout(
     q, v = system.check_state(q0, np.zeros(system.nv) if v0 is None else v0)
     q, v = q.copy(), v.copy()
     nq, nv, na = system.nq, system.nv, system.n_a
-    sa, su, sqa = system.sa, system.su, system.sqa
-    ix_uu = system.ix_uu
+    sa, sqa = system.sa, system.sqa
 
     T = np.arange(N + 1) * dt
     Q = np.empty((N + 1, nq))
@@ -111,16 +109,8 @@ def rollout(
     h = dt / substeps
     acc = np.zeros(nv)
 
-    solve = _solver(system.n_u)
     energy_at = system.energy  # E_u(q, v, M): reuses the M that the stage computed
-
-    def accel(qs: np.ndarray, vs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """[a_a, a_u] with a_a = acc[sa] (held over the sample), and M at qs."""
-        rhs = pin.rnea(m, d, qs, vs, acc)[su]  # M_ua a_a + nle_u (acc has a_u = 0)
-        M = pin.crba(m, d, qs)
-        out = acc.copy()
-        out[su] = solve(M[ix_uu], rhs)  # eq. (7): a_u = −M_uu⁻¹ (M_ua a_a + nle_u)
-        return out, M
+    accel = held_acceleration(system, acc)  # [a_a, a_u] with a_a = acc[sa], and M
 
     # Divergence is detected and reported below; numpy need not warn on the way there.
     with np.errstate(over="ignore", invalid="ignore"):
@@ -173,19 +163,3 @@ def rollout(
         substeps=substeps, prismatic=system.prismatic_joints(), urdf=system.urdf_path or "",
     )  # fmt: skip
 
-
-def _solver(n: int):  # type: ignore[no-untyped-def]
-    """x = −A⁻¹ r for the small SPD block M_uu: closed form for n ≤ 2 (numpy's solve
-    costs microseconds of overhead there), LAPACK otherwise."""
-    if n == 1:
-        return lambda A, r: -r / A[0, 0]
-    if n == 2:
-
-        def solve2(A: np.ndarray, r: np.ndarray) -> np.ndarray:
-            a, b, c, e = A[0, 0], A[0, 1], A[1, 0], A[1, 1]
-            det = a * e - b * c
-            r0, r1 = r[0], r[1]
-            return np.array([(b * r1 - e * r0) / det, (c * r0 - a * r1) / det])
-
-        return solve2
-    return lambda A, r: -solve(A, r)
