@@ -40,6 +40,74 @@ def test_valve_evaluation_matches_system_dynamics(tmp_path):
             np.testing.assert_allclose(ev.C_ua_va, dyn.C_ua @ v[s.idx_a], rtol=1e-10, atol=1e-12)
 
 
+def test_energy_and_power_alone_match_system_dynamics(tmp_path):
+    """energy_power() (modes "paper" and "none"): T_u from the body velocities the second
+    RNEA pass leaves, U from one pass where it separates; against CRBA + Coriolis matrix."""
+    rng = np.random.default_rng(17)
+    for s in systems(tmp_path):
+        ev = pv.PowerValve(s, 1.0, 0.005, mode="none")._ev
+        for _ in range(10):
+            q, v = random_state(s, rng)
+            a_a = rng.uniform(-2, 2, s.n_a)
+            dyn = s.dynamics(q, v)
+            ev.energy_power(q, v, a_a)
+            assert ev.E == pytest.approx(dyn.energy, rel=1e-10, abs=1e-12)
+            assert ev.P_ref == pytest.approx(s.power(q, v, a_a), rel=1e-10, abs=1e-12)
+            assert ev.P_paper == pytest.approx(ev.P_ref - dyn.gravity_power, rel=1e-10, abs=1e-12)
+
+
+def test_paper_mode_step_is_eq_10(tmp_path):
+    """Mode "paper" takes a = a_ref + (β − 1) M_ua⁻¹ r_u and P_u = β P_paper + P_g; here eq.
+    (10) and P_u straight from the partitioned dynamics, on active and inactive steps."""
+    rng = np.random.default_rng(18)
+    active = 0
+    for s in systems(tmp_path):
+        if s.n_u != s.n_a:
+            continue
+        for _ in range(20):
+            q, v = random_state(s, rng)
+            dyn = s.dynamics(q, v)
+            a_ref = rng.uniform(-2, 2, s.n_a)
+            P_paper = float(dyn.w @ a_ref + dyn.b) - dyn.gravity_power
+            limit = dyn.energy + 0.005 * P_paper * rng.uniform(0.2, 1.5)
+            out = pv.PowerValve(s, max(limit, 1e-6), 0.005, mode="paper").filter(q, v, a_ref)
+            P_max = (max(limit, 1e-6) - dyn.energy) / 0.005
+            if P_paper > P_max:
+                active += 1
+                beta = P_max / P_paper
+                a = beta * a_ref + (beta - 1.0) * np.linalg.solve(dyn.M_ua, dyn.C_ua @ v[s.idx_a])
+                assert out.active and out.beta == pytest.approx(beta, rel=1e-10)
+                np.testing.assert_allclose(out.acceleration, a, rtol=1e-9, atol=1e-9)
+                assert out.power == pytest.approx(float(dyn.w @ a + dyn.b), rel=1e-8, abs=1e-9)
+            else:
+                assert not out.active
+                np.testing.assert_array_equal(out.acceleration, a_ref)
+    assert active > 10
+
+
+def test_far_gate_gives_what_the_full_prediction_gives(tmp_path, monkeypatch):
+    """Far below the limit the default mode skips the end-state prediction; the step it
+    returns is the one the prediction accepts, and its bound lies above the prediction."""
+    rng = np.random.default_rng(19)
+    skipped = 0
+    for s in systems(tmp_path):
+        for _ in range(20):
+            q, v = random_state(s, rng, 0.5)
+            a_ref = rng.uniform(-1, 1, s.n_a)
+            E = s.energy(q, v)
+            limit = abs(E) * rng.uniform(1.0, 4.0) + 1e-3
+            fast = pv.PowerValve(s, limit, 0.005, braking_lookahead=False).filter(q, v, a_ref)
+            monkeypatch.setattr(valve_mod, "FAR_FRACTION", -np.inf)
+            full = pv.PowerValve(s, limit, 0.005, braking_lookahead=False).filter(q, v, a_ref)
+            monkeypatch.undo()
+            np.testing.assert_array_equal(fast.acceleration, full.acceleration)
+            assert (fast.status, fast.active) == (full.status, full.active)
+            if fast.predicted_peak != full.predicted_peak:
+                skipped += 1
+                assert fast.predicted_peak >= full.predicted_peak
+    assert skipped > 10
+
+
 def test_prediction_matches_the_dynamics_at_the_predicted_state(tmp_path):
     """predict() takes P_u at the end state from two RNEA passes; here from system.power
     (CRBA + Coriolis matrix + gravity) at the same state, Taylor and Heun end states."""
@@ -87,8 +155,9 @@ def test_closed_form_solves_match_lapack():
             r = rng.normal(size=n)
             np.testing.assert_allclose(negated_solver(n)(A, r), -np.linalg.solve(A, r), rtol=1e-10, atol=1e-12)
             B = rng.normal(size=(n, n)) + 2 * np.eye(n)
-            np.testing.assert_allclose(_solve_coupling(B, r), np.linalg.solve(B, r), rtol=1e-10, atol=1e-12)
-    assert _solve_coupling(np.array([[1.0, 2.0], [2.0, 4.0]]), np.ones(2)) is None
+            a, c = rng.normal(size=n), rng.normal()
+            np.testing.assert_allclose(_solve_coupling(B, r, a, c), a + c * np.linalg.solve(B, r), rtol=1e-10, atol=1e-12)
+    assert _solve_coupling(np.array([[1.0, 2.0], [2.0, 4.0]]), np.ones(2), np.zeros(2), 1.0) is None
 
 
 def test_default_substeps_agree_with_a_fine_integration():

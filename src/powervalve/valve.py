@@ -42,6 +42,7 @@ from .exceptions import ConfigurationError, NonFiniteError, ValveModeError
 from .linalg import solve
 from .system import UnderactuatedSystem, isolating_solution
 
+_WORLD = pin.Convention.WORLD
 DEFAULT_MODE = "predictive"
 #: Relative tolerance of the valve's one-sample energy prediction: a best effort predicted
 #: within it of E_umax is reported as holding the bound (the test bound is 1e-3 too).
@@ -88,6 +89,11 @@ BRAKE_ITERATIONS = 3
 BRAKE_SLACK = 0.1
 #: ValveOutput.beta of the pure brake (a blend toward the one-sample choice lies between).
 BRAKE_BETA = -2.0
+#: Mode "predictive" skips the end-state prediction where E_u plus FAR_SAFETY times a bound
+#: on the energy that can flow over the sample (|P_u| ≤ |v_u| |M_ua a + C_ua v_a| + |P_g|,
+#: with v_u and P_g to first order in dt) stays below FAR_FRACTION of the target.
+FAR_SAFETY = 4.0
+FAR_FRACTION = 0.5
 MODES = ("predictive", "paper", "none")
 
 
@@ -145,7 +151,7 @@ class ValveOutput(NamedTuple):
         reference_power: P_u the reference would have given [W].
         status: Whether the bound could be held; see :class:`ValveStatus`.
         predicted_peak: Mode "predictive": the predicted largest E_u over the coming sample
-            [J]; NaN for other modes.
+            [J] (far below the limit, a cheaper upper bound of it); NaN for other modes.
     """
 
     acceleration: np.ndarray
@@ -282,35 +288,37 @@ class PowerValve:
     # ------------------------------------------------------------------ modes
     def _none(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray) -> ValveOutput:
         ev = self._ev
-        ev.evaluate(q, v, a_ref, blocks=False)
+        ev.energy_power(q, v, a_ref)
         P = ev.P_ref
         return ValveOutput(a_ref.copy(), 1.0, P, (self.energy_limit - ev.E) / self.dt, ev.E, False, P)
 
     def _paper(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray) -> ValveOutput:
         ev = self._ev
-        ev.evaluate(q, v, a_ref, blocks=False)
+        ev.energy_power(q, v, a_ref)
         E = ev.E
         P_max = (self.energy_limit - E) / self.dt  # eq. (11)
         # eq. (9): the paper's P_u = v_uᵀ F_u (it has no gravity-coupling term P_g)
         P_paper = ev.P_paper
-        P_ref = ev.P_ref
         if not P_paper > P_max:  # eq. (10), "otherwise" branch
-            return ValveOutput(a_ref.copy(), 1.0, P_ref, P_max, E, False, P_ref)
-        ev.blocks()
+            return ValveOutput(a_ref.copy(), 1.0, ev.P_ref, P_max, E, False, ev.P_ref)
         status = ValveStatus.OK
         if abs(P_max) < PAPER_BETA_CLIP * abs(P_paper):
             beta = P_max / P_paper  # eq. (10)
         else:
             beta = math.copysign(PAPER_BETA_CLIP, P_max) * (1.0 if P_paper >= 0 else -1.0)
             status = ValveStatus.UNBOUNDED_BETA
-        x = _solve_coupling(ev.M_ua, ev.C_ua_va)  # M_ua⁻¹ C_ua v_a, or None
-        if x is None:
-            x = np.linalg.lstsq(ev.M_ua, ev.C_ua_va, rcond=1e-10)[0]
-            if status is ValveStatus.OK:
-                status = ValveStatus.SINGULAR_COUPLING
-        a = beta * a_ref + (beta - 1.0) * x  # eq. (10)
+        # eq. (10): a = β a_ref + (β − 1) M_ua⁻¹ C_ua v_a = a_ref + (β − 1) M_ua⁻¹ r_u, with
+        # r_u = M_ua a_ref + C_ua v_a from the RNEA passes; then P_u = β P_paper + P_g
+        a = _solve_coupling(pin.crba(ev.model, ev.data, q)[ev.ix_ua], ev.r[ev.su], a_ref, beta - 1.0)
+        if a is not None:
+            return ValveOutput(a, beta, beta * P_paper + ev.Pg, P_max, E, True, ev.P_ref, status)
+        ev.blocks()  # singular M_ua: the least-squares M_ua⁺ C_ua v_a in eq. (10)
+        x = np.linalg.lstsq(ev.M_ua, ev.C_ua_va, rcond=1e-10)[0]
+        if status is ValveStatus.OK:
+            status = ValveStatus.SINGULAR_COUPLING
+        a = beta * a_ref + (beta - 1.0) * x
         P = float(ev.w.dot(a)) + ev.b
-        return ValveOutput(a, beta, P, P_max, E, True, P_ref, status)
+        return ValveOutput(a, beta, P, P_max, E, True, ev.P_ref, status)
 
     def reset(self) -> None:
         """Forget the braking radius carried between steps (see :mod:`powervalve.braking`).
@@ -458,7 +466,12 @@ class PowerValve:
         ev.heun = False
         if not ev.gravity_separates:
             ev.brake = float(np.linalg.norm(a_ref))
-        f_ref, pk_ref = ev.predict(a_ref, P_ref, dt, ev.unactuated(a_ref))
+        a_u = ev.unactuated(a_ref)
+        # Far below the limit: a bound from the sample's start state instead of a prediction
+        far = ev.far_bound(a_ref, dt, a_u)
+        if far <= FAR_FRACTION * T:
+            return ValveOutput(a_ref.copy(), 1.0, P_ref, P_max, E0, shed, P_user, ValveStatus.OK, far)
+        f_ref, pk_ref = ev.predict(a_ref, P_ref, dt, a_u)
         # Clearly inside: even an error of half the energy that flows over the sample (the
         # Taylor end state errs by O(dt²) in v) would keep E_u below the target.
         if f_ref + HEUN_FRACTION * dt * ev.flow <= T:
@@ -693,22 +706,25 @@ def _ball_descent(a: np.ndarray, grad: np.ndarray, R: float) -> np.ndarray:
 PAPER_RCOND = 1e-10
 
 
-def _solve_coupling(A: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
-    """A⁻¹ rhs for the square M_ua, or None where A is singular (1-norm reciprocal
-    condition number below PAPER_RCOND). Closed form for n ≤ 2, where numpy's overhead
-    dominates."""
+def _solve_coupling(A: np.ndarray, rhs: np.ndarray, a_ref: np.ndarray, c: float) -> np.ndarray | None:
+    """a_ref + c A⁻¹ rhs for the square M_ua (eq. 10), or None where A is singular (1-norm
+    reciprocal condition number below PAPER_RCOND). Closed form in Python floats for
+    n ≤ 2, where numpy's per-call overhead dominates."""
     n = A.shape[0]
     if n == 1:
         a = A[0, 0]
-        return None if a == 0.0 else np.array([rhs[0] / a])
+        return None if a == 0.0 else a_ref + c * (rhs / a)
     if n == 2:
-        a, b, c, e = A[0, 0], A[0, 1], A[1, 0], A[1, 1]
-        det = a * e - b * c
-        norm = max(abs(a) + abs(c), abs(b) + abs(e))
-        inv_norm = max(abs(e) + abs(c), abs(b) + abs(a)) / abs(det) if det != 0.0 else math.inf
+        (a, b), (d, e) = A.tolist()
+        r0, r1 = rhs.tolist()
+        det = a * e - b * d
+        norm = max(abs(a) + abs(d), abs(b) + abs(e))
+        inv_norm = max(abs(e) + abs(d), abs(b) + abs(a)) / abs(det) if det != 0.0 else math.inf
         if not norm * inv_norm < 1.0 / PAPER_RCOND:
             return None
-        return np.array([(e * rhs[0] - b * rhs[1]) / det, (a * rhs[1] - c * rhs[0]) / det])
+        s0, s1 = a_ref.tolist()
+        c /= det
+        return np.array([s0 + c * (e * r0 - b * r1), s1 + c * (a * r1 - d * r0)])
     try:
         inv = np.linalg.inv(A)
     except np.linalg.LinAlgError:
@@ -716,7 +732,7 @@ def _solve_coupling(A: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
     cond = np.abs(A).sum(axis=0).max() * np.abs(inv).sum(axis=0).max()
     if not (np.isfinite(cond) and cond < 1.0 / PAPER_RCOND):
         return None
-    return inv.dot(rhs)
+    return a_ref + c * inv.dot(rhs)
 
 
 class _Evaluator:
@@ -747,6 +763,11 @@ class _Evaluator:
         self._acc = np.zeros(nv)  # [a_a; a_u]
         self._acc_a = np.zeros(nv)  # [a_a; 0]
         self._rest = s.rest_configuration  # (q_a, q_u⁰) in the system's scratch buffer
+        # Where U separates, U(q) − U(q_a, q_u⁰) = U(q_a*, q_u) − U(q_a*, q_u⁰) for one fixed
+        # q_a* (the neutral one): one potential-energy pass instead of two.
+        self._squ = s.squ
+        self._q_fixed_a = s.rest_configuration(pin.neutral(s.model)).copy()  # (q_a*, ·)
+        self._U_fixed_rest = float(pin.computePotentialEnergy(s.model, s.data, self._q_fixed_a))
         self._gravity_power = s.gravity_power  # P_g(q, v); called only where U couples
         self.gravity_separates = _gravity_separates(s)
         self.K: np.ndarray | None = None
@@ -784,23 +805,61 @@ class _Evaluator:
         half_z, r = self._coupling(q, v, acc)  # r = M_:a a_ref + C(q, v) y
         self.r = r
         self.P_paper = P_paper = -2.0 * float(half_z.dot(r))
-        self.Pg = Pg = 0.0 if self.gravity_separates else self._gravity_power(q, v)
+        self.Pg = Pg = 0.0 if self.gravity_separates else self._gravity(q, v)
         self.P_ref = P_paper + Pg
         # eq. (3) generalised: E_u = ½ v_uᵀ M_uu v_u + U(q) − U(q_a, q_u⁰)
         if blocks:
             self.blocks()
-            U = pin.computePotentialEnergy(m, d, q)
+            U = pin.computePotentialEnergy(m, d)  # from the placements the CRBA just left
             kinetic = self._kinetic
         else:  # one pass for T(½ z) = ¼ T_u and U(q)
             pin.computeMechanicalEnergy(m, d, q, half_z)
             U, kinetic = d.potential_energy, 4.0 * d.kinetic_energy
         self.E = kinetic + U - pin.computePotentialEnergy(m, d, self._rest(q))
 
+    def _gravity(self, q: np.ndarray, v: np.ndarray) -> float:
+        """P_g = v_aᵀ Δg_a with Δg_a = g_a(q) − g_a(q_a, q_u⁰), kept as ``dga``."""
+        m, d, sa = self.model, self.data, self.sa
+        g = pin.computeGeneralizedGravity(m, d, q)[sa]  # a copy (sa is a slice or indices)
+        self.dga = dga = g - pin.computeGeneralizedGravity(m, d, self._rest(q))[sa]
+        return float(v[sa] @ dga)
+
+    def energy_power(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray) -> None:
+        """E_u and P_u(a_ref) alone, without the CRBA (modes "paper" and "none").
+
+        The same ``E``, ``Pg``, ``P_ref``, ``P_paper`` and ``r`` as :meth:`evaluate` without
+        ``blocks``, with fewer passes: the kinetic energy T(½ z) = ¼ T_u comes from the body
+        velocities that the second RNEA pass leaves in ``data``, and where U separates the
+        potential part needs one pass (see ``_q_fixed_a``). :meth:`blocks` can follow.
+        """
+        m, d = self.model, self.data
+        self.q, self.v, self.a_ref = q, v, a_ref
+        acc = self._acc_a
+        acc[self.sa] = a_ref
+        half_z = v * self._half_z
+        r = pin.rnea(m, d, q, v * self._half_vy, acc)
+        r -= pin.rnea(m, d, q, half_z, self._zeros)  # leaves the velocities of ½ z in data
+        self.r = r
+        self.P_paper = P = -2.0 * float(half_z.dot(r))
+        kinetic = 4.0 * pin.computeKineticEnergy(m, d)
+        if self.gravity_separates:
+            self.Pg = 0.0
+            self.P_ref = P
+            qf = self._q_fixed_a
+            qf[self._squ] = q[self._squ]
+            self.E = kinetic + pin.computePotentialEnergy(m, d, qf) - self._U_fixed_rest
+        else:
+            self.Pg = Pg = self._gravity(q, v)
+            self.P_ref = P + Pg
+            U = pin.computePotentialEnergy(m, d, q)
+            self.E = kinetic + U - pin.computePotentialEnergy(m, d, self._rest(q))
+
     def blocks(self) -> None:
         """The CRBA and what follows from it at the evaluated state: ``M``, ``M_ua``,
         ``C_ua_va``, and P_u = wᵀ a_a + b with w = −M_uaᵀ v_u, b = −v_uᵀ C_ua v_a + P_g."""
         su = self.su
-        M = pin.crba(self.model, self.data, self.q)
+        # the WORLD convention leaves the joint placements at q in data (same cost, same M)
+        M = pin.crba(self.model, self.data, self.q, _WORLD)
         self.M = M
         self.M_ua = M_ua = M[self.ix_ua]
         self.K = None
@@ -831,6 +890,27 @@ class _Evaluator:
     def isolating(self) -> np.ndarray:
         """a_iso: M_ua a = −C_ua v_a (F_u = 0), damped least squares."""
         return isolating_solution(self.M_ua, self.C_ua_va)
+
+    def far_bound(self, a_a: np.ndarray, dt: float, a_u: np.ndarray) -> float:
+        """An upper bound on E_u over the coming sample under constant a_a, from the start
+        state alone (no end state): |P_u| ≤ |v_u| |r_u| + |P_g| with r_u = M_ua a_a + C_ua v_a
+        (Cauchy–Schwarz), v_u grown by dt |a_u| and P_g by dt |a_aᵀ Δg_a|; FAR_SAFETY times
+        that over dt covers what first order leaves out. Where U couples, the braking reserve
+        of :meth:`predict` is added. Sets ``flow`` to the |P_u| bound."""
+        # r_u: the evaluated one when a_a is the evaluated reference
+        r_u = self.r[self.su] if a_a is self.a_ref else self.C_ua_va + self.M_ua @ a_a
+        vu = self.v[self.su]
+        speed = math.sqrt(float(vu @ vu)) + dt * math.sqrt(float(a_u @ a_u))
+        flow = speed * math.sqrt(float(r_u @ r_u))
+        reserve = 0.0
+        if not self.gravity_separates:
+            Pg = abs(self.Pg) + dt * abs(float(a_a @ self.dga))
+            flow += Pg
+            if self.brake > 0.0:
+                va = self.v[self.sa] + a_a * dt
+                reserve = BRAKING_RESERVE * Pg * min(math.sqrt(float(va @ va)) / self.brake, HORIZON)
+        self.flow = flow
+        return self.E + FAR_SAFETY * dt * flow + reserve
 
     def predict(self, a_a: np.ndarray, P0: float, dt: float, a_u: np.ndarray | None = None) -> tuple[float, float]:
         """Predicted E_u over [0, dt] under constant a_a: (f, peak).
