@@ -155,3 +155,28 @@ def test_lookahead_option_is_checked():
     assert pv.PowerValve(system, 0.01, 0.005)._lookahead is not None  # on: U couples
     crane = pv.load_scenario(ROOT / "examples" / "tower_crane_paper.toml").system()
     assert pv.PowerValve(crane, 0.01, 0.005)._lookahead is None  # off: U separates
+
+
+def test_isolating_acceleration_stays_bounded_where_the_coupling_vanishes():
+    """A chain whose actuated joint drives the unactuated one only centrifugally: M_ua is 0
+    (to round-off) while C_ua v_a is not. Damped relative to |M_ua| itself, the isolating
+    acceleration was 1e16 there and the default valve diverged; damped relative to the
+    largest coupling the inertia allows, it stays bounded and every value stays finite.
+    The run exceeds the bound (only braking v_a would stop the pumping, and the ball is
+    small mid-move), and it reports so before it does."""
+    sc = pv.load_scenario(DATA / "centrifugal_chain_202.toml")
+    system = sc.system()
+    tr = pv.rollout(system, pv.PowerValve(system, sc.energy_limit, sc.dt), sc.reference(system),
+                    sc.initial_configuration(system), duration=sc.duration, substeps=sc.substeps)
+    assert np.all(np.isfinite(tr.a)) and np.all(np.isfinite(tr.energy_peak))
+    assert np.abs(tr.a).max() < 2.0 * np.abs(tr.a_ref).max()
+    over = np.nonzero(tr.energy_peak > sc.energy_limit * (1 + 1e-3))[0]
+    cannot = np.nonzero(tr.status == pv.ValveStatus.CANNOT_HOLD)[0]
+    assert over.size and cannot.size and cannot[0] <= over[0]
+    # the state where it blew up: M_ua vanishes, C_ua v_a does not, a_iso is bounded
+    q, v = tr.q[133], tr.v[133]
+    dyn = system.dynamics(q, v)
+    assert np.abs(dyn.M_ua).max() < 1e-12 < np.abs(dyn.C_ua @ v[system.idx_a]).max()
+    a_iso = system.isolating_acceleration(q, v)
+    lam = pv.system.ISOLATION_DAMPING * np.sqrt(np.trace(dyn.M_uu) * np.trace(dyn.M_aa))
+    assert np.linalg.norm(a_iso) <= np.linalg.norm(dyn.C_ua @ v[system.idx_a]) / (2 * lam) * (1 + 1e-9)

@@ -423,7 +423,8 @@ class UnderactuatedSystem:
         singular or non-square M_ua is handled.
         """
         dyn = self.dynamics(q, v)
-        return isolating_solution(dyn.M_ua, dyn.C_ua @ np.asarray(v, dtype=float)[self.idx_a])
+        coupling2 = float(np.trace(dyn.M_uu) * np.trace(dyn.M_aa))
+        return isolating_solution(dyn.M_ua, dyn.C_ua @ np.asarray(v, dtype=float)[self.idx_a], coupling2)
 
     def __repr__(self) -> str:
         return (
@@ -432,22 +433,27 @@ class UnderactuatedSystem:
         )
 
 
-#: Damping of the isolating acceleration, relative to M_ua's Frobenius norm.
+#: Damping of the isolating acceleration, relative to the largest coupling the inertia
+#: allows (see isolating_solution).
 ISOLATION_DAMPING = 1e-3
 
 
-def isolating_solution(M_ua: np.ndarray, C_ua_va: np.ndarray) -> np.ndarray:
+def isolating_solution(M_ua: np.ndarray, C_ua_va: np.ndarray, coupling2: float | None = None) -> np.ndarray:
     """Damped least squares for M_ua a = −C_ua v_a:
 
-        a_iso = argmin |M_ua a + C_ua v_a|² + λ² |a|²,   λ = ISOLATION_DAMPING · |M_ua|_F
+        a_iso = argmin |M_ua a + C_ua v_a|² + λ² |a|²,   λ² = ISOLATION_DAMPING² · coupling2
 
-    It is the exact isolating acceleration where M_ua is well conditioned, the minimum-
-    norm compromise where M_ua is not square, and stays bounded (|a_iso| ≤ |C_ua v_a| / 2λ)
-    where M_ua is singular, as on the crane with the payload above the slew axis: there,
-    isolating exactly would take an unbounded acceleration.
+    ``coupling2`` = tr(M_uu) tr(M_aa) bounds |M_ua|_F² (|M_ij|² ≤ M_ii M_jj for an SPD
+    M): the scale of a full coupling. It is the exact isolating acceleration where M_ua is
+    well conditioned on that scale, the minimum-norm compromise where M_ua is not square,
+    and stays bounded (|a_iso| ≤ |C_ua v_a| / 2λ) where M_ua is singular, as on the crane
+    with the payload above the slew axis, or vanishes while C_ua v_a does not, as on a
+    chain whose unactuated joint the actuated one drives only centrifugally: there,
+    isolating exactly would take an unbounded acceleration. Without ``coupling2`` the scale
+    is |M_ua|_F² itself (which gives no bound where M_ua vanishes).
     """
     n_u, n = M_ua.shape
-    lam2 = ISOLATION_DAMPING**2 * float(np.sum(M_ua * M_ua))
+    lam2 = ISOLATION_DAMPING**2 * (float(np.sum(M_ua * M_ua)) if coupling2 is None else coupling2)
     if not lam2 > 0.0:
         return np.zeros(n)
     if n <= n_u:

@@ -499,8 +499,9 @@ class PowerValve:
         # Above the limit: never rise (the damping injection brings E_u down)
         target = T if E0 <= T else E0
         wn = float(np.linalg.norm(w))
-        if wn > 1e-300 and R > 0.0 and f_iso > target and f_ref > target:
-            # needed only where neither the reference nor a_iso fits
+        # needed only where neither the reference nor a_iso fits, and only where a_a can
+        # move P_u at all (w is not round-off: M_ua can vanish while C_ua v_a pumps)
+        if R * wn > 1e-9 * ev.flow and f_iso > target and f_ref > target:
             a_ext = w * (-R / wn)  # the point of the ball with the lowest P_u
             P_ext = float(w @ a_ext) + b
             f_ext, pk_ext = ev.predict(a_ext, P_ext, dt)
@@ -889,7 +890,9 @@ class _Evaluator:
 
     def isolating(self) -> np.ndarray:
         """a_iso: M_ua a = −C_ua v_a (F_u = 0), damped least squares."""
-        return isolating_solution(self.M_ua, self.C_ua_va)
+        M = self.M
+        tr_uu = float(np.trace(M[self.ix_uu]))
+        return isolating_solution(self.M_ua, self.C_ua_va, tr_uu * (float(np.trace(M)) - tr_uu))
 
     def far_bound(self, a_a: np.ndarray, dt: float, a_u: np.ndarray) -> float:
         """An upper bound on E_u over the coming sample under constant a_a, from the start
