@@ -468,9 +468,10 @@ class PowerValve:
             ev.brake = float(np.linalg.norm(a_ref))
         a_u = ev.unactuated(a_ref)
         # Far below the limit: a bound from the sample's start state instead of a prediction
-        far = ev.far_bound(a_ref, dt, a_u)
-        if far <= FAR_FRACTION * T:
-            return ValveOutput(a_ref.copy(), 1.0, P_ref, P_max, E0, shed, P_user, ValveStatus.OK, far)
+        if E0 < FAR_FRACTION * T:
+            far = ev.far_bound(a_ref, P_ref, dt, a_u)
+            if far <= FAR_FRACTION * T:
+                return ValveOutput(a_ref.copy(), 1.0, P_ref, P_max, E0, shed, P_user, ValveStatus.OK, far)
         f_ref, pk_ref = ev.predict(a_ref, P_ref, dt, a_u)
         # Clearly inside: even an error of half the energy that flows over the sample (the
         # Taylor end state errs by O(dt²) in v) would keep E_u below the target.
@@ -894,12 +895,13 @@ class _Evaluator:
         tr_uu = float(np.trace(M[self.ix_uu]))
         return isolating_solution(self.M_ua, self.C_ua_va, tr_uu * (float(np.trace(M)) - tr_uu))
 
-    def far_bound(self, a_a: np.ndarray, dt: float, a_u: np.ndarray) -> float:
+    def far_bound(self, a_a: np.ndarray, P0: float, dt: float, a_u: np.ndarray) -> float:
         """An upper bound on E_u over the coming sample under constant a_a, from the start
         state alone (no end state): |P_u| ≤ |v_u| |r_u| + |P_g| with r_u = M_ua a_a + C_ua v_a
         (Cauchy–Schwarz), v_u grown by dt |a_u| and P_g by dt |a_aᵀ Δg_a|; FAR_SAFETY times
         that over dt covers what first order leaves out. Where U couples, the braking reserve
-        of :meth:`predict` is added. Sets ``flow`` to the |P_u| bound."""
+        of :meth:`predict` is added. Sets ``flow`` as :meth:`predict` would with P_u(dt) =
+        P_u(0) (the braking lookahead's rough account uses it)."""
         # r_u: the evaluated one when a_a is the evaluated reference
         r_u = self.r[self.su] if a_a is self.a_ref else self.C_ua_va + self.M_ua @ a_a
         vu = self.v[self.su]
@@ -907,12 +909,13 @@ class _Evaluator:
         flow = speed * math.sqrt(float(r_u @ r_u))
         reserve = 0.0
         if not self.gravity_separates:
-            Pg = abs(self.Pg) + dt * abs(float(a_a @ self.dga))
-            flow += Pg
+            Pg_bound = abs(self.Pg) + dt * abs(float(a_a @ self.dga))
+            flow += Pg_bound
             if self.brake > 0.0:
                 va = self.v[self.sa] + a_a * dt
-                reserve = BRAKING_RESERVE * Pg * min(math.sqrt(float(va @ va)) / self.brake, HORIZON)
-        self.flow = flow
+                reserve = BRAKING_RESERVE * Pg_bound * min(math.sqrt(float(va @ va)) / self.brake, HORIZON)
+        Pg = self.Pg
+        self.flow = abs(P0 - Pg) + abs(Pg) + abs(P0) + (0.0 if self.gravity_separates else abs(Pg))
         return self.E + FAR_SAFETY * dt * flow + reserve
 
     def predict(self, a_a: np.ndarray, P0: float, dt: float, a_u: np.ndarray | None = None) -> tuple[float, float]:
