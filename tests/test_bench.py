@@ -28,4 +28,6 @@ def test_bench_cli_writes_json(tmp_path, monkeypatch, capsys):
     assert run_bench(str(tmp_path / "b.json"), quick=True) == 0
     doc = json.loads((tmp_path / "b.json").read_text())
     assert doc["machine"]["pinocchio"] and len(doc["rows"]) == 6
+    sim = doc["simulation"]
+    assert sim["samples"] == 200 and sim["aba_calls"] == 4000 and sim["ratio"] > 0
     assert "floor" in capsys.readouterr().out

@@ -12,7 +12,7 @@ import platform
 import statistics
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 import pinocchio as pin
@@ -121,6 +121,52 @@ def default_systems() -> list[tuple[str, UnderactuatedSystem]]:
     return out
 
 
+@dataclass(frozen=True)
+class SimulationRow:
+    """``pv.simulate`` of the paper's scenario against bare ``pin.aba`` calls on the crane."""
+
+    samples: int
+    substeps: int
+    simulate_s: float
+    aba_calls: int
+    aba_s: float
+    ratio: float
+
+
+def bench_simulation(repeats: int = 3, duration: float | None = None) -> SimulationRow:
+    """The paper's scenario through ``pv.simulate`` (its valve, 3 RK4 substeps: four
+    dynamics evaluations per substep) against 20 ``pin.aba`` calls per sample (80,000 for
+    the 4000 samples), each timed as the median of ``repeats`` runs."""
+    from .cli import bundled_scenario
+    from .scenario import load_scenario
+    from .simulate import simulate
+
+    sc = load_scenario(bundled_scenario())
+    if duration is not None:
+        sc = replace(sc, duration=duration)
+    system = sc.system()
+    m, d = system.model, system.data
+    samples = int(round(sc.duration / sc.dt))
+    calls = 20 * samples
+    q, v, tau = system.neutral(), np.full(m.nv, 0.1), np.zeros(m.nv)
+    aba = pin.aba
+
+    def run_aba() -> None:
+        for _ in range(calls):
+            aba(m, d, q, v, tau)
+
+    sim_t, aba_t = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        tr = simulate(sc)
+        sim_t.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        run_aba()
+        aba_t.append(time.perf_counter() - t0)
+    ts, ta = statistics.median(sim_t), statistics.median(aba_t)
+    return SimulationRow(samples, tr.substeps, ts, calls, ta, ts / ta)
+
+
 def run_bench(json_path: str | None = None, quick: bool = False) -> int:
     """Print the per-step cost table (``powervalve bench``)."""
     number, repeats = (30, 3) if quick else (300, 7)
@@ -133,11 +179,15 @@ def run_bench(json_path: str | None = None, quick: bool = False) -> int:
         print(f"{r.robot:<24}{r.nv:>4}{r.n_u:>4}  {r.mode:<11}{r.step:<9}{r.median_us:>12.2f}{r.floor_us:>12.2f}{r.ratio:>8.2f}{flag}")
     print("floor = crba + computeCoriolisMatrix + computeGeneralizedGravity at the same state; medians of "
           f"{repeats} x {number} calls")
+    sim = bench_simulation(1, duration=1.0) if quick else bench_simulation()
+    print(f"pv.simulate, paper's scenario ({sim.samples} samples, {sim.substeps} RK4 substeps): "
+          f"{sim.simulate_s:.3f} s; {sim.aba_calls} pin.aba calls: {sim.aba_s:.3f} s; ratio {sim.ratio:.2f}")
     if json_path:
         doc = {
             "machine": {"python": platform.python_version(), "platform": platform.platform(),
                         "processor": platform.processor() or platform.machine(), "pinocchio": pin.__version__},
             "rows": [asdict(r) for r in rows],
+            "simulation": asdict(sim),
         }  # fmt: skip
         write_atomically(json_path, lambda fh: fh.write(json.dumps(doc, indent=2)), mode="w")
         print(f"wrote {json_path}")

@@ -41,11 +41,18 @@ def held_acceleration(system: UnderactuatedSystem, acc: np.ndarray) -> Accel:
 def rk4_step(model: pin.Model, q: np.ndarray, v: np.ndarray, h: float, accel: Accel, k1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(q, v) after h, from k1 = accel(q, v)[0] (the caller usually needs its M too);
     ``pin.integrate`` keeps continuous joints and free-flyers on their manifolds."""
-    v2 = v + k1 * (0.5 * h)
-    k2 = accel(pin.integrate(model, q, v * (0.5 * h)), v2)[0]
-    v3 = v + k2 * (0.5 * h)
-    k3 = accel(pin.integrate(model, q, v2 * (0.5 * h)), v3)[0]
-    v4 = v + k3 * h
-    k4 = accel(pin.integrate(model, q, v3 * h), v4)[0]
-    q = pin.integrate(model, q, (v + 2.0 * v2 + 2.0 * v3 + v4) * (h / 6.0))
-    return q, v + (k1 + 2.0 * k2 + 2.0 * k3 + k4) * (h / 6.0)
+    hh = 0.5 * h
+    v2 = v + k1 * hh
+    k2 = accel(pin.integrate(model, q, v * hh), v2)[0]
+    v3 = v + k2 * hh
+    k3 = accel(pin.integrate(model, q, v2 * hh), v3)[0]
+    k4 = accel(pin.integrate(model, q, v3 * h), v + k3 * h)[0]
+    # v + 2 v2 + 2 v3 + v4 = 6 v + h (k1 + k2 + k3), with v4 = v + h k3: fewer vector ops
+    s = k1 + k2
+    s += k3
+    q = pin.integrate(model, q, v * h + s * (h * h / 6.0))
+    s += k2
+    s += k3
+    s += k4
+    s *= h / 6.0
+    return q, v + s

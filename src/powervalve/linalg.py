@@ -49,9 +49,9 @@ def negated_solver(n: int) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
     if n == 2:
 
         def solve2(A: np.ndarray, r: np.ndarray) -> np.ndarray:
-            a, b, c, e = A[0, 0], A[0, 1], A[1, 0], A[1, 1]
+            (a, b), (c, e) = A.tolist()  # Python floats: numpy scalars cost more here
+            r0, r1 = r.tolist()
             det = a * e - b * c
-            r0, r1 = r[0], r[1]
             return np.array([(b * r1 - e * r0) / det, (c * r0 - a * r1) / det])
 
         return solve2

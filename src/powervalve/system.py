@@ -345,7 +345,7 @@ class UnderactuatedSystem:
         if M is None:
             M = pin.crba(m, d, q)
         vu = v[self.su]
-        kinetic = 0.5 * float(vu @ M[self.ix_uu] @ vu)
+        kinetic = 0.5 * float(vu.dot(M[self.ix_uu].dot(vu)))
         U = pin.computePotentialEnergy(m, d, q)
         U0 = pin.computePotentialEnergy(m, d, self.rest_configuration(q))
         return kinetic + U - U0
