@@ -787,14 +787,13 @@ class _Evaluator:
         r -= pin.rnea(m, d, q, half_z, self._zeros)
         return half_z, r
 
-    def evaluate(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray | None = None, blocks: bool = True) -> None:
-        """E_u at (q, v), and P_u of the reference a_ref (zeros when None).
+    def evaluate(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray | None = None) -> None:
+        """E_u at (q, v), and P_u of the reference a_ref (zeros when None), with the blocks.
 
         Sets ``E``, ``Pg``, ``P_ref`` = P_u(a_ref) and ``P_paper`` = P_ref − P_g (eq. 9 as
-        published) from two RNEA passes and two potential energies (plus two gravity
-        passes when U couples q_a and q_u). With ``blocks`` it also runs the CRBA for
-        ``M_ua``, ``w``, ``b`` and ``C_ua_va`` (see :meth:`blocks`); without, the kinetic
-        energy comes from ``computeMechanicalEnergy`` and :meth:`blocks` can follow later.
+        published) from two RNEA passes, the CRBA (for ``M_ua``, ``w``, ``b`` and
+        ``C_ua_va``, see :meth:`blocks`) and one potential-energy pass (plus two gravity
+        passes when U couples q_a and q_u). :meth:`energy_power` does without the CRBA.
         """
         m, d = self.model, self.data
         self.q, self.v = q, v
@@ -810,14 +809,9 @@ class _Evaluator:
         self.Pg = Pg = 0.0 if self.gravity_separates else self._gravity(q, v)
         self.P_ref = P_paper + Pg
         # eq. (3) generalised: E_u = ½ v_uᵀ M_uu v_u + U(q) − U(q_a, q_u⁰)
-        if blocks:
-            self.blocks()
-            U = pin.computePotentialEnergy(m, d)  # from the placements the CRBA just left
-            kinetic = self._kinetic
-        else:  # one pass for T(½ z) = ¼ T_u and U(q)
-            pin.computeMechanicalEnergy(m, d, q, half_z)
-            U, kinetic = d.potential_energy, 4.0 * d.kinetic_energy
-        self.E = kinetic + U - pin.computePotentialEnergy(m, d, self._rest(q))
+        self.blocks()
+        U = pin.computePotentialEnergy(m, d)  # from the placements the CRBA just left
+        self.E = self._kinetic + U - pin.computePotentialEnergy(m, d, self._rest(q))
 
     def _gravity(self, q: np.ndarray, v: np.ndarray) -> float:
         """P_g = v_aᵀ Δg_a with Δg_a = g_a(q) − g_a(q_a, q_u⁰), kept as ``dga``."""
