@@ -31,7 +31,7 @@ from .exceptions import (
     SingularInertiaError,
     UnknownJointError,
 )
-from .linalg import solve
+from .linalg import negated_solver, solve
 from .urdf import build_model, read_urdf
 
 FloatArray = np.ndarray
@@ -438,6 +438,9 @@ class UnderactuatedSystem:
 ISOLATION_DAMPING = 1e-3
 
 
+_NEGATED_SOLVERS = {1: negated_solver(1), 2: negated_solver(2)}  # −A⁻¹ r for the SPD A below
+
+
 def isolating_solution(M_ua: np.ndarray, C_ua_va: np.ndarray, coupling2: float | None = None) -> np.ndarray:
     """Damped least squares for M_ua a = −C_ua v_a:
 
@@ -459,7 +462,7 @@ def isolating_solution(M_ua: np.ndarray, C_ua_va: np.ndarray, coupling2: float |
     if n <= n_u:
         A = M_ua.T @ M_ua
         A[np.diag_indices(n)] += lam2
-        return -solve(A, M_ua.T @ C_ua_va)
+        return _NEGATED_SOLVERS[n](A, M_ua.T @ C_ua_va) if n <= 2 else -solve(A, M_ua.T @ C_ua_va)
     # the same solution from the smaller system: (AᵀA + λ²I)⁻¹ Aᵀ = Aᵀ (AAᵀ + λ²I)⁻¹
     B = M_ua @ M_ua.T
     B[np.diag_indices(n_u)] += lam2

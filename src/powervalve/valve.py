@@ -39,7 +39,7 @@ import pinocchio as pin
 
 from .braking import HORIZON, BrakingLookahead, brake
 from .exceptions import ConfigurationError, NonFiniteError, ValveModeError
-from .linalg import solve
+from .linalg import negated_solver, solve
 from .system import UnderactuatedSystem, isolating_solution
 
 _WORLD = pin.Convention.WORLD
@@ -625,7 +625,7 @@ def _largest_feasible(
     dP = P_hi - P_lo
     best_s = 0.0
     best_pk = max(f_lo, ev.E)  # predict() gives peak = max(f, E0)
-    side = 1  # +1: the last point replaced the low end (as if so at the start), −1: the high end
+    side = 0  # +1: the last point replaced the low end, −1: the high end (0: none yet)
     for _ in range(iterations):
         s = s_lo + (s_hi - s_lo) * (-g_lo) / (g_hi - g_lo)
         s = s_lo + 0.9995 * (s - s_lo)  # a hair inside, so the accepted side is reached
@@ -772,6 +772,7 @@ class _Evaluator:
         self._U_fixed_rest = float(pin.computePotentialEnergy(s.model, s.data, self._q_fixed_a))
         self._gravity_power = s.gravity_power  # P_g(q, v); called only where U couples
         self.gravity_separates = _gravity_separates(s)
+        self._neg_solve = negated_solver(s.n_u)  # −M_uu⁻¹ r, closed form for n_u ≤ 2
         self.K: np.ndarray | None = None
         self.a_ref: np.ndarray | None = None
         self.heun = False  # predict from the Heun end state instead of the Taylor one
@@ -874,7 +875,7 @@ class _Evaluator:
         acc = self._acc_a
         acc[self.sa] = a_a
         r = pin.rnea(self.model, self.data, self.q, self.v, acc)[self.su]
-        return -solve(self.M[self.ix_uu], r)
+        return self._neg_solve(self.M[self.ix_uu], r)
 
     def prepare_prediction(self) -> None:
         """For many a_a: a_u(a_a) = −(K a_a + k), K = M_uu⁻¹ M_ua, k = M_uu⁻¹ nle_u (eq. 7)."""
@@ -936,7 +937,7 @@ class _Evaluator:
             # jerk (error O(dt³) in v instead of O(dt²)). One CRBA and one RNEA more.
             acc1 = acc.copy()
             rhs = pin.rnea(m, self.data, q1, v1, acc_a)[su]
-            acc1[su] = -solve(pin.crba(m, self.data, q1)[self.ix_uu], rhs)
+            acc1[su] = self._neg_solve(pin.crba(m, self.data, q1)[self.ix_uu], rhs)
             q1 = pin.integrate(m, self.q, (v + acc * (dt / 3.0) + acc1 * (dt / 6.0)) * dt)
             v1 = v + (acc + acc1) * (0.5 * dt)
         half_z, r = self._coupling(q1, v1, acc_a)
