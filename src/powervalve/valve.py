@@ -358,10 +358,10 @@ class PowerValve:
             # the sample's energy flow kept up for it.
             sa, su = self.system.sa, self.system.su
             va = v[sa] + out.acceleration * self.dt  # v_a where the brake would start
-            speed = math.sqrt(float(va @ va))
+            speed = math.sqrt(float(va.dot(va)))
             t_brake = min(speed / radius, HORIZON) if radius > 0.0 else HORIZON
-            y = ev.M_ua @ va
-            kick = float(v[su] @ y) + 0.5 * float(y @ solve(ev.M[ev.ix_uu], y))
+            y = ev.M_ua.dot(va)
+            kick = float(v[su].dot(y)) + 0.5 * float(y.dot(solve(ev.M[ev.ix_uu], y)))
             rough = max(kick, 0.0) + abs(ev.Pg) * t_brake + 0.5 * ev.flow * (self.dt + t_brake)
             if out.predicted_peak + STATIC_SAFETY * rough <= T:
                 self._brake_radius = None
@@ -819,7 +819,7 @@ class _Evaluator:
         m, d, sa = self.model, self.data, self.sa
         g = pin.computeGeneralizedGravity(m, d, q)[sa]  # a copy (sa is a slice or indices)
         self.dga = dga = g - pin.computeGeneralizedGravity(m, d, self._rest(q))[sa]
-        return float(v[sa] @ dga)
+        return float(v[sa].dot(dga))
 
     def energy_power(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray) -> None:
         """E_u and P_u(a_ref) alone, without the CRBA (modes "paper" and "none").
@@ -900,15 +900,15 @@ class _Evaluator:
         # r_u: the evaluated one when a_a is the evaluated reference
         r_u = self.r[self.su] if a_a is self.a_ref else self.C_ua_va + self.M_ua @ a_a
         vu = self.v[self.su]
-        speed = math.sqrt(float(vu @ vu)) + dt * math.sqrt(float(a_u @ a_u))
-        flow = speed * math.sqrt(float(r_u @ r_u))
+        speed = math.sqrt(float(vu.dot(vu))) + dt * math.sqrt(float(a_u.dot(a_u)))
+        flow = speed * math.sqrt(float(r_u.dot(r_u)))
         reserve = 0.0
         if not self.gravity_separates:
-            Pg_bound = abs(self.Pg) + dt * abs(float(a_a @ self.dga))
+            Pg_bound = abs(self.Pg) + dt * abs(float(a_a.dot(self.dga)))
             flow += Pg_bound
             if self.brake > 0.0:
                 va = self.v[self.sa] + a_a * dt
-                reserve = BRAKING_RESERVE * Pg_bound * min(math.sqrt(float(va @ va)) / self.brake, HORIZON)
+                reserve = BRAKING_RESERVE * Pg_bound * min(math.sqrt(float(va.dot(va))) / self.brake, HORIZON)
         Pg = self.Pg
         self.flow = abs(P0 - Pg) + abs(Pg) + abs(P0) + (0.0 if self.gravity_separates else abs(Pg))
         return self.E + FAR_SAFETY * dt * flow + reserve
