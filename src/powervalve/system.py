@@ -350,14 +350,18 @@ class UnderactuatedSystem:
         U0 = pin.computePotentialEnergy(m, d, self.rest_configuration(q))
         return kinetic + U - U0
 
-    def gravity_power(self, q: FloatArray, v: FloatArray, g: FloatArray | None = None) -> float:
-        """P_g = v_aᵀ (g_a(q) − g_a(q_a, q_u⁰)) [W]; zero when U separates."""
+    def gravity_difference(self, q: FloatArray, g: FloatArray | None = None) -> np.ndarray:
+        """Δg_a = g_a(q) − g_a(q_a, q_u⁰) (zero when U separates), from g = g(q) if given."""
         m, d = self.model, self.data
         if g is None:
-            g = pin.computeGeneralizedGravity(m, d, q)
-        ga = g[self.sa].copy()
-        ga0 = pin.computeGeneralizedGravity(m, d, self.rest_configuration(q))[self.sa]
-        return float(v[self.sa] @ (ga - ga0))
+            g = pin.computeGeneralizedGravity(m, d, q)  # a new array (not a view of data)
+        ga = np.array(g[self.sa], dtype=float)
+        ga -= pin.computeGeneralizedGravity(m, d, self.rest_configuration(q))[self.sa]
+        return ga
+
+    def gravity_power(self, q: FloatArray, v: FloatArray, g: FloatArray | None = None) -> float:
+        """P_g = v_aᵀ (g_a(q) − g_a(q_a, q_u⁰)) [W]; zero when U separates."""
+        return float(np.asarray(v, dtype=float)[self.sa].dot(self.gravity_difference(q, g)))
 
     def dynamics(self, q: FloatArray, v: FloatArray) -> PartitionedDynamics:
         """Every partitioned quantity at (q, v). Allocates; for analysis, not the hot path."""

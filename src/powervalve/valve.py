@@ -770,7 +770,7 @@ class _Evaluator:
         self._squ = s.squ
         self._q_fixed_a = s.rest_configuration(pin.neutral(s.model)).copy()  # (q_a*, ·)
         self._U_fixed_rest = float(pin.computePotentialEnergy(s.model, s.data, self._q_fixed_a))
-        self._gravity_power = s.gravity_power  # P_g(q, v); called only where U couples
+        self._gravity_difference = s.gravity_difference  # Δg_a(q); used only where U couples
         self.gravity_separates = _gravity_separates(s)
         self._neg_solve = negated_solver(s.n_u)  # −M_uu⁻¹ r, closed form for n_u ≤ 2
         self.K: np.ndarray | None = None
@@ -781,7 +781,8 @@ class _Evaluator:
         self.flow = 0.0  # the energy rates that flow over the last predicted sample [W]
 
     def _coupling(self, q: np.ndarray, v: np.ndarray, acc_a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(½ z, M acc_a + C(q, v) y): two RNEA passes (see the class doc)."""
+        """(½ z, M acc_a + C(q, v) y): two RNEA passes (see the class doc), the one at
+        velocity ½ z last (:meth:`energy_power` reads the body velocities it leaves)."""
         m, d = self.model, self.data
         half_z = v * self._half_z
         r = pin.rnea(m, d, q, v * self._half_vy, acc_a)
@@ -815,11 +816,9 @@ class _Evaluator:
         self.E = self._kinetic + U - pin.computePotentialEnergy(m, d, self._rest(q))
 
     def _gravity(self, q: np.ndarray, v: np.ndarray) -> float:
-        """P_g = v_aᵀ Δg_a with Δg_a = g_a(q) − g_a(q_a, q_u⁰), kept as ``dga``."""
-        m, d, sa = self.model, self.data, self.sa
-        g = pin.computeGeneralizedGravity(m, d, q)[sa]  # a copy (sa is a slice or indices)
-        self.dga = dga = g - pin.computeGeneralizedGravity(m, d, self._rest(q))[sa]
-        return float(v[sa].dot(dga))
+        """P_g = v_aᵀ Δg_a at the evaluated state, Δg_a = g_a(q) − g_a(q_a, q_u⁰) kept as ``dga``."""
+        self.dga = dga = self._gravity_difference(q)
+        return float(v[self.sa].dot(dga))
 
     def energy_power(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray) -> None:
         """E_u and P_u(a_ref) alone, without the CRBA (modes "paper" and "none").
@@ -833,9 +832,7 @@ class _Evaluator:
         self.q, self.v, self.a_ref = q, v, a_ref
         acc = self._acc_a
         acc[self.sa] = a_ref
-        half_z = v * self._half_z
-        r = pin.rnea(m, d, q, v * self._half_vy, acc)
-        r -= pin.rnea(m, d, q, half_z, self._zeros)  # leaves the velocities of ½ z in data
+        half_z, r = self._coupling(q, v, acc)  # its last pass leaves the velocities of ½ z
         self.r = r
         self.P_paper = P = -2.0 * float(half_z.dot(r))
         kinetic = 4.0 * pin.computeKineticEnergy(m, d)
@@ -948,7 +945,7 @@ class _Evaluator:
         # scale of the prediction's error where they nearly cancel
         flow = abs(P0 - self.Pg) + abs(self.Pg) + abs(P1)
         if not self.gravity_separates:
-            Pg1 = self._gravity_power(q1, v1)
+            Pg1 = float(v1[sa].dot(self._gravity_difference(q1)))
             flow += abs(Pg1)
             P1 += Pg1
             if Pg1 > 0.0 and self.brake > 0.0:
