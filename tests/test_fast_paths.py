@@ -193,8 +193,8 @@ def test_isolating_solution_uses_the_smaller_system_and_agrees():
     for n_u, n_a in ((1, 3), (2, 5), (6, 32), (3, 3), (4, 2)):
         A = rng.normal(size=(n_u, n_a))
         r = rng.normal(size=n_u)
-        for coupling2 in (None, float(np.sum(A * A)) * rng.uniform(1.0, 100.0)):  # the valve's scale ≥ |M_ua|²
-            lam2 = ISOLATION_DAMPING**2 * (float(np.sum(A * A)) if coupling2 is None else coupling2)
+        for coupling2 in (float(np.sum(A * A)), float(np.sum(A * A)) * rng.uniform(1.0, 100.0)):  # ≥ |M_ua|²
+            lam2 = ISOLATION_DAMPING**2 * coupling2
             primal = -np.linalg.solve(A.T @ A + lam2 * np.eye(n_a), A.T @ r)
             # to 1e-10 of the solution's norm (the n_a × n_a form is the worse conditioned one)
             got = isolating_solution(A, r, coupling2)

@@ -427,8 +427,8 @@ class UnderactuatedSystem:
         singular or non-square M_ua is handled.
         """
         dyn = self.dynamics(q, v)
-        coupling2 = float(np.trace(dyn.M_uu) * np.trace(dyn.M_aa))
-        return isolating_solution(dyn.M_ua, dyn.C_ua @ np.asarray(v, dtype=float)[self.idx_a], coupling2)
+        C_ua_va = dyn.C_ua @ np.asarray(v, dtype=float)[self.idx_a]
+        return isolating_solution(dyn.M_ua, C_ua_va, coupling_scale(dyn.M_uu, dyn.M_aa))
 
     def __repr__(self) -> str:
         return (
@@ -445,7 +445,13 @@ ISOLATION_DAMPING = 1e-3
 _NEGATED_SOLVERS = {1: negated_solver(1), 2: negated_solver(2)}  # −A⁻¹ r for the SPD A below
 
 
-def isolating_solution(M_ua: np.ndarray, C_ua_va: np.ndarray, coupling2: float | None = None) -> np.ndarray:
+def coupling_scale(M_uu: np.ndarray, M_aa: np.ndarray) -> float:
+    """tr(M_uu) tr(M_aa): it bounds |M_ua|_F² (|M_ij|² ≤ M_ii M_jj for an SPD M), the
+    scale of a full coupling (see :func:`isolating_solution`)."""
+    return float(np.trace(M_uu)) * float(np.trace(M_aa))
+
+
+def isolating_solution(M_ua: np.ndarray, C_ua_va: np.ndarray, coupling2: float) -> np.ndarray:
     """Damped least squares for M_ua a = −C_ua v_a:
 
         a_iso = argmin |M_ua a + C_ua v_a|² + λ² |a|²,   λ² = ISOLATION_DAMPING² · coupling2
@@ -456,11 +462,11 @@ def isolating_solution(M_ua: np.ndarray, C_ua_va: np.ndarray, coupling2: float |
     and stays bounded (|a_iso| ≤ |C_ua v_a| / 2λ) where M_ua is singular, as on the crane
     with the payload above the slew axis, or vanishes while C_ua v_a does not, as on a
     chain whose unactuated joint the actuated one drives only centrifugally: there,
-    isolating exactly would take an unbounded acceleration. Without ``coupling2`` the scale
-    is |M_ua|_F² itself (which gives no bound where M_ua vanishes).
+    isolating exactly would take an unbounded acceleration (damping relative to |M_ua|_F
+    itself gives no bound there).
     """
     n_u, n = M_ua.shape
-    lam2 = ISOLATION_DAMPING**2 * (float(np.sum(M_ua * M_ua)) if coupling2 is None else coupling2)
+    lam2 = ISOLATION_DAMPING**2 * coupling2
     if not lam2 > 0.0:
         return np.zeros(n)
     if n <= n_u:

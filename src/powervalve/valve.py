@@ -40,7 +40,7 @@ import pinocchio as pin
 from .braking import HORIZON, BrakingLookahead, brake
 from .exceptions import ConfigurationError, NonFiniteError, ValveModeError
 from .linalg import negated_solver, solve
-from .system import UnderactuatedSystem, isolating_solution
+from .system import UnderactuatedSystem, coupling_scale, isolating_solution
 
 _WORLD = pin.Convention.WORLD
 DEFAULT_MODE = "predictive"
@@ -755,7 +755,7 @@ class _Evaluator:
         s = system
         self.model, self.data = s.model, s.data
         self.sa, self.su = s.sa, s.su
-        self.ix_ua, self.ix_uu = s.ix_ua, s.ix_uu
+        self.ix_ua, self.ix_uu, self.ix_aa = s.ix_ua, s.ix_uu, s.ix_aa
         nv = s.nv
         actuated = np.zeros(nv, dtype=bool)
         actuated[s.idx_a] = True
@@ -823,8 +823,8 @@ class _Evaluator:
     def energy_power(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray) -> None:
         """E_u and P_u(a_ref) alone, without the CRBA (modes "paper" and "none").
 
-        The same ``E``, ``Pg``, ``P_ref``, ``P_paper`` and ``r`` as :meth:`evaluate` without
-        ``blocks``, with fewer passes: the kinetic energy T(½ z) = ¼ T_u comes from the body
+        The same ``E``, ``Pg``, ``P_ref``, ``P_paper`` and ``r`` as :meth:`evaluate`, with
+        fewer passes and no CRBA: the kinetic energy T(½ z) = ¼ T_u comes from the body
         velocities that the second RNEA pass leaves in ``data``, and where U separates the
         potential part needs one pass (see ``_q_fixed_a``). :meth:`blocks` can follow.
         """
@@ -884,8 +884,7 @@ class _Evaluator:
     def isolating(self) -> np.ndarray:
         """a_iso: M_ua a = −C_ua v_a (F_u = 0), damped least squares."""
         M = self.M
-        tr_uu = float(np.trace(M[self.ix_uu]))
-        return isolating_solution(self.M_ua, self.C_ua_va, tr_uu * (float(np.trace(M)) - tr_uu))
+        return isolating_solution(self.M_ua, self.C_ua_va, coupling_scale(M[self.ix_uu], M[self.ix_aa]))
 
     def far_bound(self, a_a: np.ndarray, P0: float, dt: float, a_u: np.ndarray) -> float:
         """An upper bound on E_u over the coming sample under constant a_a, from the start
@@ -975,10 +974,9 @@ def _gravity_separates(system: UnderactuatedSystem, samples: int = 6) -> bool:
     for _ in range(samples):
         q = pin.randomConfiguration(m, -np.pi * np.ones(m.nq), np.pi * np.ones(m.nq))
         q = _finite_configuration(m, q, rng)
-        g = pin.computeGeneralizedGravity(m, d, q)[system.sa].copy()
-        g0 = pin.computeGeneralizedGravity(m, d, system.rest_configuration(q))[system.sa]
-        scale = 1e-12 * max(1.0, float(np.max(np.abs(g))))
-        if np.max(np.abs(g - g0), initial=0.0) > scale:
+        g = pin.computeGeneralizedGravity(m, d, q)
+        scale = 1e-12 * max(1.0, float(np.max(np.abs(g[system.sa]), initial=0.0)))
+        if np.max(np.abs(system.gravity_difference(q, g)), initial=0.0) > scale:
             return False
     return True
 
