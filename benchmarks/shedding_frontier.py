@@ -1,0 +1,260 @@
+"""How close energy shedding gets to issue 7's targets on the paper's scenario, and what
+stands in the way.
+
+Targets: peak E_u ≤ 1.0 × the limit, both moves settled within 3.3 s, E_u at 20 s ≤ 0.0012 J.
+
+Rows, all measured with the harness of ``benchmarks/peers.py`` (the same settle criterion and
+grid):
+
+* the shipped shedding option over its time scale, and with the valve's limit lowered (the
+  peak column is always over the scenario's 0.025 J);
+* two prototypes of causal shedding that are not shipped (see their classes), at settings
+  from the sweeps recorded in ``benchmarks/README.md``;
+* ZV shaping with the model's first swing frequency, on the PD and on the PD made faster
+  (gains scaled for 1.2× the speed): what frequency knowledge buys when time is short;
+* ``--optimum``: the PD plus a perturbation Δa(t) of the actuated accelerations, optimised
+  with foresight of the whole reference (open loop, per move: knots every 0.1 s over the
+  first 2.5 s of the move; L-BFGS on E_u at the end of the move with penalties on the settle
+  band and the peak). It shows what any trajectory near the PD can reach, which no causal
+  filter can exceed. It takes a few minutes.
+
+    pip install -e '.[bench]'
+    python benchmarks/shedding_frontier.py [--optimum] [--json benchmarks/results/shedding_frontier.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+import powervalve as pv
+from powervalve.integrate import held_acceleration, rk4_step
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from peers import natural_frequencies, settle_times, shaped_first  # noqa: E402
+
+KNOT = 0.1  # [s] spacing of the perturbation's knots
+WINDOW = 2.5  # [s] the perturbation acts over the first WINDOW seconds of each move
+SETTLE_BY = 3.3  # [s] the issue's settle target
+HORIZON = 5.0  # [s] each move is optimised on its first HORIZON seconds (it is at rest after)
+RESIDUAL = 0.0012  # [J] the issue's residual target
+
+
+class PerturbedReference:
+    """A reference plus a piecewise-linear Δa(t) per move (zero outside its window)."""
+
+    def __init__(self, base, starts: list[float], knots: list[np.ndarray]):
+        self.base, self.starts, self.knots = base, starts, knots
+        self.grid = np.arange(0.0, WINDOW + 1e-9, KNOT)
+
+    def perturbation(self, t: float) -> np.ndarray | None:
+        for t0, P in zip(self.starts, self.knots, strict=True):
+            if t0 <= t < t0 + WINDOW:
+                s = t - t0
+                return np.array([np.interp(s, self.grid, P[:, j]) for j in range(P.shape[1])])
+        return None
+
+    def acceleration(self, t, q_a, v_a):
+        a = self.base.acceleration(t, q_a, v_a)
+        d = self.perturbation(t)
+        return a if d is None else a + d
+
+
+class CLFShedValve(pv.PowerValve):
+    """Prototype, not shipped: before the default valve, project the reference onto
+    P_u ≤ −E_u / tau (a control-Lyapunov condition on E_u, minimum-norm Δa along w) with
+    every |Δa_j| ≤ cap |a_ref,j|."""
+
+    def __init__(self, *args, tau: float, cap: float, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.tau, self.cap = tau, cap
+
+    def filter(self, q, v, a_ref):
+        dyn = self.system.dynamics(q, v)
+        w, P_ref, P_want = dyn.w, float(dyn.w @ a_ref + dyn.b), -dyn.energy / self.tau
+        if P_ref > P_want and w @ w > 0.0:
+            limit = self.cap * np.abs(a_ref)
+            a_ref = a_ref + np.clip(w * ((P_want - P_ref) / (w @ w)), -limit, limit)
+        return super().filter(q, v, a_ref)
+
+
+class ShrinkingCapValve(pv.PowerValve):
+    """Prototype, not shipped: the default valve with its limit lowered, at every step, to
+    kappa × the energy a step to a_ref would leave about the new equilibrium,
+    ½ (M_ua a_ref)ᵀ K⁻¹ (M_ua a_ref) with K = ∂g_u/∂q_u (never above E_umax)."""
+
+    def __init__(self, *args, kappa: float, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.kappa, self.limit = kappa, self.energy_limit
+
+    def filter(self, q, v, a_ref):
+        import pinocchio as pin
+
+        u = self.system.idx_u
+        M = pin.crba(self.system.model, self.system.data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        K = pin.computeGeneralizedGravityDerivatives(self.system.model, self.system.data, q)[
+            np.ix_(u, u)
+        ]
+        f = M[np.ix_(u, self.system.idx_a)] @ a_ref
+        self.energy_limit = min(
+            self.limit, max(1e-9, self.kappa * 0.5 * float(f @ np.linalg.solve(K, f)))
+        )
+        return super().filter(q, v, a_ref)
+
+
+def measure(system, scenario, start, valve, reference, q0, label):
+    t0 = time.perf_counter()
+    tr = pv.rollout(system, valve, reference, q0, duration=scenario.duration)
+    s = settle_times(tr, system, scenario.targets, start)
+    row = {"method": label, "peak_ratio": float(tr.peak_energy / scenario.energy_limit), "settle_s": s,
+           "residual_J": float(tr.energy[-1]), "cannot_hold": tr.cannot_hold_steps,
+           "run_s": time.perf_counter() - t0}  # fmt: skip
+    return row, tr
+
+
+def optimise(system, scenario, base, q0, iterations: int):
+    """Δa knots per move, one move after the other, each from the state the optimised
+    earlier moves leave."""
+    from scipy.optimize import minimize
+
+    ia, iq, dt, L = system.idx_a, system.iq_a, scenario.dt, scenario.energy_limit
+    acc = np.zeros(system.nv)
+    accel = held_acceleration(system, acc)
+    grid = np.arange(0.0, WINDOW + 1e-9, KNOT)
+    moves = [float(t) for t, _ in scenario.targets]
+    ends = moves[1:] + [scenario.duration]
+    q, v = q0.copy(), np.zeros(system.nv)
+    prev = {
+        j: float(q0[system.model.joints[system.model.getJointId(j)].idx_q]) for j in system.actuated
+    }
+    goals = []
+    knots: list[np.ndarray] = []
+    for _, goal in scenario.targets:
+        g = np.array([goal.get(j, prev[j]) for j in system.actuated])
+        travel = np.abs(g - np.array([prev[j] for j in system.actuated]))
+        goals.append((g, np.where(travel > 0, travel, np.inf)))
+        prev.update(goal)
+    for k, (t0, t1) in enumerate(zip(moves, ends, strict=True)):
+        g, travel = goals[k]
+        n_move = int(round((t1 - t0) / dt))
+        n = min(n_move, int(round(HORIZON / dt)))
+        k_settle = int(round(SETTLE_BY / dt))
+
+        def simulate(x, n=n, q_start=q, v_start=v, t0=t0):
+            # as pv.rollout does: the acceleration held over each sample (one RK4 step here)
+            P = x.reshape(grid.size, ia.size)
+            q, v = q_start.copy(), v_start.copy()
+            E = np.empty(n + 1)
+            Q = np.empty((n + 1, ia.size))
+            E[0], Q[0] = system.energy(q, v), q[iq]
+            for i in range(n):
+                a_a = base.acceleration(t0 + i * dt, q[iq], v[ia])
+                if i * dt < WINDOW:
+                    a_a = a_a + np.array([np.interp(i * dt, grid, P[:, j]) for j in range(ia.size)])
+                acc[:] = 0.0
+                acc[ia] = a_a
+                q, v = rk4_step(system.model, q, v, dt, accel, accel(q, v)[0])
+                E[i + 1], Q[i + 1] = system.energy(q, v), q[iq]
+            return E, Q, q, v
+
+        def cost(x, g=g, travel=travel, k_settle=k_settle):
+            E, Q, _, _ = simulate(x)
+            band = np.maximum(np.abs(Q[k_settle:] - g) / travel - 0.0195, 0.0)
+            over = np.maximum(E / L - 0.999, 0.0)
+            return E[-1] / RESIDUAL + 1e4 * float(np.sum(band**2)) + 1e3 * float(np.sum(over**2))
+
+        def cost_grad(x, eps=1e-4):
+            f0 = cost(x)
+            grad = np.empty_like(x)
+            for i in range(x.size):
+                xp = x.copy()
+                xp[i] += eps
+                grad[i] = (cost(xp) - f0) / eps
+            return f0, grad
+
+        x0 = np.zeros(grid.size * ia.size)
+        res = minimize(cost_grad, x0, jac=True, method="L-BFGS-B", options={"maxiter": iterations})
+        P = res.x.reshape(grid.size, ia.size)
+        knots.append(P)
+        _, _, q, v = simulate(res.x, n=n_move)
+        print(
+            f"  move {k + 1}: cost {cost(x0):.3g} -> {res.fun:.3g} in {res.nit} iterations, max |Δa| {np.abs(P).max():.3f}",
+            flush=True,
+        )
+    return PerturbedReference(base, moves, knots), max(float(np.abs(P).max()) for P in knots)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--optimum", action="store_true", help="also optimise with foresight (minutes)")
+    ap.add_argument("--iterations", type=int, default=25, help="L-BFGS iterations per move")
+    ap.add_argument(
+        "--json", default=str(ROOT / "benchmarks" / "results" / "shedding_frontier.json")
+    )
+    args = ap.parse_args()
+    sc = pv.load_scenario(ROOT / "examples" / "tower_crane_paper.toml")
+    system = pv.UnderactuatedSystem.from_urdf(sc.urdf, sc.unactuated, gravity=sc.gravity)
+    q0 = sc.initial_configuration(system)
+    start = {
+        j: float(q0[system.model.joints[system.model.getJointId(j)].idx_q]) for j in system.actuated
+    }
+    base = pv.PDReference(system, sc.targets, sc.kp, sc.kd, start=q0)
+    L, dt = sc.energy_limit, sc.dt
+    rows = []
+    for shed in (0.2, 0.5, 1.0):
+        rows.append(measure(system, sc, start, pv.PowerValve(system, L, dt, shed_time=shed), base, q0,
+                            f"default valve, shed_time = {shed} s")[0])  # fmt: skip
+    for limit in (0.015, 0.01, 0.0075):
+        rows.append(measure(system, sc, start, pv.PowerValve(system, limit, dt, shed_time=0.5), base, q0,
+                            f"shed_time = 0.5 s, valve limit {limit} J")[0])  # fmt: skip
+    for tau, cap in ((0.5, 0.4), (0.5, 0.8)):
+        rows.append(measure(system, sc, start, CLFShedValve(system, L, dt, tau=tau, cap=cap), base, q0,
+                            f"prototype: P_u ≤ −E_u/{tau} s, |Δa_j| ≤ {cap} |a_ref,j|")[0])  # fmt: skip
+    rows.append(measure(system, sc, start, ShrinkingCapValve(system, L, dt, kappa=1.0, shed_time=0.5), base, q0,
+                        "prototype: limit shrinking with the reference, shed_time = 0.5 s")[0])  # fmt: skip
+    omega = natural_frequencies(system, system.neutral())[0]
+    impulses = [(0.5, 0.0), (0.5, np.pi / omega)]
+    for speed in (1.0, 1.2):
+        ref = pv.PDReference(
+            system,
+            shaped_first(sc.targets, impulses, start),
+            sc.kp * speed**2,
+            sc.kd * speed,
+            start=q0,
+        )
+        rows.append(measure(system, sc, start, pv.PowerValve(system, L, dt, mode="none"), ref, q0,
+                            f"ZV (ω = {omega:.2f} rad/s), PD ×{speed} speed")[0])  # fmt: skip
+    if args.optimum:
+        print("optimising with foresight ...", flush=True)
+        ref, peak_da = optimise(system, sc, base, q0, args.iterations)
+        row, _ = measure(system, sc, start, pv.PowerValve(system, L, dt, mode="none"), ref, q0,
+                         f"PD + Δa(t) optimised with foresight (max |Δa| {peak_da:.2f})")  # fmt: skip
+        # the optimised perturbation, per move: knot times after the move's start and Δa
+        row["knots"] = {"t_s": ref.grid.tolist(), "joints": list(system.actuated),
+                        "delta_a": [P.tolist() for P in ref.knots]}  # fmt: skip
+        rows.append(row)
+    print(
+        "\n| method | peak E_u ÷ 0.025 J | settle, move 1 [s] | settle, move 2 [s] | E_u at 20 s [J] |"
+    )
+    print("|---|---|---|---|---|")
+    for r in rows:
+        s = " | ".join("not settled" if x == float("inf") else f"{x:.2f}" for x in r["settle_s"])
+        print(f"| {r['method']} | {r['peak_ratio']:.3f} | {s} | {r['residual_J']:.4g} |")
+    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.json).write_text(json.dumps({"machine": {"platform": platform.platform(), "python": platform.python_version()},
+                                           "targets": {"peak_ratio": 1.0, "settle_s": SETTLE_BY, "residual_J": RESIDUAL},
+                                           "rows": [{**r, "settle_s": [None if x == float("inf") else x for x in r["settle_s"]]}
+                                                    for r in rows]}, indent=2))  # fmt: skip
+    print(f"\nwrote {args.json}")
+
+
+if __name__ == "__main__":
+    main()
