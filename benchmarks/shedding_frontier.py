@@ -15,8 +15,8 @@ grid):
 * ``--optimum``: the PD plus a perturbation Δa(t) of the actuated accelerations, optimised
   with foresight of the whole reference (open loop, per move: knots every 0.1 s over the
   first 2.5 s of the move; L-BFGS on E_u at the end of the move with penalties on the settle
-  band and the peak). It shows what any trajectory near the PD can reach, which no causal
-  filter can exceed. It takes a few minutes.
+  band and the peak). It shows that trajectories near the PD meet the targets, and what
+  they look like. It takes a few minutes.
 
     pip install -e '.[bench]'
     python benchmarks/shedding_frontier.py [--optimum] [--json benchmarks/results/shedding_frontier.json]
@@ -98,15 +98,12 @@ class ShrinkingCapValve(pv.PowerValve):
         import pinocchio as pin
 
         u = self.system.idx_u
-        M = pin.crba(self.system.model, self.system.data, q)
-        M = np.triu(M) + np.triu(M, 1).T
         K = pin.computeGeneralizedGravityDerivatives(self.system.model, self.system.data, q)[
             np.ix_(u, u)
         ]
-        f = M[np.ix_(u, self.system.idx_a)] @ a_ref
-        self.energy_limit = min(
-            self.limit, max(1e-9, self.kappa * 0.5 * float(f @ np.linalg.solve(K, f)))
-        )
+        f = self.system.dynamics(q, v).M_ua @ a_ref
+        E_step = 0.5 * float(f @ np.linalg.solve(K, f))
+        self.energy_limit = min(self.limit, max(1e-9, self.kappa * E_step))
         return super().filter(q, v, a_ref)
 
 
