@@ -107,6 +107,54 @@ class ShrinkingCapValve(pv.PowerValve):
         return super().filter(q, v, a_ref)
 
 
+class RadialShedValve(pv.PowerValve):
+    """Prototype for the crane, not shipped: before the default valve (with shedding), add
+    to the trolley's reference the acceleration that alone would give the radial swing
+    a_u = −v_u / tau (its row of eq. 7), at most cap |a_ref| of the trolley."""
+
+    def __init__(self, *args, tau: float, cap: float, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.tau, self.cap = tau, cap
+        self.row = list(self.system.unactuated).index("swing_radial")
+        self.col = list(self.system.actuated).index("trolley")
+
+    def filter(self, q, v, a_ref):
+        dyn = self.system.dynamics(q, v)
+        coupling = dyn.M_ua[self.row, self.col]
+        if abs(coupling) > 1e-9:
+            want = (dyn.M_uu @ v[self.system.idx_u])[self.row] / (self.tau * coupling)
+            limit = self.cap * abs(a_ref[self.col])
+            a_ref = a_ref.copy()
+            a_ref[self.col] += min(max(want, -limit), limit)
+        return super().filter(q, v, a_ref)
+
+
+def tangential_work(system, tr, t0: float, t1: float) -> dict[str, float]:
+    """Where the tangential swing's energy comes from over [t0, t1]: the work on it, per
+    term of its forcing in the rotating jib frame (small angles, point payload of mass m at
+    rope length l): m ẏ · −(η α̈ + 2 η̇ α̇ + 2 α̇ ẋ + α̈ x), with x, y the payload's radial
+    and tangential offsets from the trolley. The Coriolis term 2 α̇ ẋ does no work on E_u:
+    it only turns radial swing into tangential swing."""
+    model = system.model
+    payload = model.getJointId("swing_tangential")
+    m, l = model.inertias[payload].mass, float(np.linalg.norm(model.inertias[payload].lever))
+    iq = {
+        j: model.joints[model.getJointId(j)].idx_q
+        for j in ("slew", "trolley", "swing_radial", "swing_tangential")
+    }
+    iv = {j: model.joints[model.getJointId(j)].idx_v for j in iq}
+    k0, k1 = int(round(t0 / tr.dt)), int(round(t1 / tr.dt))
+    q, v, a = tr.q[k0:k1], tr.v[k0:k1], tr.a[k0:k1]
+    eta, deta = q[:, iq["trolley"]], v[:, iv["trolley"]]
+    dal, ddal = v[:, iv["slew"]], a[:, iv["slew"]]
+    x = l * np.sin(q[:, iq["swing_radial"]])
+    dx = l * np.cos(q[:, iq["swing_radial"]]) * v[:, iv["swing_radial"]]
+    dy = l * v[:, iv["swing_tangential"]]
+    terms = {"lever η α̈": eta * ddal, "trolley Coriolis 2 η̇ α̇": 2 * deta * dal,
+             "radial swing turned by the slew 2 α̇ ẋ": 2 * dal * dx, "α̈ x": ddal * x}  # fmt: skip
+    return {k: float(-m * np.sum(f * dy) * tr.dt) for k, f in terms.items()}
+
+
 def measure(system, scenario, start, valve, reference, q0, label):
     t0 = time.perf_counter()
     tr = pv.rollout(system, valve, reference, q0, duration=scenario.duration)
@@ -215,6 +263,8 @@ def main() -> None:
     for tau, cap in ((0.5, 0.4), (0.5, 0.8)):
         rows.append(measure(system, sc, start, CLFShedValve(system, L, dt, tau=tau, cap=cap), base, q0,
                             f"prototype: P_u ≤ −E_u/{tau} s, |Δa_j| ≤ {cap} |a_ref,j|")[0])  # fmt: skip
+    rows.append(measure(system, sc, start, RadialShedValve(system, L, dt, tau=0.1, cap=1.0, shed_time=0.5), base, q0,
+                        "prototype: radial swing damped by the trolley (τ = 0.1 s), shed_time = 0.5 s")[0])  # fmt: skip
     rows.append(measure(system, sc, start, ShrinkingCapValve(system, L, dt, kappa=1.0, shed_time=0.5), base, q0,
                         "prototype: limit shrinking with the reference, shed_time = 0.5 s")[0])  # fmt: skip
     omega = natural_frequencies(system, system.neutral())[0]
@@ -229,6 +279,14 @@ def main() -> None:
         )
         rows.append(measure(system, sc, start, pv.PowerValve(system, L, dt, mode="none"), ref, q0,
                             f"ZV (ω = {omega:.2f} rad/s), PD ×{speed} speed")[0])  # fmt: skip
+    work = {}
+    for label, valve in (
+        ("default valve", pv.PowerValve(system, L, dt)),
+        ("default valve, shed_time = 0.5 s", pv.PowerValve(system, L, dt, shed_time=0.5)),
+        ("radial prototype", RadialShedValve(system, L, dt, tau=0.1, cap=1.0, shed_time=0.5)),
+    ):
+        tr = pv.rollout(system, valve, base, q0, duration=sc.duration)
+        work[label] = tangential_work(system, tr, 7.0, 11.0)
     if args.optimum:
         print("optimising with foresight ...", flush=True)
         ref, peak_da = optimise(system, sc, base, q0, args.iterations)
@@ -245,9 +303,17 @@ def main() -> None:
     for r in rows:
         s = " | ".join("not settled" if x == float("inf") else f"{x:.2f}" for x in r["settle_s"])
         print(f"| {r['method']} | {r['peak_ratio']:.3f} | {s} | {r['residual_J']:.4g} |")
+    print("\nWork on the tangential swing over the second move (7–11 s) [J]:")
+    for label, terms in work.items():
+        print(
+            f"  {label}: "
+            + ", ".join(f"{k} {x:+.4f}" for k, x in terms.items())
+            + f"; sum {sum(terms.values()):+.4f}"
+        )
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps({"machine": {"platform": platform.platform(), "python": platform.python_version()},
                                            "targets": {"peak_ratio": 1.0, "settle_s": SETTLE_BY, "residual_J": RESIDUAL},
+                                           "tangential_work_J": work,
                                            "rows": [{**r, "settle_s": [None if x == float("inf") else x for x in r["settle_s"]]}
                                                     for r in rows]}, indent=2))  # fmt: skip
     print(f"\nwrote {args.json}")
