@@ -165,7 +165,7 @@ def measure(system, scenario, start, valve, reference, q0, label):
     return row, tr
 
 
-def optimise(system, scenario, base, q0, iterations: int):
+def optimise(system, scenario, base, q0, start: dict[str, float], iterations: int):
     """Δa knots per move, one move after the other, each from the state the optimised
     earlier moves leave."""
     from scipy.optimize import minimize
@@ -177,9 +177,7 @@ def optimise(system, scenario, base, q0, iterations: int):
     moves = [float(t) for t, _ in scenario.targets]
     ends = moves[1:] + [scenario.duration]
     q, v = q0.copy(), np.zeros(system.nv)
-    prev = {
-        j: float(q0[system.model.joints[system.model.getJointId(j)].idx_q]) for j in system.actuated
-    }
+    prev = dict(start)
     goals = []
     knots: list[np.ndarray] = []
     for _, goal in scenario.targets:
@@ -240,7 +238,7 @@ def optimise(system, scenario, base, q0, iterations: int):
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--optimum", action="store_true", help="also optimise with foresight (minutes)")
-    ap.add_argument("--iterations", type=int, default=25, help="L-BFGS iterations per move")
+    ap.add_argument("--iterations", type=int, default=20, help="L-BFGS iterations per move")
     ap.add_argument(
         "--json", default=str(ROOT / "benchmarks" / "results" / "shedding_frontier.json")
     )
@@ -254,17 +252,20 @@ def main() -> None:
     base = pv.PDReference(system, sc.targets, sc.kp, sc.kd, start=q0)
     L, dt = sc.energy_limit, sc.dt
     rows = []
+    shedding = {}
     for shed in (0.2, 0.5, 1.0):
-        rows.append(measure(system, sc, start, pv.PowerValve(system, L, dt, shed_time=shed), base, q0,
-                            f"default valve, shed_time = {shed} s")[0])  # fmt: skip
+        row, shedding[shed] = measure(system, sc, start, pv.PowerValve(system, L, dt, shed_time=shed), base, q0,
+                                      f"default valve, shed_time = {shed} s")  # fmt: skip
+        rows.append(row)
     for limit in (0.015, 0.01, 0.0075):
         rows.append(measure(system, sc, start, pv.PowerValve(system, limit, dt, shed_time=0.5), base, q0,
                             f"shed_time = 0.5 s, valve limit {limit} J")[0])  # fmt: skip
     for tau, cap in ((0.5, 0.4), (0.5, 0.8)):
         rows.append(measure(system, sc, start, CLFShedValve(system, L, dt, tau=tau, cap=cap), base, q0,
                             f"prototype: P_u ≤ −E_u/{tau} s, |Δa_j| ≤ {cap} |a_ref,j|")[0])  # fmt: skip
-    rows.append(measure(system, sc, start, RadialShedValve(system, L, dt, tau=0.1, cap=1.0, shed_time=0.5), base, q0,
-                        "prototype: radial swing damped by the trolley (τ = 0.1 s), shed_time = 0.5 s")[0])  # fmt: skip
+    row, radial = measure(system, sc, start, RadialShedValve(system, L, dt, tau=0.1, cap=1.0, shed_time=0.5), base, q0,
+                          "prototype: radial swing damped by the trolley (τ = 0.1 s), shed_time = 0.5 s")  # fmt: skip
+    rows.append(row)
     rows.append(measure(system, sc, start, ShrinkingCapValve(system, L, dt, kappa=1.0, shed_time=0.5), base, q0,
                         "prototype: limit shrinking with the reference, shed_time = 0.5 s")[0])  # fmt: skip
     omega = natural_frequencies(system, system.neutral())[0]
@@ -279,17 +280,15 @@ def main() -> None:
         )
         rows.append(measure(system, sc, start, pv.PowerValve(system, L, dt, mode="none"), ref, q0,
                             f"ZV (ω = {omega:.2f} rad/s), PD ×{speed} speed")[0])  # fmt: skip
-    work = {}
-    for label, valve in (
-        ("default valve", pv.PowerValve(system, L, dt)),
-        ("default valve, shed_time = 0.5 s", pv.PowerValve(system, L, dt, shed_time=0.5)),
-        ("radial prototype", RadialShedValve(system, L, dt, tau=0.1, cap=1.0, shed_time=0.5)),
-    ):
-        tr = pv.rollout(system, valve, base, q0, duration=sc.duration)
-        work[label] = tangential_work(system, tr, 7.0, 11.0)
+    plain = pv.rollout(system, pv.PowerValve(system, L, dt), base, q0, duration=sc.duration)
+    work = {
+        label: tangential_work(system, tr, 7.0, 11.0)
+        for label, tr in (("default valve", plain), ("default valve, shed_time = 0.5 s", shedding[0.5]),
+                          ("radial prototype", radial))
+    }  # fmt: skip
     if args.optimum:
         print("optimising with foresight ...", flush=True)
-        ref, peak_da = optimise(system, sc, base, q0, args.iterations)
+        ref, peak_da = optimise(system, sc, base, q0, start, args.iterations)
         row, _ = measure(system, sc, start, pv.PowerValve(system, L, dt, mode="none"), ref, q0,
                          f"PD + Δa(t) optimised with foresight (max |Δa| {peak_da:.2f})")  # fmt: skip
         # the optimised perturbation, per move: knot times after the move's start and Δa
