@@ -45,6 +45,12 @@ WINDOW = 2.5  # [s] the perturbation acts over the first WINDOW seconds of each 
 SETTLE_BY = 3.3  # [s] the issue's settle target
 HORIZON = 5.0  # [s] each move is optimised on its first HORIZON seconds (it is at rest after)
 RESIDUAL = 0.0012  # [J] the issue's residual target
+GRID = np.arange(0.0, WINDOW + 1e-9, KNOT)  # knot times after a move's start [s]
+
+
+def knot_value(P: np.ndarray, s: float) -> np.ndarray:
+    """The piecewise-linear Δa at s seconds after a move's start (knots P, GRID × n_a)."""
+    return np.array([np.interp(s, GRID, P[:, j]) for j in range(P.shape[1])])
 
 
 class PerturbedReference:
@@ -52,13 +58,11 @@ class PerturbedReference:
 
     def __init__(self, base, starts: list[float], knots: list[np.ndarray]):
         self.base, self.starts, self.knots = base, starts, knots
-        self.grid = np.arange(0.0, WINDOW + 1e-9, KNOT)
 
     def perturbation(self, t: float) -> np.ndarray | None:
         for t0, P in zip(self.starts, self.knots, strict=True):
             if t0 <= t < t0 + WINDOW:
-                s = t - t0
-                return np.array([np.interp(s, self.grid, P[:, j]) for j in range(P.shape[1])])
+                return knot_value(P, t - t0)
         return None
 
     def acceleration(self, t, q_a, v_a):
@@ -173,7 +177,6 @@ def optimise(system, scenario, base, q0, start: dict[str, float], iterations: in
     ia, iq, dt, L = system.idx_a, system.iq_a, scenario.dt, scenario.energy_limit
     acc = np.zeros(system.nv)
     accel = held_acceleration(system, acc)
-    grid = np.arange(0.0, WINDOW + 1e-9, KNOT)
     moves = [float(t) for t, _ in scenario.targets]
     ends = moves[1:] + [scenario.duration]
     q, v = q0.copy(), np.zeros(system.nv)
@@ -193,7 +196,7 @@ def optimise(system, scenario, base, q0, start: dict[str, float], iterations: in
 
         def simulate(x, n=n, q_start=q, v_start=v, t0=t0):
             # as pv.rollout does: the acceleration held over each sample (one RK4 step here)
-            P = x.reshape(grid.size, ia.size)
+            P = x.reshape(GRID.size, ia.size)
             q, v = q_start.copy(), v_start.copy()
             E = np.empty(n + 1)
             Q = np.empty((n + 1, ia.size))
@@ -201,7 +204,7 @@ def optimise(system, scenario, base, q0, start: dict[str, float], iterations: in
             for i in range(n):
                 a_a = base.acceleration(t0 + i * dt, q[iq], v[ia])
                 if i * dt < WINDOW:
-                    a_a = a_a + np.array([np.interp(i * dt, grid, P[:, j]) for j in range(ia.size)])
+                    a_a = a_a + knot_value(P, i * dt)
                 acc[:] = 0.0
                 acc[ia] = a_a
                 q, v = rk4_step(system.model, q, v, dt, accel, accel(q, v)[0])
@@ -223,9 +226,9 @@ def optimise(system, scenario, base, q0, start: dict[str, float], iterations: in
                 grad[i] = (cost(xp) - f0) / eps
             return f0, grad
 
-        x0 = np.zeros(grid.size * ia.size)
+        x0 = np.zeros(GRID.size * ia.size)
         res = minimize(cost_grad, x0, jac=True, method="L-BFGS-B", options={"maxiter": iterations})
-        P = res.x.reshape(grid.size, ia.size)
+        P = res.x.reshape(GRID.size, ia.size)
         knots.append(P)
         _, _, q, v = simulate(res.x, n=n_move)
         print(
@@ -292,7 +295,7 @@ def main() -> None:
         row, _ = measure(system, sc, start, pv.PowerValve(system, L, dt, mode="none"), ref, q0,
                          f"PD + Δa(t) optimised with foresight (max |Δa| {peak_da:.2f})")  # fmt: skip
         # the optimised perturbation, per move: knot times after the move's start and Δa
-        row["knots"] = {"t_s": ref.grid.tolist(), "joints": list(system.actuated),
+        row["knots"] = {"t_s": GRID.tolist(), "joints": list(system.actuated),
                         "delta_a": [P.tolist() for P in ref.knots]}  # fmt: skip
         rows.append(row)
     print(
