@@ -19,6 +19,7 @@ from .exceptions import (
     NonFiniteError,
     OutputError,
     PartitionError,
+    PlanError,
     PowerValveError,
     ScenarioError,
     ShapeError,
@@ -36,6 +37,18 @@ from .valve import DEFAULT_MODE, MODES, PowerValve, ValveOutput, ValveStatus
 
 __version__ = "0.1.0"
 
+#: The move planner's names, imported on first use: crocoddyl takes about a second to
+#: import, and filtering alone does not need it.
+_PLANNER = ("Plan", "PlanReference", "PlanStatus", "PlannedReference", "plan_move")
+
+
+def __getattr__(name: str) -> object:
+    if name in _PLANNER:
+        from . import plan
+
+        return getattr(plan, name)
+    raise AttributeError(f"module 'powervalve' has no attribute '{name}'")
+
 __all__ = [
     "DEFAULT_MODE",
     "MODES",
@@ -50,6 +63,11 @@ __all__ = [
     "PDReference",
     "PartitionError",
     "PartitionedDynamics",
+    "Plan",
+    "PlanError",
+    "PlanReference",
+    "PlanStatus",
+    "PlannedReference",
     "PowerValve",
     "PowerValveError",
     "Reference",
@@ -68,6 +86,7 @@ __all__ = [
     "__version__",
     "load_scenario",
     "parse_scenario",
+    "plan_move",
     "rollout",
     "simulate",
     "urdf",

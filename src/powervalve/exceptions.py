@@ -168,3 +168,16 @@ class OutputError(PowerValveError):
     def __init__(self, path: str, reason: str) -> None:
         super().__init__(f"cannot write '{path}': {reason}")
         self.path = path
+
+
+class PlanError(PowerValveError):
+    """The move planner cannot plan this move: a bad request (a horizon ≤ 0, no
+    acceleration limit for a minimum-time plan), or no feasible plan (see ``status``).
+
+    Attributes:
+        status: The planner's :class:`powervalve.plan.PlanStatus`, when it ran.
+    """
+
+    def __init__(self, message: str, status: object = None) -> None:
+        super().__init__(message)
+        self.status = status

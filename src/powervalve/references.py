@@ -56,30 +56,11 @@ class PDReference:
         start: np.ndarray | None = None,
     ) -> None:
         self.system = system
-        self.kp = _gains(system, kp, "kp")
-        self.kd = _gains(system, kd, "kd")
-        q = system.neutral() if start is None else np.array(start, dtype=float)
-        self._times: list[float] = []
-        self._goals: list[np.ndarray] = []
-        actuated = set(system.actuated)
-        for time, positions in sorted(targets, key=lambda tp: float(tp[0])):
-            time = float(time)
-            if not np.isfinite(time):
-                raise NonFiniteError(f"target time must be finite, got {time}", "time", time)
-            q = q.copy()
-            for name, value in positions.items():
-                if name not in actuated:
-                    if name in system.unactuated:
-                        raise JointError(
-                            f"joint '{name}' is unactuated and cannot have a target; "
-                            f"actuated joints are: {', '.join(system.actuated)}",
-                            name,
-                            system.actuated,
-                        )
-                    raise UnknownJointError(name, system.actuated, "targets")
-                system._set_joint(q, name, value, "target")
-            self._times.append(time)
-            self._goals.append(q)
+        self.kp = actuated_vector(system, kp, "kp")
+        self.kd = actuated_vector(system, kd, "kd")
+        resolved = resolve_targets(system, targets, start)
+        self._times = [time for time, _ in resolved]
+        self._goals = [q for _, q in resolved]
         self._before = system.neutral() if start is None else np.array(start, dtype=float)
         self._full = system.neutral()
 
@@ -99,6 +80,42 @@ class PDReference:
         full[s.sqa] = q_a
         err = pin.difference(s.model, self.target(t), full)[s.sa]  # q_a − q_ad
         return -self.kp * err - self.kd * v_a  # eq. (16)
+
+
+def resolve_targets(
+    system: UnderactuatedSystem,
+    targets: Sequence[tuple[float, Mapping[str, float | Sequence[float]]]],
+    start: np.ndarray | None = None,
+) -> list[tuple[float, np.ndarray]]:
+    """Targets as ``[(time, full configuration)]`` sorted by time: each configuration's
+    actuated part is that target, a joint missing from a target keeps its previous one
+    (initially ``start``'s, or the neutral one).
+
+    Raises:
+        UnknownJointError, JointError: A name is not an actuated joint.
+        NonFiniteError: A time or position is not finite.
+    """
+    q = system.neutral() if start is None else np.array(start, dtype=float)
+    out: list[tuple[float, np.ndarray]] = []
+    actuated = set(system.actuated)
+    for time, positions in sorted(targets, key=lambda tp: float(tp[0])):
+        time = float(time)
+        if not np.isfinite(time):
+            raise NonFiniteError(f"target time must be finite, got {time}", "time", time)
+        q = q.copy()
+        for name, value in positions.items():
+            if name not in actuated:
+                if name in system.unactuated:
+                    raise JointError(
+                        f"joint '{name}' is unactuated and cannot have a target; "
+                        f"actuated joints are: {', '.join(system.actuated)}",
+                        name,
+                        system.actuated,
+                    )
+                raise UnknownJointError(name, system.actuated, "targets")
+            system._set_joint(q, name, value, "target")
+        out.append((time, q))
+    return out
 
 
 class SampledReference:
@@ -180,8 +197,10 @@ def as_reference(obj: object) -> Reference:
     )
 
 
-def _gains(system: UnderactuatedSystem, gains: Gains, what: str) -> np.ndarray:
-    """Per-velocity-coordinate gains from a number or ``{actuated joint: gain}``."""
+def actuated_vector(system: UnderactuatedSystem, gains: Gains, what: str) -> np.ndarray:
+    """Per actuated velocity coordinate (``system.actuated`` order), from a number or
+    ``{actuated joint: value}`` (a joint with nv > 1 takes a number or nv numbers); every
+    actuated joint must be named, and every value finite and ≥ 0."""
     out = np.zeros(system.n_a)
     if isinstance(gains, Mapping):
         offset = {}

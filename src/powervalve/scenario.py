@@ -2,7 +2,10 @@
 
 Required keys: ``urdf``, ``unactuated``, ``dt``, ``duration``, ``energy_limit``.
 Optional: ``gravity``, ``substeps``, ``free_flyer``, ``[initial]``, ``[rest]``,
-``[reference]`` (``kp``, ``kd``, ``[[reference.targets]]``), ``[valve]`` (``mode``).
+``[reference]`` (``type`` = "pd" or "planned", ``kp``, ``kd``, ``objective`` =
+"minimum_time" or "fixed_horizon", ``horizon``, ``[[reference.targets]]``), ``[limits]``
+(``acceleration``, ``velocity``: a number, or a table per actuated joint), ``[valve]``
+(``mode``).
 Unknown keys are rejected with a "did you mean" hint.
 """
 
@@ -19,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from .exceptions import PowerValveError, ScenarioError, did_you_mean
-from .references import PDReference
+from .references import PDReference, Reference
 from .simulate import DEFAULT_SUBSTEPS
 from .system import UnderactuatedSystem
 from .valve import MODES, PowerValve
@@ -27,9 +30,12 @@ from .valve import MODES, PowerValve
 _TOP = {
     "urdf": True, "unactuated": True, "dt": True, "duration": True, "energy_limit": True,
     "gravity": False, "substeps": False, "free_flyer": False, "initial": False,
-    "rest": False, "reference": False, "valve": False,
+    "rest": False, "reference": False, "valve": False, "limits": False,
 }  # fmt: skip
-_REFERENCE = {"kp", "kd", "targets"}
+_REFERENCE = {"kp", "kd", "targets", "type", "objective", "horizon", "node_dt"}
+_REFERENCE_TYPES = ("pd", "planned")
+_OBJECTIVES = ("minimum_time", "fixed_horizon")
+_LIMITS = {"acceleration", "velocity"}
 _VALVE = {"mode"}
 
 Positions = dict[str, float | list[float]]
@@ -56,6 +62,17 @@ class Scenario:
     targets: list[tuple[float, Positions]] = field(default_factory=list)
     mode: str | None = None
     path: Path | None = None
+    reference_type: str = "pd"
+    """``"pd"`` (eqs. 15–16) or ``"planned"`` (:class:`powervalve.PlannedReference`)."""
+    objective: str = "minimum_time"
+    horizon: float | None = None
+    """Planned, ``objective = "fixed_horizon"``: each move's duration [s]."""
+    node_dt: float | None = None
+    """Planned: the planner's node spacing [s] (default: from the swing period)."""
+    acceleration_limit: float | dict[str, float] | None = None
+    """``[limits] acceleration`` [m/s², rad/s²]: honoured by the planner."""
+    velocity_limit: float | dict[str, float] | None = None
+    """``[limits] velocity`` [m/s, rad/s]: honoured by the planner."""
 
     def system(self) -> UnderactuatedSystem:
         return self._wrap(
@@ -74,8 +91,18 @@ class Scenario:
     def initial_configuration(self, system: UnderactuatedSystem) -> np.ndarray:
         return self._wrap(lambda: system.configuration(self.initial))
 
-    def reference(self, system: UnderactuatedSystem) -> PDReference:
+    def reference(self, system: UnderactuatedSystem) -> Reference:
+        """The PD reference, or, with ``type = "planned"``, the planner's."""
         q0 = self.initial_configuration(system)
+        if self.reference_type == "planned":
+            from .plan import PlannedReference
+
+            return self._wrap(lambda: PlannedReference(
+                system, self.targets, energy_limit=self.energy_limit,
+                acceleration_limit=self.acceleration_limit, velocity_limit=self.velocity_limit,
+                horizon=self.horizon if self.objective == "fixed_horizon" else None, dt=self.dt,
+                start=q0, kp=self.kp, kd=self.kd, node_dt=self.node_dt, substeps=self.substeps,
+            ))  # fmt: skip
         return self._wrap(lambda: PDReference(system, self.targets, self.kp, self.kd, start=q0))
 
     def _wrap(self, build: Any) -> Any:
@@ -180,6 +207,33 @@ def parse_scenario(data: Mapping[str, Any], base: Path | None = None, path: Path
             raise fail(f"{key}.time must be a finite number ≥ 0 [s], got {time!r}", key + ".time")
         targets.append((float(time), _positions({k: v for k, v in tgt.items() if k != "time"}, key, fail)))
 
+    kind = ref.get("type", "pd")
+    if kind not in _REFERENCE_TYPES:
+        raise fail(f"reference.type must be one of: {', '.join(_REFERENCE_TYPES)}; got {kind!r}", "reference.type")
+    objective = ref.get("objective", "minimum_time")
+    if objective not in _OBJECTIVES:
+        raise fail(f"reference.objective must be one of: {', '.join(_OBJECTIVES)}; got {objective!r}",
+                   "reference.objective")  # fmt: skip
+    for key in ("objective", "horizon", "node_dt"):
+        if key in ref and kind != "planned":
+            raise fail(f"reference.{key} goes with reference.type = \"planned\"", f"reference.{key}")
+    horizon = _positive(ref, "horizon", fail, "reference.horizon") if "horizon" in ref else None
+    if objective == "fixed_horizon" and horizon is None:
+        raise fail("reference.objective = \"fixed_horizon\" needs reference.horizon [s]", "reference.horizon")
+    if objective == "minimum_time" and horizon is not None:
+        raise fail("reference.horizon goes with reference.objective = \"fixed_horizon\"", "reference.horizon")
+    node_dt = _positive(ref, "node_dt", fail, "reference.node_dt") if "node_dt" in ref else None
+
+    limits = data.get("limits", {})
+    if not isinstance(limits, Mapping):
+        raise fail("[limits] must be a table", "limits")
+    _known_keys(limits, _LIMITS, "limits.", fail)
+    acceleration_limit = _limit(limits.get("acceleration"), "limits.acceleration", fail)
+    velocity_limit = _limit(limits.get("velocity"), "limits.velocity", fail)
+    if kind == "planned" and objective == "minimum_time" and acceleration_limit is None:
+        raise fail("a minimum-time plan needs [limits] acceleration (a number, or one per actuated joint)",
+                   "limits.acceleration")  # fmt: skip
+
     valve = data.get("valve", {})
     if not isinstance(valve, Mapping):
         raise fail("[valve] must be a table", "valve")
@@ -194,6 +248,8 @@ def parse_scenario(data: Mapping[str, Any], base: Path | None = None, path: Path
         urdf=urdf_path, unactuated=list(unactuated), dt=dt, duration=duration,
         energy_limit=energy_limit, gravity=gravity, substeps=substeps, free_flyer=free_flyer,
         initial=initial, rest=rest, kp=kp, kd=kd, targets=targets, mode=mode, path=path,
+        reference_type=kind, objective=objective, horizon=horizon, node_dt=node_dt,
+        acceleration_limit=acceleration_limit, velocity_limit=velocity_limit,
     )  # fmt: skip
 
 
@@ -212,11 +268,20 @@ def _is_number(x: Any) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
-def _positive(data: Mapping[str, Any], key: str, fail: Any) -> float:
+def _positive(data: Mapping[str, Any], key: str, fail: Any, name: str | None = None) -> float:
     x = data[key]
     if not _is_number(x) or not math.isfinite(float(x)) or float(x) <= 0:
-        raise fail(f"'{key}' must be a positive finite number, got {x!r}", key)
+        raise fail(f"'{name or key}' must be a positive finite number, got {x!r}", name or key)
     return float(x)
+
+
+def _limit(value: Any, key: str, fail: Any) -> float | dict[str, float] | None:
+    """A limit: absent, a positive number, or a table of positive numbers per joint."""
+    if value is None:
+        return None
+    if isinstance(value, Mapping):
+        return {str(name): _positive(value, name, fail, f"{key}.{name}") for name in value}
+    return _positive({key: value}, key, fail)
 
 
 def _positions(table: Any, key: str, fail: Any) -> Positions:

@@ -110,12 +110,15 @@ def rollout(
     acc = np.zeros(nv)
 
     energy_at = system.energy  # E_u(q, v, M): reuses the M that the stage computed
+    observe = getattr(ref, "observe", None)  # a reference that reads the full state
     accel = held_acceleration(system, acc)  # [a_a, a_u] with a_a = acc[sa], and M
 
     # Divergence is detected and reported below; numpy need not warn on the way there.
     with np.errstate(over="ignore", invalid="ignore"):
         for k in range(N):
             t = k * dt
+            if observe is not None:
+                observe(t, q, v)
             a_ref = np.asarray(ref.acceleration(t, q[sqa], v[sa]), dtype=float)
             if a_ref.shape != (na,):
                 raise ConfigurationError(
@@ -154,12 +157,14 @@ def rollout(
             if progress is not None:
                 progress(k + 1, N)
 
+    summary = getattr(ref, "plan_summary", None)  # a planned reference reports its planning
+    plan = summary() if summary is not None else {}
     return Trajectory(
         t=T, q=Q, v=V, a=A, a_ref=A_ref, energy=energy, energy_peak=peak, power=power,
         power_limit=power_limit, beta=beta, active=active, status=status,
         q_names=system.coordinate_names("q"), v_names=system.coordinate_names("v"),
         actuated=list(system.actuated), unactuated=list(system.unactuated),
         energy_limit=valve.energy_limit, dt=dt, gravity=system.gravity, mode=valve.mode,
-        substeps=substeps, prismatic=system.prismatic_joints(), urdf=system.urdf_path or "",
+        substeps=substeps, prismatic=system.prismatic_joints(), urdf=system.urdf_path or "", **plan,
     )  # fmt: skip
 

@@ -55,6 +55,12 @@ class Trajectory:
     """Joints whose coordinate is a length [m] (the others are angles [rad])."""
     urdf: str = ""
     """The URDF the system came from, if any (for ``powervalve view``)."""
+    plan_time: float = float("nan")
+    """Planned runs: the total planning wall time [s]."""
+    plan_iterations: int = 0
+    """Planned runs: the planner's SQP iterations, over every move."""
+    plan_status: list[str] = field(default_factory=list)
+    """Planned runs: each move's :class:`powervalve.PlanStatus` value (empty otherwise)."""
 
     @property
     def peak_energy(self) -> float:
@@ -113,6 +119,21 @@ class Trajectory:
             "substeps": np.array(int(self.substeps)),
             "prismatic": np.array(self.prismatic, dtype=str),
             "urdf": np.array(self.urdf),
+            **self._plan_arrays(),
+        }
+
+    @property
+    def planned(self) -> bool:
+        """The reference was planned (:class:`powervalve.PlannedReference`)."""
+        return bool(self.plan_status)
+
+    def _plan_arrays(self) -> dict[str, np.ndarray]:
+        if not self.planned:
+            return {}
+        return {
+            "plan_time": np.array(float(self.plan_time)),
+            "plan_iterations": np.array(int(self.plan_iterations)),
+            "plan_status": np.array(self.plan_status, dtype=str),
         }
 
     def save(self, path: str | os.PathLike[str]) -> None:
@@ -173,7 +194,9 @@ class Trajectory:
             unactuated=[str(x) for x in z["unactuated"]], energy_limit=float(z["energy_limit"]),
             dt=float(z["dt"]), gravity=z["gravity"], mode=str(z.get("mode", "")),
             substeps=int(z.get("substeps", 0)), prismatic=[str(x) for x in z.get("prismatic", [])],
-            urdf=str(z.get("urdf", "")),
+            urdf=str(z.get("urdf", "")), plan_time=float(z.get("plan_time", np.nan)),
+            plan_iterations=int(z.get("plan_iterations", 0)),
+            plan_status=[str(x) for x in z.get("plan_status", [])],
         )  # fmt: skip
 
 

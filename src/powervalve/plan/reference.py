@@ -1,0 +1,164 @@
+"""Planned references: a plan as a reference, and a reference that plans each move.
+
+Both sit in :func:`powervalve.rollout` under the valve like any other reference. The
+valve stays the online guard: on the model a plan keeps E_u below E_umax and the valve
+passes it through; on a plant that differs from the model, the valve holds the bound.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+
+from ..exceptions import PlanError
+from ..references import actuated_vector, resolve_targets
+from ..system import UnderactuatedSystem
+
+if TYPE_CHECKING:
+    from .planner import Plan
+
+
+class PlanReference:
+    """A plan from ``start_time`` on: its acceleration per valve sample, plus tracking of
+    its sampled states (zero on the model), then the goal at rest (PD with the same
+    gains); before ``start_time``, the plan's start at rest.
+
+        a_a(t) = a_plan(t) + kp (q_plan(t) − q_a) + kd (v_plan(t) − v_a)
+    """
+
+    def __init__(self, plan: Plan, start_time: float = 0.0, kp: float = 2.0, kd: float = 2.5) -> None:
+        s = plan.system
+        self.plan = plan
+        self.system = s
+        self.start_time = float(start_time)
+        self.kp = actuated_vector(s, kp, "kp")
+        self.kd = actuated_vector(s, kd, "kd")
+        tr = plan.resimulated
+        self._a = plan.sampled_acceleration()
+        self._q, self._v = tr.q, tr.v  # at the samples, as the valve will see them
+        self._dt = plan.sample_dt
+        self._full = plan.goal.copy()
+
+    def acceleration(self, t: float, q_a: np.ndarray, v_a: np.ndarray) -> np.ndarray:
+        s = self.system
+        k = int(round((t - self.start_time) / self._dt))
+        K = self._a.shape[0]
+        if k < 0:
+            q_ref, v_ref, a_ff = self._q[0], self._v[0] * 0.0, 0.0
+        elif k < K:
+            q_ref, v_ref, a_ff = self._q[k], self._v[k], self._a[k]
+        else:
+            q_ref, v_ref, a_ff = self.plan.goal, np.zeros(s.nv), 0.0
+        full = self._full
+        full[s.sqa] = q_a
+        err = pin.difference(s.model, q_ref, full)[s.sa]  # q_a − q_plan
+        return a_ff - self.kp * err - self.kd * (v_a - v_ref[s.sa])
+
+    def plan_summary(self) -> dict[str, Any]:
+        """As :meth:`PlannedReference.plan_summary`, for this one plan."""
+        return _summary([self.plan])
+
+
+class PlannedReference:
+    """Plans each move from the state measured at its target's time, and follows it.
+
+    :func:`powervalve.rollout` calls :meth:`observe` with the full state before each
+    :meth:`acceleration`; outside it, call ``observe(t, q, v)`` yourself each sample.
+
+    Args:
+        system: The mechanism (the planner's model; the plant may differ).
+        targets: ``[(time, {actuated joint: position}), ...]``, as for the PD reference.
+        energy_limit: E_umax [J].
+        acceleration_limit, velocity_limit: As for :func:`powervalve.plan_move`.
+        horizon: None for minimum time, else each move's duration [s].
+        dt: The valve's sampling period [s].
+        start: Configuration held before the first target.
+        kp, kd: Tracking gains [1/s²], [1/s].
+        **options: Passed on to :func:`powervalve.plan_move` (``node_dt``, ``margin``, …).
+
+    Raises (from :meth:`observe`):
+        PlanError: A move could not be planned (its message names the move and why).
+    """
+
+    def __init__(
+        self,
+        system: UnderactuatedSystem,
+        targets: Sequence[tuple[float, Mapping[str, float | Sequence[float]]]],
+        *,
+        energy_limit: float,
+        acceleration_limit: float | Mapping[str, float] | None,
+        velocity_limit: float | Mapping[str, float] | None = None,
+        horizon: float | None = None,
+        dt: float = 0.005,
+        start: np.ndarray | None = None,
+        kp: float = 2.0,
+        kd: float = 2.5,
+        **options: Any,
+    ) -> None:
+        self.system = system
+        self._moves = resolve_targets(system, targets, start)
+        self._start = system.neutral() if start is None else np.array(start, dtype=float)
+        self._options = dict(energy_limit=energy_limit, acceleration_limit=acceleration_limit,
+                             velocity_limit=velocity_limit, horizon=horizon, sample_dt=dt, **options)  # fmt: skip
+        if horizon is None and acceleration_limit is None:
+            raise PlanError("a minimum-time plan needs an acceleration limit ([limits] acceleration)")
+        self.kp, self.kd = kp, kd
+        self.plans: list[Plan] = []
+        """The plans made so far, one per move."""
+        self._current: PlanReference | None = None
+        self._hold = _Hold(system, self._start, kp, kd)
+        self._dt = float(dt)
+
+    def observe(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
+        """Plan the next move when its time has come, from the measured (q, v)."""
+        from .planner import plan_move
+
+        k = len(self.plans)
+        if k >= len(self._moves) or t < self._moves[k][0] - 0.5 * self._dt:
+            return
+        time, goal = self._moves[k]
+        plan = plan_move(self.system, q, v, goal, **self._options)
+        if not plan.feasible:
+            raise PlanError(
+                f"move {k + 1} (at t = {time:g} s) could not be planned: {plan.status.value} "
+                f"after {plan.iterations} iterations in {plan.solve_time:.2f} s",
+                plan.status,
+            )
+        self.plans.append(plan)
+        self._current = plan.reference(t, self.kp, self.kd)
+
+    def acceleration(self, t: float, q_a: np.ndarray, v_a: np.ndarray) -> np.ndarray:
+        if self._current is None:
+            return self._hold.acceleration(t, q_a, v_a)
+        return self._current.acceleration(t, q_a, v_a)
+
+    def plan_summary(self) -> dict[str, Any]:
+        """``plan_time`` (total wall time [s]), ``plan_iterations`` and ``plan_status``
+        (one per move planned so far), as :class:`powervalve.Trajectory` records them."""
+        return _summary(self.plans)
+
+
+def _summary(plans: Sequence[Plan]) -> dict[str, Any]:
+    return {
+        "plan_time": float(sum(p.solve_time for p in plans)),
+        "plan_iterations": int(sum(p.iterations for p in plans)),
+        "plan_status": [p.status.value for p in plans],
+    }
+
+
+class _Hold:
+    """PD to a fixed configuration at rest."""
+
+    def __init__(self, system: UnderactuatedSystem, q: np.ndarray, kp: float, kd: float) -> None:
+        self.system, self.q = system, q
+        self.kp = actuated_vector(system, kp, "kp")
+        self.kd = actuated_vector(system, kd, "kd")
+        self._full = q.copy()
+
+    def acceleration(self, t: float, q_a: np.ndarray, v_a: np.ndarray) -> np.ndarray:
+        s = self.system
+        self._full[s.sqa] = q_a
+        return -self.kp * pin.difference(s.model, self.q, self._full)[s.sa] - self.kd * v_a
