@@ -29,6 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 import powervalve as pv
+from powervalve import metrics
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -136,25 +137,7 @@ def shaped_first(targets, impulses, start):
 def settle_times(tr: pv.Trajectory, system, targets, start) -> list[float]:
     """Per move: time after the move's start until every actuated coordinate stays within
     2 % of the move's travel of its goal (until the next move starts)."""
-    out = []
-    prev = dict(start)
-    switch = [t for t, _ in targets] + [tr.t[-1] + tr.dt]
-    for i, (t0, goal) in enumerate(targets):
-        k0, k1 = int(round(t0 / tr.dt)), min(int(round(switch[i + 1] / tr.dt)), len(tr.t))
-        last_out = t0
-        for j, g in goal.items():
-            travel = abs(g - prev[j])
-            if travel == 0:
-                continue
-            x = tr.coordinate(j)[k0:k1]
-            bad = np.nonzero(np.abs(x - g) > 0.02 * travel)[0]
-            if bad.size:
-                last_out = max(last_out, tr.t[k0 + bad[-1]] + tr.dt)
-        settled = last_out - t0
-        # never settled before the next move: report it as such (infinity)
-        out.append(settled if last_out < tr.t[min(k1, len(tr.t) - 1)] else float("inf"))
-        prev.update(goal)
-    return out
+    return metrics.settle_times(tr, targets, start)
 
 
 def run_variant(name: str, scenario: pv.Scenario, urdf: Path | None, design_system=None):

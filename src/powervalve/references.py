@@ -197,10 +197,10 @@ def as_reference(obj: object) -> Reference:
     )
 
 
-def actuated_vector(system: UnderactuatedSystem, gains: Gains, what: str) -> np.ndarray:
+def actuated_vector(system: UnderactuatedSystem, gains: Gains, what: str, positive: bool = False) -> np.ndarray:
     """Per actuated velocity coordinate (``system.actuated`` order), from a number or
     ``{actuated joint: value}`` (a joint with nv > 1 takes a number or nv numbers); every
-    actuated joint must be named, and every value finite and ≥ 0."""
+    actuated joint must be named, and every value finite and ≥ 0 (> 0 with ``positive``)."""
     out = np.zeros(system.n_a)
     if isinstance(gains, Mapping):
         offset = {}
@@ -229,6 +229,7 @@ def actuated_vector(system: UnderactuatedSystem, gains: Gains, what: str) -> np.
             raise ConfigurationError(f"{what} must be a number or a table per joint, got {gains!r}", what, gains) from None
     if not np.all(np.isfinite(out)):
         raise NonFiniteError(f"{what} must be finite", what, gains)
-    if np.any(out < 0):
-        raise ConfigurationError(f"{what} must be non-negative, got {gains!r}", what, gains)
+    if np.any(out <= 0) if positive else np.any(out < 0):
+        kind = "positive" if positive else "non-negative"
+        raise ConfigurationError(f"{what} must be {kind}, got {gains!r}", what, gains)
     return out

@@ -538,7 +538,7 @@ def _limits(system: UnderactuatedSystem, value: Limit | None, name: str, unit: s
         if not np.all(np.isfinite(out)):
             raise ConfigurationError(f"{name} must be finite [{unit}], got {value!r}", name, value)
     else:
-        out = actuated_vector(system, value, name)
+        out = actuated_vector(system, value, name, positive=True)
     if not np.all(out > 0.0):
         raise ConfigurationError(f"{name} must be positive [{unit}], got {value!r}", name, value)
     return out

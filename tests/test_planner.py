@@ -1,0 +1,256 @@
+"""The move planner: its derivatives, its plans on the fine grid, and its bad inputs."""
+
+from __future__ import annotations
+
+import math
+
+import crocoddyl
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import powervalve as pv
+from powervalve import metrics
+from powervalve.plan.model import HeldAccelerationModel, TargetAtRestModel
+
+from .conftest import CRANE_UNACTUATED, CRANE_URDF, ROOT, cart_pendulum_urdf, random_state, write
+
+LIMITS = {"slew": 0.873, "trolley": 0.8}  # the paper's PD's own peaks
+MOVE_1 = {"slew": 0.4363323129985824, "trolley": 0.5}
+
+
+@pytest.fixture(scope="module")
+def crane_move(crane):
+    """Move 1 of the paper's scenario, planned in minimum time."""
+    q0 = crane.configuration({"trolley": 0.1})
+    return q0, pv.plan_move(crane, q0, None, MOVE_1, energy_limit=0.025, acceleration_limit=LIMITS)
+
+
+def _battery_system(name):
+    return pv.load_scenario(ROOT / "examples" / "battery" / f"{name}.toml").system()
+
+
+def _finite_differences(model, x, u, h=1e-6):
+    """Central differences of (xout, g) of a differential action model, on the manifold."""
+    state = model.state
+
+    def f(x, u):
+        d = model.createData()
+        model.calc(d, x, u)
+        return np.atleast_1d(np.array(d.xout, dtype=float)), np.atleast_1d(np.array(d.g, dtype=float))
+
+    cols = []
+    for i in range(state.ndx):
+        dx = np.zeros(state.ndx)
+        dx[i] = h
+        (fp, gp), (fm, gm) = f(state.integrate(x, dx), u), f(state.integrate(x, -dx), u)
+        cols.append(((fp - fm) / (2 * h), (gp - gm) / (2 * h)))
+    Fx = np.stack([c[0] for c in cols], axis=1)
+    Gx = np.stack([c[1] for c in cols], axis=1)
+    cols = []
+    for i in range(u.size):
+        du = np.zeros(u.size)
+        du[i] = h
+        (fp, gp), (fm, gm) = f(x, u + du), f(x, u - du)
+        cols.append(((fp - fm) / (2 * h), (gp - gm) / (2 * h)))
+    return Fx, np.stack([c[0] for c in cols], axis=1), Gx, np.stack([c[1] for c in cols], axis=1)
+
+
+def _analytic(model, x, u):
+    d = model.createData()
+    model.calc(d, x, u)
+    model.calcDiff(d, x, u)
+    nv, ng = model.state.nv, model.ng
+    shape = lambda a, r, c: np.array(a, dtype=float).reshape(r, c)  # eigenpy: n×1 → 1-D
+    return (shape(d.Fx, nv, model.state.ndx), shape(d.Fu, nv, model.nu), shape(d.Gx, ng, model.state.ndx),
+            shape(d.Gu, ng, model.nu))  # fmt: skip
+
+
+@pytest.mark.parametrize("name", ["tower_crane", "pendubot", "cart_pendulum", "overhead_crane_3d"])
+def test_derivatives_match_finite_differences(name, crane):
+    """Dynamics (eq. 7), energy, acceleration and velocity rows against central differences,
+    at random states: a crane, a coupled potential (pendubot, n_a = 1), a continuous joint."""
+    system = crane if name == "tower_crane" else _battery_system(name)
+    state = crocoddyl.StateMultibody(system.model)
+    ones = np.ones(system.n_a)
+    model = HeldAccelerationModel(system, state, 1.0, ones, ones, ones, 1e-2)
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        q, v = random_state(system, rng, 0.6)
+        x, u = np.concatenate([q, v]), rng.uniform(-1, 1, system.n_a)
+        for a, n in zip(_analytic(model, x, u), _finite_differences(model, x, u), strict=True):
+            assert np.allclose(a, n, atol=1e-6 * (1 + np.abs(n).max())), np.abs(a - n).max()
+
+
+def test_terminal_rows_match_finite_differences():
+    """The terminal rows, with a free unactuated direction (a horizontal passive elbow:
+    its energy row) and with a gravity-held one (the cart-pendulum: its position row)."""
+    for name in ("passive_elbow_arm", "cart_pendulum"):
+        system = _battery_system(name)
+        state = crocoddyl.StateMultibody(system.model)
+        from powervalve.plan.equilibrium import rest_posture
+
+        goal, held = rest_posture(system, system.neutral())
+        model = TargetAtRestModel(system, state, goal, held, 0.0, 1e-6)
+        q, v = random_state(system, np.random.default_rng(3), 0.5)
+        x = np.concatenate([q, v])
+        _, _, Gx, _ = _analytic(model, x, np.zeros(system.n_a))
+        _, _, nGx, _ = _finite_differences(model, x, np.zeros(system.n_a))
+        assert np.allclose(Gx, nGx, atol=1e-6), name
+        assert model.ng == 2 * (system.n_a + held.shape[0]) + (held.shape[0] < system.n_u)
+
+
+def test_minimum_time_crane_move_meets_the_bound_and_ends_at_rest(crane_move, crane):
+    q0, plan = crane_move
+    assert plan.status is pv.PlanStatus.CONVERGED and plan.feasible
+    tr = plan.resimulated  # the fine grid: held a_a per sample, RK4 substeps
+    assert tr.peak_ratio <= 1.0
+    assert plan.energy_peak == pytest.approx(tr.peak_energy)
+    # the terminal constraint was honoured: no swing left, the target reached at rest
+    assert plan.residual_energy <= 1e-4 * 0.025
+    assert np.allclose(pin.difference(crane.model, plan.goal, tr.q[-1]), 0.0, atol=1e-4)
+    assert np.abs(tr.v[-1]).max() < 1e-4
+    assert np.all(np.abs(plan.a) <= np.array([0.873, 0.8]) + 1e-12)
+    # minimum time: shorter than what the acceleration limits allow with a quintic
+    assert 1.41 < plan.duration < 2.2
+
+
+def test_fine_grid_agrees_with_the_nodes(crane_move):
+    """The planner's RK4 nodes (50 ms apart) and the fine-grid simulation of the same
+    accelerations (5 ms samples, 3 RK4 substeps) agree to RK4's error (1e-5 measured)."""
+    _, plan = crane_move
+    per = int(round(plan.node_dt / plan.sample_dt))
+    fine = plan.resimulated
+    assert per > 1
+    assert np.allclose(fine.q[::per], plan.q, atol=5e-5)
+    assert np.allclose(fine.v[::per], plan.v, atol=2e-4)
+    assert np.allclose(fine.energy[::per], plan.energy, atol=2e-4 * 0.025)
+
+
+def test_swing_stays_at_rest_after_the_plan(crane_move, crane):
+    """After the plan ends, the PD tail holds the target and no swing appears: a terminal
+    constraint the solver silently ignored would leave it swinging."""
+    q0, plan = crane_move
+    valve = pv.PowerValve(crane, 0.025, 0.005)
+    tr = pv.rollout(crane, valve, plan.reference(), q0, duration=plan.duration + 3.0)
+    assert tr.energy[-1] <= 1e-4 * 0.025
+    assert tr.peak_ratio <= 1.0
+    assert not tr.active.any()  # the valve had nothing to do on the model
+
+
+def test_fixed_horizon_plan(crane):
+    q0 = crane.configuration({"trolley": 0.1})
+    plan = pv.plan_move(crane, q0, None, MOVE_1, energy_limit=0.025, acceleration_limit=LIMITS, horizon=3.2)
+    assert plan.feasible and plan.duration == pytest.approx(3.2)
+    assert plan.resimulated.peak_ratio <= 1.0 and plan.residual_energy <= 1e-4 * 0.025
+
+
+def test_continuous_joint_chain(tmp_path):
+    """A pendulum on a continuous joint (nq = 2, nv = 1) on a cart."""
+    system = pv.UnderactuatedSystem.from_urdf(write(tmp_path, cart_pendulum_urdf()), ["pendulum"])
+    q0 = system.configuration({"cart": 0.0})
+    plan = pv.plan_move(system, q0, None, {"cart": 0.6}, energy_limit=0.01, acceleration_limit=3.0)
+    assert plan.feasible
+    assert plan.resimulated.peak_ratio <= 1.0
+    assert plan.residual_energy <= 1e-4 * 0.01
+    cos_sin = plan.resimulated.q[-1, 1:3]
+    assert np.allclose(cos_sin, [1.0, 0.0], atol=1e-4)  # hanging straight down again
+
+
+def test_paper_scenario_planned(crane):
+    """The planned paper scenario under the default valve: both moves settled within 2 s,
+    the bound held on the fine grid, no swing at the end, |a| within the limits."""
+    scenario = pv.load_scenario(ROOT / "examples" / "tower_crane_planned.toml")
+    tr = pv.simulate(scenario)
+    q0 = scenario.initial_configuration(crane)
+    start = {"slew": float(q0[0]), "trolley": float(q0[1])}
+    settle = metrics.settle_times(tr, scenario.targets, start)
+    assert max(settle) <= 2.0, settle
+    assert tr.peak_ratio <= 1.0
+    assert tr.energy[-1] <= 1e-6
+    assert np.all(np.abs(tr.a[:, :2]) <= np.array([0.873, 0.8]) + 1e-12)
+    assert tr.plan_status == ["converged", "converged"] and tr.plan_iterations > 0 and tr.plan_time > 0
+
+
+def test_planned_reference_under_the_valve_on_a_longer_rope(tmp_path):
+    """Planned on the nominal crane, run on a crane whose rope is 20 % longer: the plan
+    alone would break the bound; the valve on top holds it."""
+    text = CRANE_URDF.read_text()
+    head, tail = text.split('<link name="payload">')
+    longer = write(tmp_path, head + '<link name="payload">' + tail.replace('xyz="0 0 -0.5"', 'xyz="0 0 -0.6"'))
+    model = pv.UnderactuatedSystem.from_urdf(CRANE_URDF, CRANE_UNACTUATED)
+    plant = pv.UnderactuatedSystem.from_urdf(longer, CRANE_UNACTUATED)
+    q0 = model.configuration({"trolley": 0.1})
+    ref = pv.PlannedReference(model, [(0.0, MOVE_1)], energy_limit=0.025, acceleration_limit=LIMITS)
+    bare = pv.rollout(plant, pv.PowerValve(plant, 0.025, 0.005, mode="none"), ref, q0, duration=4.0)
+    ref = pv.PlannedReference(model, [(0.0, MOVE_1)], energy_limit=0.025, acceleration_limit=LIMITS)
+    guarded = pv.rollout(plant, pv.PowerValve(plant, 0.025, 0.005), ref, q0, duration=4.0)
+    assert bare.peak_ratio > 1.0
+    assert guarded.peak_ratio <= 1.0
+    assert guarded.plan_status == ["converged"]
+
+
+# ---------------------------------------------------------------------- bad requests
+def test_bad_requests_raise(crane):
+    q0 = crane.configuration({"trolley": 0.1})
+    kw = dict(energy_limit=0.025, acceleration_limit=LIMITS)
+    with pytest.raises(pv.PlanError, match="horizon must be a positive"):
+        pv.plan_move(crane, q0, None, MOVE_1, horizon=0.0, **kw)
+    with pytest.raises(pv.PlanError, match="horizon must be a positive"):
+        pv.plan_move(crane, q0, None, MOVE_1, horizon=-1.0, **kw)
+    with pytest.raises(pv.PlanError, match="needs an acceleration limit"):
+        pv.plan_move(crane, q0, None, MOVE_1, energy_limit=0.025, acceleration_limit=None)
+    with pytest.raises(pv.ConfigurationError, match="acceleration_limit must be positive"):
+        pv.plan_move(crane, q0, None, MOVE_1, energy_limit=0.025, acceleration_limit={"slew": -1.0, "trolley": 0.8})
+    with pytest.raises(pv.ConfigurationError, match="energy_limit must be positive"):
+        pv.plan_move(crane, q0, None, MOVE_1, energy_limit=0.0, acceleration_limit=LIMITS)
+    with pytest.raises(pv.UnknownJointError, match="did you mean 'trolley'"):
+        pv.plan_move(crane, q0, None, {"trolly": 0.5}, **kw)
+    with pytest.raises(pv.UnknownJointError):
+        pv.plan_move(crane, q0, None, {"swing_radial": 0.1}, **kw)
+    with pytest.raises(pv.ConfigurationError, match="no gain for actuated joint"):
+        pv.plan_move(crane, q0, None, MOVE_1, energy_limit=0.025, acceleration_limit={"slew": 1.0})
+    bad = q0.copy()
+    bad[0] = math.nan
+    with pytest.raises(pv.NonFiniteError):
+        pv.plan_move(crane, bad, None, MOVE_1, **kw)
+    with pytest.raises(pv.ShapeError):
+        pv.plan_move(crane, q0, None, MOVE_1, energy_limit=0.025, acceleration_limit=[1.0, 2.0, 3.0])
+
+
+def test_an_energy_limit_too_tight_to_move_is_reported(crane):
+    """No plan within the search's cap: a reported status, and a clear error from the
+    planned reference; never a silent bad plan."""
+    q0 = crane.configuration({"trolley": 0.1})
+    plan = pv.plan_move(crane, q0, None, {"trolley": 0.3}, energy_limit=1e-9, acceleration_limit=0.8)
+    assert plan.status is pv.PlanStatus.INFEASIBLE and not plan.feasible
+    with pytest.raises(pv.PlanError, match="not feasible"):
+        plan.reference()
+    ref = pv.PlannedReference(crane, [(0.0, {"trolley": 0.3})], energy_limit=1e-9, acceleration_limit=0.8)
+    with pytest.raises(pv.PlanError, match=r"move 1 \(at t = 0 s\) could not be planned: infeasible"):
+        pv.rollout(crane, pv.PowerValve(crane, 1e-9, 0.005), ref, q0, duration=1.0)
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        ('[reference]\nkp', "reference.type must be one of"),
+        ('[valve]', "a minimum-time plan needs [limits] acceleration"),
+        ('[valve]', "needs reference.horizon"),
+        ('[valve]', "'limits.acceleration.slew' must be a positive finite number"),
+        ('[valve]', "reference.horizon goes with reference.type"),
+    ],
+)
+def test_scenario_errors(tmp_path, edit, message):
+    text = (ROOT / "examples" / "tower_crane_paper.toml").read_text().replace('"../urdf/', f'"{ROOT}/urdf/')
+    replacements = {
+        "reference.type must be one of": text.replace("[reference]", '[reference]\ntype = "optimal"'),
+        "a minimum-time plan needs [limits] acceleration": text.replace("[reference]", '[reference]\ntype = "planned"'),
+        "needs reference.horizon": text.replace("[reference]", '[reference]\ntype = "planned"\nobjective = "fixed_horizon"'),
+        "'limits.acceleration.slew' must be a positive finite number": text + "\n[limits]\nacceleration = { slew = -1.0, trolley = 0.8 }\n",
+        "reference.horizon goes with reference.type": text.replace("[reference]", "[reference]\nhorizon = 3.0"),
+    }
+    p = write(tmp_path, replacements[message], "s.toml")
+    with pytest.raises(pv.ScenarioError) as err:
+        pv.load_scenario(p)
+    assert message in str(err.value)
