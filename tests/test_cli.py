@@ -78,10 +78,23 @@ def test_bad_joint_in_scenario_is_one_line(tmp_path):
 def test_demo_writes_its_files(tmp_path):
     r = run_cli("demo", "--out", tmp_path / "demo")
     assert r.returncode == 0, r.stderr
-    for name in ("original.npz", "valve.npz", "figure2.png"):
+    for name in ("original.npz", "valve.npz", "planned.npz", "figure2.png", "animation_planned.html"):
         assert (tmp_path / "demo" / name).stat().st_size > 0
-    assert "unfiltered" in r.stdout and "valve (paper)" in r.stdout
+    assert "unfiltered" in r.stdout and "valve (paper)" in r.stdout and "planned + valve" in r.stdout
+    assert "2 move(s) planned (converged, converged)" in r.stdout
+    with np.load(tmp_path / "demo" / "planned.npz", allow_pickle=False) as z:
+        assert z["energy_peak"].max() <= 0.025
+        assert z["energy"][-1] <= 1e-6  # no swing left
+        assert list(z["plan_status"]) == ["converged", "converged"] and float(z["plan_time"]) > 0
     with np.load(tmp_path / "demo" / "original.npz", allow_pickle=False) as z:
         assert z["energy_peak"].max() > 0.025
     with np.load(tmp_path / "demo" / "valve.npz", allow_pickle=False) as z:
         assert z["energy_peak"].max() <= 0.025 * (1 + 1e-3)
+
+
+def test_planned_scenario_that_cannot_be_planned_is_one_line(tmp_path):
+    sc = short_scenario(tmp_path, **{"energy_limit = 0.025": "energy_limit = 1e-9",
+                                     "[reference]": '[limits]\nacceleration = 0.8\n[reference]\ntype = "planned"\nobjective = "fixed_horizon"\nhorizon = 0.5'})  # fmt: skip
+    r = run_cli("run", sc)
+    assert r.returncode == 1
+    assert r.stderr.count("\n") == 1 and "could not be planned" in r.stderr and "Traceback" not in r.stderr

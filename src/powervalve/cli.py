@@ -91,7 +91,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         animation_html(scenario.system(), tr, args.html, original=None if original is tr else original,
                        package_dirs=args.package_dir)  # fmt: skip
-    _print_table([("result", tr)], elapsed)
+    _print_table([("result", tr)], elapsed, scenario)
+    _print_plans([("result", tr)])
     for path in (args.out, args.csv, args.plot, args.html):
         if path:
             print(f"wrote {path}")
@@ -112,35 +113,78 @@ def cmd_demo(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     original = _run_scenario(scenario, "none", "demo: unfiltered")
     planned = _run_scenario(scenario, mode, f"demo: valve ({mode})")
+    moves = _planned_version(scenario, original)
+    move_run = _run_scenario(moves, None, "demo: planned moves")
     elapsed = time.perf_counter() - t0
     original.save(out / "original.npz")
     planned.save(out / "valve.npz")
-    figure2(original, planned, out / "figure2.png")
+    move_run.save(out / "planned.npz")
+    figure2(original, planned, out / "figure2.png", planner=move_run)
     from .viz import animation_html
 
-    animation_html(scenario.system(), planned, out / "animation.html", original=original)
-    written = [out / "original.npz", out / "valve.npz", out / "figure2.png", out / "animation.html"]
+    system = scenario.system()
+    animation_html(system, planned, out / "animation.html", original=original)
+    animation_html(system, move_run, out / "animation_planned.html", original=original)
+    written = [out / "original.npz", out / "valve.npz", out / "planned.npz", out / "figure2.png",
+               out / "animation.html", out / "animation_planned.html"]  # fmt: skip
     print(f"The paper's tower-crane scenario (E_umax = {scenario.energy_limit:g} J, "
           f"T_s = {scenario.dt * 1000:g} ms, {scenario.duration:g} s):")
-    _print_table([("unfiltered", original), (f"valve ({mode})", planned)], elapsed)
+    rows = [("unfiltered", original), (f"valve ({mode})", planned), ("planned + valve", move_run)]
+    _print_table(rows, elapsed, scenario)
+    _print_plans(rows)
     for p in written:
         print(f"wrote {p}")
     return 0
 
 
-def _print_table(rows: Sequence[tuple[str, object]], elapsed: float) -> None:
-    header = f"{'run':<22}{'peak E_u [J]':>14}{'peak/limit':>12}{'valve active [s]':>18}{'not held':>10}  final position"
+def _planned_version(scenario, original):  # type: ignore[no-untyped-def]
+    """The scenario with each move planned in minimum time, under the default valve, with
+    the unfiltered PD's own peak accelerations as the actuators' limits."""
+    import dataclasses
+
+    import numpy as np
+
+    peaks = np.abs(original.a_ref).max(axis=0)
+    limits = {name: float(peak) for name, peak in zip(original.actuated, peaks, strict=True)}
+    return dataclasses.replace(scenario, reference_type="planned", objective="minimum_time",
+                               acceleration_limit=limits, mode=None)  # fmt: skip
+
+
+def _print_plans(rows: Sequence[tuple[str, object]]) -> None:
+    """A line per planned run: its moves' statuses, iterations and planning time."""
+    for label, tr in rows:
+        if getattr(tr, "planned", False):
+            status = ", ".join(tr.plan_status)  # type: ignore[attr-defined]
+            print(f"{label}: {len(tr.plan_status)} move(s) planned ({status}); "  # type: ignore[attr-defined]
+                  f"{tr.plan_iterations} SQP iterations in {tr.plan_time:.2f} s")  # type: ignore[attr-defined]
+
+
+def _print_table(rows: Sequence[tuple[str, object]], elapsed: float, scenario: object = None) -> None:
+    """One row per run; with the scenario, also each move's settle time (2 % band)."""
+    settle = scenario is not None and bool(getattr(scenario, "targets", None))
+    header = (f"{'run':<18}{'peak E_u [J]':>13}{'peak/limit':>11}{'E_u end [J]':>12}"
+              f"{'valve on [s]':>13}{'not held':>9}{'  settled [s]' if settle else ''}  final position")  # fmt: skip
     print(header)
     print("-" * len(header))
     for label, tr in rows:
         finals = ", ".join(
             f"{n} = {tr.coordinate(n)[-1]:.4f}" for n in tr.actuated if n in tr.q_names  # type: ignore[attr-defined]
         )
+        moves = f"  {_settle_text(tr, scenario):>11}" if settle else ""
         print(
-            f"{label:<22}{tr.peak_energy:>14.5f}{tr.peak_ratio:>12.4f}"  # type: ignore[attr-defined]
-            f"{tr.active_time:>18.2f}{tr.cannot_hold_steps:>10d}  {finals}"  # type: ignore[attr-defined]
+            f"{label:<18}{tr.peak_energy:>13.5f}{tr.peak_ratio:>11.4f}{tr.energy[-1]:>12.2e}"  # type: ignore[attr-defined]
+            f"{tr.active_time:>13.2f}{tr.cannot_hold_steps:>9d}{moves}  {finals}"  # type: ignore[attr-defined]
         )
     print(f"(simulated in {elapsed:.2f} s)")
+
+
+def _settle_text(tr, scenario) -> str:  # type: ignore[no-untyped-def]
+    from .metrics import settle_times
+
+    q0 = tr.q[0]
+    start = {n: float(q0[tr.q_names.index(n)]) for n in tr.actuated if n in tr.q_names}
+    targets = [(t, {j: x for j, x in goal.items() if j in start}) for t, goal in scenario.targets]
+    return " / ".join("-" if s == float("inf") else f"{s:.2f}" for s in settle_times(tr, targets, start))
 
 
 def cmd_view(args: argparse.Namespace) -> int:
@@ -201,7 +245,7 @@ def build_parser() -> argparse.ArgumentParser:
     insp.add_argument("urdf", help="URDF file")
     insp.set_defaults(func=cmd_inspect)
 
-    demo = sub.add_parser("demo", help="the paper's tower-crane scenario, unfiltered and filtered")
+    demo = sub.add_parser("demo", help="the paper's tower-crane scenario: unfiltered, filtered, and planned")
     demo.add_argument("--out", default="demo_out", help="output directory (default: demo_out)")
     demo.add_argument("--valve", choices=MODES, help="valve mode (default: the scenario's, 'paper')")
     demo.set_defaults(func=cmd_demo)

@@ -13,6 +13,7 @@ from .trajectory import Trajectory
 ORIGINAL = dict(color="#ff7f0e", linestyle=":", linewidth=2.0, label="original")
 PLANNED = dict(color="#1f77b4", linestyle="-", linewidth=1.6, label="power valve")
 LIMIT = dict(color="#d62728", linestyle="-.", linewidth=1.4)
+PLANNER = dict(color="#2ca02c", linestyle="--", linewidth=1.6, label="planned move + valve")
 
 
 def figure2(
@@ -20,12 +21,14 @@ def figure2(
     planned: Trajectory,
     path: str | os.PathLike[str],
     title: str | None = None,
+    planner: Trajectory | None = None,
 ) -> None:
     """The six panels of the paper's Fig. 2 for any run pair, written atomically as PNG.
 
     Panels: the first two actuated coordinates, the first two unactuated coordinates
     (angles in degrees), P_u with P_umax, and E_u with E_umax. Original motion dotted
-    orange, planned motion solid blue, limits dash-dotted red.
+    orange, planned motion solid blue, limits dash-dotted red; ``planner``, a run of the
+    move planner, dashed green.
     """
     import matplotlib
 
@@ -41,6 +44,8 @@ def figure2(
         scale = 180.0 / np.pi if angular else 1.0
         ax.plot(original.t, original.q[:, idx] * scale, **ORIGINAL)
         ax.plot(t, planned.q[:, idx] * scale, **PLANNED)
+        if planner is not None:
+            ax.plot(planner.t, planner.q[:, idx] * scale, **PLANNER)
         ax.set_ylabel(f"{name} [{'deg' if angular else 'm'}]")
         ax.grid(alpha=0.3)
     for ax in axes.flat[len(panels) : 4]:
@@ -50,9 +55,12 @@ def figure2(
     tk = t[:-1]
     ax.plot(original.t[:-1], original.power, **ORIGINAL)
     ax.plot(tk, planned.power, **PLANNED)
+    if planner is not None:
+        ax.plot(planner.t[:-1], planner.power, **PLANNER)
     ax.plot(tk, planned.power_limit, label="$P_{u\\max}$", **LIMIT)
-    hi = max(float(np.max(original.power)), float(np.max(planned.power)), 1e-9)
-    lo = min(float(np.min(original.power)), float(np.min(planned.power)), 0.0)
+    runs = [original, planned] + ([planner] if planner is not None else [])
+    hi = max(max(float(np.max(r.power)) for r in runs), 1e-9)
+    lo = min(min(float(np.min(r.power)) for r in runs), 0.0)
     pad = 0.15 * (hi - lo)
     ax.set_ylim(lo - pad, hi + pad)  # P_umax is huge when E_u is small: clip to P_u's range
     ax.set_ylabel("$P_u$ [W]")
@@ -62,6 +70,8 @@ def figure2(
     ax = axes[2, 1]
     ax.plot(original.t, original.energy, **ORIGINAL)
     ax.plot(t, planned.energy, **PLANNED)
+    if planner is not None:
+        ax.plot(planner.t, planner.energy, **PLANNER)
     ax.axhline(planned.energy_limit, label="$E_{u\\max}$", **LIMIT)
     ax.set_ylabel("$E_u$ [J]")
     ax.set_xlabel("t [s]")
