@@ -30,4 +30,9 @@ def test_bench_cli_writes_json(tmp_path, monkeypatch, capsys):
     assert doc["machine"]["pinocchio"] and len(doc["rows"]) == 6
     sim = doc["simulation"]
     assert sim["samples"] == 200 and sim["aba_calls"] == 4000 and sim["ratio"] > 0
-    assert "floor" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "floor" in out and "minimum time" in out
+    plans = doc["planning"]
+    assert [(r["move"], r["objective"]) for r in plans] == [
+        (1, "fixed horizon"), (1, "minimum time"), (2, "fixed horizon"), (2, "minimum time")]
+    assert all(r["status"] == "converged" and r["median_s"] > 0 and r["ratio"] > 0 for r in plans)

@@ -167,6 +167,51 @@ def bench_simulation(repeats: int = 3, duration: float | None = None) -> Simulat
     return SimulationRow(samples, tr.substeps, ts, calls, ta, ts / ta)
 
 
+@dataclass(frozen=True)
+class PlanningRow:
+    """Planning one move of the paper's scenario (:func:`powervalve.plan_move`)."""
+
+    move: int
+    objective: str
+    """"fixed horizon" (3.2 s) or "minimum time"."""
+    median_s: float
+    duration_s: float
+    iterations: int
+    status: str
+    ratio: float
+    """median_s over one ``pv.simulate`` of the paper's scenario, measured in the same run."""
+
+
+#: The paper's PD's own peak accelerations (slew, trolley), the planner's limits here.
+PAPER_LIMITS = {"slew": 0.873, "trolley": 0.8}
+
+
+def bench_planning(simulate_s: float, repeats: int = 3) -> list[PlanningRow]:
+    """Each move of the paper's scenario planned from rest, with a fixed 3.2 s horizon and
+    in minimum time under PAPER_LIMITS; medians of ``repeats`` plans (after a warm-up)."""
+    from .cli import bundled_scenario
+    from .plan import plan_move
+    from .scenario import load_scenario
+
+    sc = load_scenario(bundled_scenario())
+    system = sc.system()
+    q = sc.initial_configuration(system)
+    rows = []
+    for k, (_, goal) in enumerate(sc.targets):
+        for objective, horizon in (("fixed horizon", 3.2), ("minimum time", None)):
+
+            def plan(horizon: float | None = horizon, q: np.ndarray = q, goal: dict = goal):  # type: ignore[type-arg]
+                return plan_move(system, q, None, goal, energy_limit=sc.energy_limit,
+                                 acceleration_limit=PAPER_LIMITS, horizon=horizon, sample_dt=sc.dt)  # fmt: skip
+
+            p = plan()  # warm-up
+            times = [plan().solve_time for _ in range(repeats)]
+            t = statistics.median(times)
+            rows.append(PlanningRow(k + 1, objective, t, p.duration, p.iterations, p.status.value, t / simulate_s))
+        q = p.goal
+    return rows
+
+
 def run_bench(json_path: str | None = None, quick: bool = False) -> int:
     """Print the per-step cost table (``powervalve bench``)."""
     number, repeats = (30, 3) if quick else (300, 7)
@@ -182,12 +227,21 @@ def run_bench(json_path: str | None = None, quick: bool = False) -> int:
     sim = bench_simulation(1, duration=1.0) if quick else bench_simulation()
     print(f"pv.simulate, paper's scenario ({sim.samples} samples, {sim.substeps} RK4 substeps): "
           f"{sim.simulate_s:.3f} s; {sim.aba_calls} pin.aba calls: {sim.aba_s:.3f} s; ratio {sim.ratio:.2f}")
+    full = sim if not quick else bench_simulation(1)  # the ratio is to the whole 20 s scenario
+    planning = bench_planning(full.simulate_s, repeats=1 if quick else 3)
+    print(f"\n{'planning (paper crane)':<24}{'objective':<16}{'median [s]':>11}{'move [s]':>10}{'iterations':>12}"
+          f"{'status':>11}{'÷ simulate':>12}")  # fmt: skip
+    for r in planning:
+        print(f"{'move ' + str(r.move):<24}{r.objective:<16}{r.median_s:>11.3f}{r.duration_s:>10.2f}"
+              f"{r.iterations:>12d}{r.status:>11}{r.ratio:>12.2f}")  # fmt: skip
+    print(f"(÷ simulate: over one pv.simulate of the 20 s scenario, {full.simulate_s:.3f} s in this run)")
     if json_path:
         doc = {
             "machine": {"python": platform.python_version(), "platform": platform.platform(),
                         "processor": platform.processor() or platform.machine(), "pinocchio": pin.__version__},
             "rows": [asdict(r) for r in rows],
             "simulation": asdict(sim),
+            "planning": [asdict(r) for r in planning],
         }  # fmt: skip
         write_atomically(json_path, lambda fh: fh.write(json.dumps(doc, indent=2)), mode="w")
         print(f"wrote {json_path}")
