@@ -1,6 +1,7 @@
 """The power valve beside its peers, on the paper's scenario and where shapers degrade.
 
-Rows: the unfiltered PD; the paper's valve; the default valve; ZV and ZVD input shaping of
+Rows: the unfiltered PD; the paper's valve; the default valve; the move planner (minimum
+time, planned on the design model, under the default valve on the plant); ZV and ZVD input shaping of
 the targets (designed for the pendulum's natural frequency); PD with an acceleration limit
 tuned by bisection until it just meets the energy limit; a CBF-QP solved by a QP solver
 (qpsolvers + DAQP) with the paper's power constraint, as the cost reference for a projection.
@@ -177,6 +178,19 @@ def run_variant(name: str, scenario: pv.Scenario, urdf: Path | None, design_syst
             rows.append({"method": label, "peak_ratio": None, "settle_s": [], "residual_J": None, "step_us": None, "note": "diverged"})
             continue
         trajectories[label] = record(label, tr, valve.times if mode != "none" else [])
+    # the move planner (minimum time, the PD's own peak accelerations as limits), planned on
+    # the design model from the state measured at each target's time, under the default
+    # valve on the plant; the PD's a_ref depends on the actuated state only, so its peaks
+    # are the same on every plant
+    peaks = np.abs(trajectories["PD unfiltered"].a_ref).max(axis=0)
+    limits = dict(zip(system.actuated, map(float, peaks), strict=True))
+    planner = pv.PlannedReference(design, scenario.targets, energy_limit=L, acceleration_limit=limits, dt=dt,
+                                  start=q0, kp=scenario.kp, kd=scenario.kd)  # fmt: skip
+    valve = TimedValve(system, L, dt)
+    tr = pv.rollout(system, valve, planner, q0, duration=T)
+    trajectories["planner"] = record("planner, minimum time, + default valve", tr, valve.times)
+    rows[-1]["plan_s"] = tr.plan_time
+    rows[-1]["plan_status"] = tr.plan_status
     for label, imp in (
         ("ZV shaper", [(0.5, 0.0), (0.5, period / 2)]),
         ("ZVD shaper", [(0.25, 0.0), (0.5, period / 2), (0.25, period)]),
@@ -218,6 +232,10 @@ def print_table(result) -> None:
         cost = "—" if r["step_us"] != r["step_us"] else f"{r['step_us']:.1f}"
         ratio = f"{r['peak_ratio']:.3f}" if r["peak_ratio"] < 1e3 else f"{r['peak_ratio']:.3g} (diverging)"
         print(f"| {r['method']} | {ratio} | {settle} | {r['residual_J']:.4g} | {cost} |")
+    for r in result["rows"]:
+        if "plan_s" in r:
+            print(f"\n{r['method']}: planning took {r['plan_s']:.2f} s for {len(r['plan_status'])} moves "
+                  f"({', '.join(r['plan_status'])})")
 
 
 def main() -> None:
