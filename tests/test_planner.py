@@ -254,3 +254,30 @@ def test_scenario_errors(tmp_path, edit, message):
     with pytest.raises(pv.ScenarioError) as err:
         pv.load_scenario(p)
     assert message in str(err.value)
+
+
+def test_plan_certificate_holds_only_on_the_plan(crane_move):
+    q0, plan = crane_move
+    ref = plan.reference()
+    tr = plan.resimulated
+    k = len(tr.t) // 2
+    assert ref.certified_limit(0.0, q0, np.zeros(4)) == 0.025
+    assert ref.certified_limit(tr.t[k], tr.q[k], tr.v[k]) == 0.025
+    moved = tr.q[k].copy()
+    moved[2] += 1e-4  # the swing is not where the plan has it
+    assert ref.certified_limit(tr.t[k], moved, tr.v[k]) is None
+    assert ref.certified_limit(plan.duration + 1.0, plan.goal, np.zeros(4)) is None  # after it
+
+
+def test_certified_plan_on_a_coupled_chain():
+    """The pendubot (U couples q_a and q_u): the default valve's braking lookahead assumes
+    a brake follows each step, and braking a plan that rides the bound mid-move would break
+    it; a plan the motion still follows certifies what follows instead. Without that, the
+    valve's fallback turned this run into 2.16x the limit."""
+    scenario = pv.load_scenario(ROOT / "examples" / "battery" / "planned" / "pendubot.toml")
+    system = scenario.system()
+    tr = pv.simulate(scenario)
+    assert tr.peak_ratio <= 1.0 and tr.cannot_hold_steps == 0
+    q0 = scenario.initial_configuration(system)
+    settle = metrics.settle_times(tr, scenario.targets, {"shoulder": float(q0[0])})
+    assert max(settle) < 1.77  # the default valve alone: 1.77 s and 11.30 s

@@ -111,6 +111,7 @@ def rollout(
 
     energy_at = system.energy  # E_u(q, v, M): reuses the M that the stage computed
     observe = getattr(ref, "observe", None)  # a reference that reads the full state
+    certify = getattr(ref, "certified_limit", None)  # ... and may certify its continuation
     accel = held_acceleration(system, acc)  # [a_a, a_u] with a_a = acc[sa], and M
 
     # Divergence is detected and reported below; numpy need not warn on the way there.
@@ -126,7 +127,11 @@ def rollout(
                 )
             if not math.isfinite(a_ref.dot(a_ref)):  # NaN or inf anywhere (a scalar test)
                 raise NonFiniteError(f"the reference returned a non-finite acceleration at t = {t:g} s", "reference")
-            out = valve.filter(q, v, a_ref)
+            if certify is None:
+                out = valve.filter(q, v, a_ref)
+            else:
+                bound = certify(t, q, v)
+                out = valve.filter(q, v, a_ref, certified=bound is not None and bound <= valve.energy_limit)
             if k == 0:
                 energy[0] = out.energy
             a_a = out.acceleration

@@ -252,7 +252,7 @@ class PowerValve:
             f"system={self.system!r})"
         )
 
-    def filter(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray) -> ValveOutput:
+    def filter(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, *, certified: bool = False) -> ValveOutput:
         """Filter the reference actuated acceleration at state (q, v).
 
         Args:
@@ -260,6 +260,11 @@ class PowerValve:
             v: Velocity, shape (nv,).
             a_ref: Reference accelerations of the actuated joints, shape (n_a,), in the
                 order of ``system.actuated`` [m/s² or rad/s²].
+            certified: The reference certifies that following it from (q, v) keeps
+                E_u ≤ E_umax to rest (a plan whose states the motion still follows: see
+                :meth:`powervalve.PlanReference.certified_limit`). Mode "predictive" then
+                skips the braking lookahead, whose brake is only a fallback for references
+                that cannot say so; the one-sample prediction still guards the step.
 
         Raises:
             ShapeError, NonFiniteError: Bad input (never for a state the valve cannot
@@ -272,7 +277,7 @@ class PowerValve:
             self.system.check_state(q, v)
             self.system.check_actuated(a_ref)
         try:
-            out = self._step(q, v, a_ref)
+            out = self._step(q, v, a_ref) if not certified else self._certified(q, v, a_ref)
         except np.linalg.LinAlgError:
             self.system.check_state(q, v)
             self.system.check_actuated(a_ref)
@@ -331,6 +336,13 @@ class PowerValve:
         if self._lookahead is None:
             return out
         return self._braking_guard(q, v, a_ref, out)
+
+    def _certified(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray) -> ValveOutput:
+        """A certified step: the mode's own step, without the braking lookahead."""
+        if self.mode != "predictive":
+            return self._step(q, v, a_ref)
+        self._brake_radius = None  # the brake no longer follows from an earlier check
+        return self._one_sample(q, v, a_ref, braking_reserve=False)
 
     def _braking_guard(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, out: ValveOutput) -> ValveOutput:
         """Where U couples q_a and q_u: keep the state after the sample one from which
@@ -425,7 +437,7 @@ class PowerValve:
         beta = BRAKE_BETA + s_lo * (out.beta - BRAKE_BETA)
         return out._replace(acceleration=a, beta=beta, power=P, active=True, predicted_peak=max(E0, first))
 
-    def _one_sample(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray) -> ValveOutput:
+    def _one_sample(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, braking_reserve: bool = True) -> ValveOutput:
         ev = self._ev
         ev.evaluate(q, v, a_ref)
         E0 = ev.E
@@ -464,8 +476,9 @@ class PowerValve:
         # f(a): the predicted energy to keep below the target over the coming sample: the
         # larger of E_u at its end and any interior maximum (see _Evaluator.predict).
         ev.heun = False
-        if not ev.gravity_separates:
-            ev.brake = float(np.linalg.norm(a_ref))
+        # the braking reserve (see BRAKING_RESERVE) assumes the brake as what follows; a
+        # certified step knows what follows
+        ev.brake = float(np.linalg.norm(a_ref)) if braking_reserve and not ev.gravity_separates else 0.0
         a_u = ev.unactuated(a_ref)
         # Far below the limit: a bound from the sample's start state instead of a prediction
         if E0 < FAR_FRACTION * T:

@@ -20,6 +20,10 @@ from ..system import UnderactuatedSystem
 if TYPE_CHECKING:
     from .planner import Plan
 
+#: A plan certifies its continuation while the measured state is within this of the
+#: plan's [m or rad, m/s or rad/s]: the same motion, to round-off and a little more.
+CERTIFY_TOLERANCE = 1e-6
+
 
 class PlanReference:
     """A plan from ``start_time`` on: its acceleration per valve sample, plus tracking of
@@ -56,6 +60,19 @@ class PlanReference:
         full[s.sqa] = q_a
         err = pin.difference(s.model, q_ref, full)[s.sa]  # q_a − q_plan
         return a_ff - self.kp * err - self.kd * (v_a - v_ref[s.sa])
+
+    def certified_limit(self, t: float, q: np.ndarray, v: np.ndarray) -> float | None:
+        """The E_umax the rest of the plan keeps to [J], while (q, v) at t is still the
+        plan's state at t (within CERTIFY_TOLERANCE): the planner re-simulated it on the
+        fine grid from there to rest. None once the motion has left the plan (the valve
+        changed the reference, or the plant is not the planner's model), and after it."""
+        k = int(round((t - self.start_time) / self._dt))
+        if not 0 <= k < self._a.shape[0]:
+            return None
+        dq = pin.difference(self.system.model, self._q[k], q)
+        if float(np.max(np.abs(dq))) > CERTIFY_TOLERANCE or float(np.max(np.abs(v - self._v[k]))) > CERTIFY_TOLERANCE:
+            return None
+        return self.plan.energy_limit
 
     def plan_summary(self) -> dict[str, Any]:
         """As :meth:`PlannedReference.plan_summary`, for this one plan."""
@@ -129,6 +146,10 @@ class PlannedReference:
             )
         self.plans.append(plan)
         self._current = plan.reference(t, self.kp, self.kd)
+
+    def certified_limit(self, t: float, q: np.ndarray, v: np.ndarray) -> float | None:
+        """See :meth:`PlanReference.certified_limit` (None before the first plan)."""
+        return None if self._current is None else self._current.certified_limit(t, q, v)
 
     def acceleration(self, t: float, q_a: np.ndarray, v_a: np.ndarray) -> np.ndarray:
         if self._current is None:
