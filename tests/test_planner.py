@@ -61,7 +61,10 @@ def _analytic(model, x, u):
     model.calc(d, x, u)
     model.calcDiff(d, x, u)
     nv, ng = model.state.nv, model.ng
-    shape = lambda a, r, c: np.array(a, dtype=float).reshape(r, c)  # eigenpy: n×1 → 1-D
+
+    def shape(a, r, c):
+        return np.array(a, dtype=float).reshape(r, c)  # eigenpy hands n×1 back as 1-D
+
     return (shape(d.Fx, nv, model.state.ndx), shape(d.Fu, nv, model.nu), shape(d.Gx, ng, model.state.ndx),
             shape(d.Gu, ng, model.nu))  # fmt: skip
 

@@ -231,9 +231,9 @@ def run_bench(json_path: str | None = None, quick: bool = False) -> int:
     planning = bench_planning(full.simulate_s, repeats=1 if quick else 3)
     print(f"\n{'planning (paper crane)':<24}{'objective':<16}{'median [s]':>11}{'move [s]':>10}{'iterations':>12}"
           f"{'status':>11}{'÷ simulate':>12}")  # fmt: skip
-    for r in planning:
-        print(f"{'move ' + str(r.move):<24}{r.objective:<16}{r.median_s:>11.3f}{r.duration_s:>10.2f}"
-              f"{r.iterations:>12d}{r.status:>11}{r.ratio:>12.2f}")  # fmt: skip
+    for p in planning:
+        print(f"{'move ' + str(p.move):<24}{p.objective:<16}{p.median_s:>11.3f}{p.duration_s:>10.2f}"
+              f"{p.iterations:>12d}{p.status:>11}{p.ratio:>12.2f}")  # fmt: skip
     print(f"(÷ simulate: over one pv.simulate of the 20 s scenario, {full.simulate_s:.3f} s in this run)")
     if json_path:
         doc = {

@@ -4,9 +4,18 @@ energy bound and the actuators' limits (crocoddyl + mim-solvers' constrained SQP
     plan = pv.plan_move(system, q0, v0, {"slew": 0.44, "trolley": 0.5},
                         energy_limit=0.025, acceleration_limit={"slew": 0.873, "trolley": 0.8})
     trajectory = pv.rollout(system, valve, plan.reference(), q0)
+
+Modules: :mod:`~powervalve.plan.model` (the crocoddyl action models and their
+derivatives), :mod:`~powervalve.plan.equilibrium` (the rest posture a move ends in),
+:mod:`~powervalve.plan.problem` (one move's problem, solved for a node count, checked on
+the fine grid), :mod:`~powervalve.plan.search` (minimum time), :mod:`~powervalve.plan.planner`
+(:func:`plan_move`), :mod:`~powervalve.plan.reference` (plans as references),
+:mod:`~powervalve.plan.result` and :mod:`~powervalve.plan.tuning`.
 """
 
-from .planner import MoveProblem, Plan, PlanStatus, plan_move
+from .planner import plan_move
+from .problem import MoveProblem
 from .reference import PlannedReference, PlanReference
+from .result import Plan, PlanStatus
 
 __all__ = ["MoveProblem", "Plan", "PlanReference", "PlanStatus", "PlannedReference", "plan_move"]

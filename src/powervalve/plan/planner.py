@@ -1,161 +1,27 @@
 """Plan one move: from a measured state to a target at rest, under the energy bound and
-the actuators' limits, in minimum time or over a fixed horizon (docs: README "Planner").
+the actuators' limits, in minimum time or over a fixed horizon.
 
-The problem is built (:func:`build_problem`) apart from being solved (:func:`plan_move`):
-a crocoddyl shooting problem of :class:`~powervalve.plan.model.HeldAccelerationModel`
-nodes, each holding a_a for ``node_dt`` (a whole number of valve samples, so that the
-plan sampled at the valve's rate is exactly the plan), integrated with RK4, and a
-:class:`~powervalve.plan.model.TargetAtRestModel` terminal node; mim-solvers' CSQP
-solves it. Minimum time is the fewest nodes for which the problem is feasible: a search
-that grows the horizon from the acceleration limits' own lower bound, then bisects.
-
-Every plan is re-simulated on the fine grid by :func:`powervalve.rollout` (held a_a per
-sample, RK4 substeps, E_u on every substep), and is only called feasible when that
-re-simulation keeps E_u ≤ E_umax and ends at the target at rest.
+The problem (:mod:`powervalve.plan.problem`) is a crocoddyl shooting problem of held
+actuated accelerations, solved by mim-solvers' CSQP; minimum time is the search of
+:mod:`powervalve.plan.search`. Every plan is re-simulated on the fine grid by
+:func:`powervalve.rollout`, and is only called feasible when that re-simulation keeps
+E_u ≤ E_umax and ends at the target at rest.
 """
 
 from __future__ import annotations
 
-import enum
-import logging
 import math
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
 
-import crocoddyl
-import mim_solvers
 import numpy as np
-import pinocchio as pin
 
-from ..exceptions import ConfigurationError, PlanError, PowerValveError
-from ..references import actuated_vector
+from ..exceptions import PlanError
 from ..system import UnderactuatedSystem
-from ..trajectory import Trajectory
-from .equilibrium import rest_posture
-from .model import HeldAccelerationModel, TargetAtRestModel
-
-_log = logging.getLogger("powervalve.plan")
-
-#: The planner aims E_u at E_umax (1 − ENERGY_MARGIN) on its nodes, so that the peak
-#: between nodes, on the fine grid, stays within E_umax (and below the valve's target).
-ENERGY_MARGIN = 5e-3
-#: A plan reaches the target when, at its end, E_u exceeds the rest posture's by at most
-#: this fraction of E_umax, and the actuated joints are within POSITION_TOLERANCE of the
-#: travel (and at rest to the same fraction of travel / duration).
-RESIDUAL_FRACTION = 2e-5
-POSITION_TOLERANCE = 1e-5
-TERMINAL_SLACK = 0.5 * RESIDUAL_FRACTION
-#: Node spacing: the largest whole number of valve samples not above this fraction of
-#: the fastest swing period of the unactuated joints (and not above MAX_NODE_DT).
-NODES_PER_PERIOD = 25
-MAX_NODE_DT = 0.05
-#: Weight of the cost ½ w Σ (a_j / limit_j)²: smooth motion within the constraints.
-CONTROL_WEIGHT = 1e-2
-#: SQP iterations of one solve, for a fixed horizon and for each try of the search.
-FIXED_ITERATIONS = 100
-SEARCH_ITERATIONS = 30
-#: The search grows the horizon by this factor until a plan is feasible.
-GROWTH = 1.35
-#: ... up to this many times the acceleration limits' own lower bound (and MAX_HORIZON).
-MAX_HORIZON_FACTOR = 20.0
-MAX_HORIZON = 120.0
-#: SQP iterations between checks of the plan; a chunk that leaves the violation
-#: (constraints + dynamics gaps) above STALL times the last one's ends the solve.
-CHUNK = 5
-STALL = 0.7
-#: Where the fine grid exceeds E_umax between nodes, the nodes' bound is lowered by twice
-#: the excess, down to this fraction of E_umax.
-MIN_BOUND_FRACTION = 0.5
-#: CSQP's KKT tolerance, and its QP's (ADMM) tolerances: the QP's default 1e-4 gives
-#: inexact steps that stall the SQP on the crane (60 iterations instead of 3).
-TERMINATION_TOLERANCE = 1e-5
-QP_TOLERANCE = 1e-6
-#: The line search of CSQP: merit (False) or filter (True).
-FILTER_LINE_SEARCH = False
-
-
-#: A limit: one number for every actuated coordinate, ``{joint: value}``, or an array of n_a.
-Limit = float | Mapping[str, float] | Sequence[float] | np.ndarray
-
-
-class PlanStatus(enum.Enum):
-    """How planning a move ended."""
-
-    CONVERGED = "converged"
-    """The plan meets every constraint on the fine grid and ends at the target at rest."""
-    INFEASIBLE = "infeasible"
-    """No horizon up to the search's cap gave a feasible plan (minimum time)."""
-    ITERATION_LIMIT = "iteration limit"
-    """The solver stopped before the plan met the constraints (fixed horizon)."""
-    FAILED = "failed"
-    """The model could not be evaluated (a NaN, or an error inside the model)."""
-
-
-@dataclass(frozen=True)
-class Plan:
-    """A planned move (times from the move's start).
-
-    Attributes:
-        t: Node times [s], (N+1,).
-        q, v: Planned states at the nodes, (N+1, nq), (N+1, nv).
-        a: Actuated accelerations held over each node interval, (N, n_a) [m/s², rad/s²].
-        energy: E_u at the nodes [J], (N+1,).
-        duration: N · node_dt [s].
-        status: :class:`PlanStatus`.
-        iterations: SQP iterations, over every try of the search.
-        solve_time: Wall time of planning [s], search and re-simulation included.
-        energy_limit: E_umax [J].
-        energy_peak: The largest E_u of the fine-grid re-simulation [J].
-        residual_energy: E_u at the end less the rest posture's [J].
-        goal: The rest posture the move ends in, (nq,).
-        sample_dt: The valve's sampling period [s]; node_dt is a whole number of it.
-        resimulated: The fine-grid re-simulation (:func:`powervalve.rollout`).
-    """
-
-    t: np.ndarray
-    q: np.ndarray
-    v: np.ndarray
-    a: np.ndarray
-    energy: np.ndarray
-    duration: float
-    status: PlanStatus
-    iterations: int
-    solve_time: float
-    energy_limit: float
-    energy_peak: float
-    residual_energy: float
-    goal: np.ndarray
-    sample_dt: float
-    resimulated: Trajectory = field(repr=False)
-    system: UnderactuatedSystem = field(repr=False)
-
-    @property
-    def feasible(self) -> bool:
-        return self.status is PlanStatus.CONVERGED
-
-    @property
-    def node_dt(self) -> float:
-        return float(self.t[1] - self.t[0]) if self.t.size > 1 else self.sample_dt
-
-    def sampled_acceleration(self) -> np.ndarray:
-        """a_a per valve sample, (K, n_a): each node's held over its samples."""
-        per = int(round(self.node_dt / self.sample_dt))
-        return np.repeat(self.a, per, axis=0)
-
-    def reference(self, start_time: float = 0.0, kp: float = 2.0, kd: float = 2.5):  # type: ignore[no-untyped-def]
-        """A reference for :func:`powervalve.rollout`: the plan's acceleration per sample
-        from ``start_time`` on, with tracking of its states (gains kp [1/s²], kd [1/s];
-        zero error on the model), then the goal at rest (PD with the same gains).
-
-        Raises:
-            PlanError: The plan is not feasible.
-        """
-        from .reference import PlanReference
-
-        if not self.feasible:
-            raise PlanError(f"the plan is not feasible ({self.status.value})", self.status)
-        return PlanReference(self, start_time, kp, kd)
+from .problem import Limit, MoveProblem
+from .result import Plan
+from .search import minimum_time
+from .tuning import ENERGY_MARGIN, FIXED_ITERATIONS
 
 
 def plan_move(
@@ -172,6 +38,7 @@ def plan_move(
     node_dt: float | None = None,
     substeps: int = 3,
     margin: float = ENERGY_MARGIN,
+    max_horizon: float | None = None,
 ) -> Plan:
     """Plan a move from (q0, v0) to ``target`` at rest, with E_u ≤ energy_limit throughout.
 
@@ -190,6 +57,9 @@ def plan_move(
             swing period (see NODES_PER_PERIOD).
         substeps: RK4 substeps per sample of the fine-grid re-simulation.
         margin: Fraction of E_umax the nodes keep in reserve for the fine grid.
+        max_horizon: Minimum time: the longest move the search tries [s] before it reports
+            ``PlanStatus.INFEASIBLE`` (default: 20 times the limits' own lower bound, at most
+            120 s).
 
     Returns:
         A :class:`Plan`; ``plan.status`` says whether it is feasible.
@@ -206,339 +76,11 @@ def plan_move(
     if horizon is None:
         if problem.acceleration_limit is None:
             raise PlanError("a minimum-time plan needs an acceleration limit ([limits] acceleration)")
-        result = problem.minimum_time()
+        result = minimum_time(problem, max_horizon)
     else:
         h = float(horizon)
         if not math.isfinite(h) or h <= 0.0:
             raise PlanError(f"the horizon must be a positive finite time [s], got {horizon!r}")
-        result = problem.fixed(max(1, math.ceil(h / problem.node_dt - 1e-9)))
+        nodes = max(1, math.ceil(h / problem.node_dt - 1e-9))
+        result = problem.solve(nodes, problem.initial_guess(nodes), FIXED_ITERATIONS)
     return problem.to_plan(result, time.perf_counter() - t_start)
-
-
-@dataclass
-class _Attempt:
-    nodes: int
-    us: list[np.ndarray]
-    status: PlanStatus
-    iterations: int
-    trajectory: Trajectory | None = None
-    residual: float = math.inf
-
-
-class MoveProblem:
-    """One move's problem: its models, the search over horizons, and the checks."""
-
-    def __init__(self, system: UnderactuatedSystem, q0: np.ndarray, v0: np.ndarray | None,
-                 target: Mapping[str, float | Sequence[float]] | np.ndarray, *, energy_limit: float,
-                 acceleration_limit: Limit | None, velocity_limit: Limit | None, sample_dt: float,
-                 node_dt: float | None, substeps: int, margin: float) -> None:  # fmt: skip
-        self.system = system
-        q0, v0 = system.check_state(q0, np.zeros(system.nv) if v0 is None else v0)
-        self.q0, self.v0 = q0.copy(), v0.copy()
-        self.energy_limit = _positive(energy_limit, "energy_limit", "J")
-        self.sample_dt = _positive(sample_dt, "sample_dt", "s")
-        if not (isinstance(substeps, int) and substeps >= 1):
-            raise ConfigurationError(f"substeps must be an integer ≥ 1, got {substeps!r}", "substeps", substeps)
-        self.substeps = substeps
-        if not (0.0 <= float(margin) < 1.0):
-            raise ConfigurationError(f"margin must lie in [0, 1), got {margin!r}", "margin", margin)
-        self.margin = float(margin)
-        self.acceleration_limit = _limits(system, acceleration_limit, "acceleration_limit", "m/s² or rad/s²")
-        self.velocity_limit = _limits(system, velocity_limit, "velocity_limit", "m/s or rad/s")
-        if isinstance(target, np.ndarray):
-            q_target = system.check_state(target, np.zeros(system.nv))[0]
-        else:
-            q_target = q0.copy()
-            for name, value in target.items():
-                if name not in system.actuated:
-                    from ..exceptions import UnknownJointError
-
-                    raise UnknownJointError(str(name), system.actuated, "target (actuated joints)")
-                system._set_joint(q_target, name, value, "target")
-        self.goal, held = rest_posture(system, q_target)
-        self.goal_energy = system.energy(self.goal, np.zeros(system.nv))
-        self.travel = np.abs(pin.difference(system.model, q0, self.goal)[system.sa])
-        self.node_dt = self._node_spacing(node_dt)
-        self.state = crocoddyl.StateMultibody(system.model)
-        self.terminal = TargetAtRestModel(system, self.state, self.goal, held, self.goal_energy,
-                                          TERMINAL_SLACK * self.energy_limit)
-        self._terminal_rk = crocoddyl.IntegratedActionModelRK(self.terminal, crocoddyl.RKType.four, 0.0)
-        scale = self.acceleration_limit if self.acceleration_limit is not None else np.ones(system.n_a)
-        self._scale = scale
-        self._running: dict[float, HeldAccelerationModel] = {}
-        self.x0 = np.concatenate([self.q0, self.v0])
-
-    # ------------------------------------------------------------------ building
-    def _node_spacing(self, node_dt: float | None) -> float:
-        dt = self.sample_dt
-        if node_dt is not None:
-            return max(1, round(_positive(node_dt, "node_dt", "s") / dt)) * dt
-        period = _fastest_period(self.system, self.goal)
-        return max(1, math.floor(min(period / NODES_PER_PERIOD, MAX_NODE_DT) / dt + 1e-9)) * dt
-
-    def running_model(self, bound: float) -> HeldAccelerationModel:
-        if bound not in self._running:
-            self._running[bound] = HeldAccelerationModel(self.system, self.state, bound, self.acceleration_limit,
-                                                         self.velocity_limit, self._scale, CONTROL_WEIGHT)  # fmt: skip
-        return self._running[bound]
-
-    def build_problem(self, nodes: int, bound: float) -> crocoddyl.ShootingProblem:
-        run = crocoddyl.IntegratedActionModelRK(self.running_model(bound), crocoddyl.RKType.four, self.node_dt)
-        return crocoddyl.ShootingProblem(self.x0, [run] * nodes, self._terminal_rk)
-
-    def initial_guess(self, nodes: int) -> list[np.ndarray]:
-        """A quintic from (q0, v0) to the goal at rest in the actuated joints, its
-        accelerations at the nodes (clipped to the limits)."""
-        T = nodes * self.node_dt
-        s = self.system
-        delta = pin.difference(s.model, self.q0, self.goal)[s.sa]
-        v0 = self.v0[s.sa] * T
-        # q(τ) = v0 τ + c3 τ³ + c4 τ⁴ + c5 τ⁵ with q(1) = Δ, q'(1) = q''(1) = 0, q''(0) = 0
-        A = np.array([[1.0, 1.0, 1.0], [3.0, 4.0, 5.0], [6.0, 12.0, 20.0]])
-        c = np.linalg.solve(A, np.vstack([delta - v0, -v0, np.zeros_like(v0)]))
-        tau = (np.arange(nodes) + 0.5) / nodes
-        acc = (6.0 * np.outer(tau, c[0]) + 12.0 * np.outer(tau**2, c[1]) + 20.0 * np.outer(tau**3, c[2])) / T**2
-        if self.acceleration_limit is not None:
-            acc = np.clip(acc, -self.acceleration_limit, self.acceleration_limit)
-        return [a.copy() for a in acc]
-
-    def rescaled(self, attempt: _Attempt, nodes: int) -> list[np.ndarray]:
-        """An attempt's accelerations stretched in time to ``nodes`` nodes."""
-        old = np.array(attempt.us)
-        ratio = attempt.nodes / nodes
-        src = (np.arange(nodes) + 0.5) * ratio - 0.5
-        out = np.stack([np.interp(src, np.arange(attempt.nodes), old[:, j]) for j in range(old.shape[1])], axis=1)
-        out *= ratio**2
-        if self.acceleration_limit is not None:
-            out = np.clip(out, -self.acceleration_limit, self.acceleration_limit)
-        return [a.copy() for a in out]
-
-    # ------------------------------------------------------------------ solving
-    def solve(self, nodes: int, guess: list[np.ndarray], iterations: int) -> _Attempt:
-        """Solve with N = ``nodes`` in chunks of CHUNK iterations, checking the plan after
-        each (:meth:`check`); stop when it converges, when the solver makes no progress
-        (a chunk that takes no step, or leaves the violation above STALL times the last
-        chunk's), or after ``iterations``. Where the nodes hold the bound but the fine
-        grid exceeds E_umax between them, lower the nodes' bound and go on."""
-        bound = self.energy_limit * (1.0 - self.margin)
-        floor = self.energy_limit * MIN_BOUND_FRACTION
-        attempt = _Attempt(nodes, guess, PlanStatus.ITERATION_LIMIT, 0)
-        solver, problem = self._solver(nodes, bound)
-        xs, us = list(problem.rollout(guess)), list(guess)
-        total, last = 0, math.inf
-        while total < iterations:
-            t0 = time.perf_counter()
-            solver.solve(xs, us, min(CHUNK, iterations - total), False)
-            done = int(solver.iter)
-            total += done
-            error = self.running_model(bound).error or self.terminal.error
-            if error is not None:
-                raise PlanError(f"the planner's model failed: {type(error).__name__}: {error}", PlanStatus.FAILED)
-            us = [np.array(u, dtype=float) for u in solver.us]
-            if not all(np.all(np.isfinite(u)) for u in us):
-                return _Attempt(nodes, guess, PlanStatus.FAILED, total)
-            if self.acceleration_limit is not None:
-                us = [np.clip(u, -self.acceleration_limit, self.acceleration_limit) for u in us]
-            violation = float(solver.constraint_norm) + float(solver.gap_norm)
-            attempt = self.check(_Attempt(nodes, us, PlanStatus.ITERATION_LIMIT, total), problem, bound)
-            _log.debug("N=%d bound=%.6g: %d iterations in %.3f s, violation %.3g, %s", nodes, bound, done,
-                       time.perf_counter() - t0, violation, attempt.status.value)  # fmt: skip
-            if attempt.status is PlanStatus.CONVERGED:
-                return attempt
-            tr = attempt.trajectory
-            if tr is not None:  # nodes and target fine, the fine grid over the bound
-                bound -= 2.0 * (tr.peak_energy - self.energy_limit * (1.0 - 0.5 * self.margin))
-                if bound < floor:
-                    return attempt
-                solver, problem = self._solver(nodes, bound)
-                xs, last = list(problem.rollout(us)), math.inf
-                continue
-            if done == 0 or violation > STALL * last:
-                break
-            last = violation
-            xs = list(solver.xs)
-        attempt.iterations = total
-        return attempt
-
-    def _solver(self, nodes: int, bound: float) -> tuple[mim_solvers.SolverCSQP, crocoddyl.ShootingProblem]:
-        problem = self.build_problem(nodes, bound)
-        solver = mim_solvers.SolverCSQP(problem)
-        solver.use_filter_line_search = FILTER_LINE_SEARCH
-        solver.termination_tolerance = TERMINATION_TOLERANCE
-        solver.eps_abs = solver.eps_rel = QP_TOLERANCE
-        solver.with_callbacks = False
-        return solver, problem
-
-    def check(self, attempt: _Attempt, problem: crocoddyl.ShootingProblem, bound: float) -> _Attempt:
-        """Converged when the plan ends at the target at rest and keeps E_u within E_umax
-        (less half the margin): first on the nodes (cheap: their E_u within ``bound``),
-        then re-simulated on the fine grid, which decides. ``attempt.trajectory`` is set
-        only where the nodes pass."""
-        s = self.system
-        xs = problem.rollout(attempt.us)
-        if not self._at_target(xs[-1][: s.nq], xs[-1][s.nq :], attempt.nodes * self.node_dt):
-            return attempt
-        tolerance = bound + RESIDUAL_FRACTION * self.energy_limit
-        if any(s.energy(x[: s.nq], x[s.nq :]) > tolerance for x in xs):
-            return attempt
-        tr = self.resimulate(attempt.us)
-        if tr is None:
-            return attempt
-        attempt.trajectory = tr
-        attempt.residual = float(tr.energy[-1]) - self.goal_energy
-        within = tr.peak_energy <= self.energy_limit * (1.0 - 0.5 * self.margin)
-        if not self._at_target(tr.q[-1], tr.v[-1], tr.t[-1]):
-            attempt.trajectory = None  # the nodes' model and the fine grid disagree
-        elif within:
-            attempt.status = PlanStatus.CONVERGED
-        return attempt
-
-    def _at_target(self, q: np.ndarray, v: np.ndarray, duration: float) -> bool:
-        """At the goal at rest: actuated joints within POSITION_TOLERANCE of the travel
-        (speeds likewise, per duration), E_u within RESIDUAL_FRACTION of E_umax above the
-        rest posture's."""
-        s = self.system
-        scale = POSITION_TOLERANCE * np.maximum(self.travel, 1e-3)
-        err = np.abs(pin.difference(s.model, self.goal, q)[s.sa])
-        if not (np.all(err <= scale) and np.all(np.abs(v[s.sa]) <= scale / max(duration, self.sample_dt))):
-            return False
-        return s.energy(q, v) - self.goal_energy <= RESIDUAL_FRACTION * self.energy_limit
-
-    def resimulate(self, us: list[np.ndarray]) -> Trajectory | None:
-        """The plan on the fine grid: :func:`powervalve.rollout` with a_a held per sample
-        (None where it diverges)."""
-        from ..references import CallableReference
-        from ..simulate import rollout
-        from ..valve import PowerValve
-
-        s = self.system
-        per = int(round(self.node_dt / self.sample_dt))
-        a = np.repeat(np.array(us), per, axis=0)
-        K, dt = a.shape[0], self.sample_dt
-
-        def held(t: float, q_a: np.ndarray, v_a: np.ndarray) -> np.ndarray:
-            return a[min(int(round(t / dt)), K - 1)]
-
-        watch = PowerValve(s, self.energy_limit, dt, mode="none")
-        try:
-            return rollout(s, watch, CallableReference(held), self.q0, self.v0, duration=K * dt, substeps=self.substeps)
-        except PowerValveError:  # diverged
-            return None
-
-    def fixed(self, nodes: int) -> _Attempt:
-        return self.solve(nodes, self.initial_guess(nodes), FIXED_ITERATIONS)
-
-    def lower_bound(self) -> float:
-        """The shortest move the acceleration (and velocity) limits allow from rest,
-        joint by joint: bang-bang, or trapezoidal where the velocity limit caps it."""
-        A = self.acceleration_limit
-        if A is None:
-            raise PlanError("a minimum-time plan needs an acceleration limit ([limits] acceleration)")
-        d = self.travel
-        T = 2.0 * np.sqrt(d / A)
-        if self.velocity_limit is not None:
-            V = self.velocity_limit
-            T = np.where(d > V**2 / A, d / V + V / A, T)
-        return float(np.max(T, initial=0.0))
-
-    def starts_at_rest(self, duration: float) -> bool:
-        """The actuated joints start at rest, to the tolerance a plan ends with."""
-        scale = POSITION_TOLERANCE * np.maximum(self.travel, 1e-3) / max(duration, self.sample_dt)
-        return bool(np.all(np.abs(self.v0[self.system.sa]) <= scale))
-
-    def minimum_time(self) -> _Attempt:
-        """The fewest nodes with a feasible plan: grow from the lower bound, then bisect."""
-        h = self.node_dt
-        T_lb = self.lower_bound()
-        cap = min(MAX_HORIZON, max(MAX_HORIZON_FACTOR * T_lb, 10.0 * h))
-        # fewer nodes than the limits' bound: infeasible from rest (a moving start: unknown)
-        lo = max(0, math.ceil(T_lb / h - 1e-9) - 1) if self.starts_at_rest(T_lb) else 0
-        nodes = max(lo + 1, math.ceil(1.15 * T_lb / h))
-        iterations = 0
-        best: _Attempt | None = None
-        last: _Attempt | None = None
-        while best is None:
-            if nodes * h > cap:
-                status = PlanStatus.INFEASIBLE
-                out = last or _Attempt(nodes, [], status, 0)
-                out.status, out.iterations = status, iterations
-                return out
-            guess = self.initial_guess(nodes) if last is None or last.trajectory is None else self.rescaled(last, nodes)
-            attempt = self.solve(nodes, guess, SEARCH_ITERATIONS)
-            iterations += attempt.iterations
-            if attempt.status is PlanStatus.CONVERGED:
-                best = attempt
-            else:
-                lo, last = nodes, attempt
-                nodes = max(nodes + 1, math.ceil(nodes * GROWTH))
-        hi = best.nodes
-        while hi - lo > 1:
-            mid = (lo + hi) // 2
-            attempt = self.solve(mid, self.rescaled(best, mid), SEARCH_ITERATIONS)
-            iterations += attempt.iterations
-            if attempt.status is PlanStatus.CONVERGED:
-                best, hi = attempt, mid
-            else:
-                lo = mid
-        best.iterations = iterations
-        return best
-
-    # ------------------------------------------------------------------ result
-    def to_plan(self, attempt: _Attempt, elapsed: float) -> Plan:
-        s = self.system
-        N = len(attempt.us)
-        if N:
-            problem = self.build_problem(N, self.energy_limit)
-            xs = np.array(problem.rollout(attempt.us))
-        else:
-            xs = self.x0[None, :]
-        q, v = xs[:, : s.nq], xs[:, s.nq :]
-        energy = np.array([s.energy(qk, vk) for qk, vk in zip(q, v, strict=True)])
-        tr = attempt.trajectory
-        return Plan(
-            t=np.arange(N + 1) * self.node_dt, q=q, v=v, a=np.array(attempt.us).reshape(N, s.n_a),
-            energy=energy, duration=N * self.node_dt, status=attempt.status,
-            iterations=attempt.iterations, solve_time=elapsed, energy_limit=self.energy_limit,
-            energy_peak=tr.peak_energy if tr is not None else math.nan,
-            residual_energy=attempt.residual, goal=self.goal.copy(), sample_dt=self.sample_dt,
-            resimulated=tr, system=s,  # type: ignore[arg-type]
-        )  # fmt: skip
-
-
-def _fastest_period(system: UnderactuatedSystem, q: np.ndarray) -> float:
-    """2π / the largest swing frequency at q with the actuated joints held:
-    eig(M_uu⁻¹ ∂g_u/∂q_u); infinite where gravity does not hold the unactuated joints."""
-    m, d = system.model, system.data
-    M = pin.crba(m, d, q)[system.ix_uu]
-    K = pin.computeGeneralizedGravityDerivatives(m, d, q)[system.ix_uu]
-    w2 = np.linalg.eigvals(np.linalg.solve(M, K)).real
-    top = float(np.max(w2, initial=0.0))
-    return 2.0 * math.pi / math.sqrt(top) if top > 0.0 else math.inf
-
-
-def _positive(value: float, name: str, unit: str) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ConfigurationError(f"{name} must be a number [{unit}], got {value!r}", name, value) from None
-    if not math.isfinite(x) or x <= 0.0:
-        raise ConfigurationError(f"{name} must be positive and finite [{unit}], got {value!r}", name, value)
-    return x
-
-
-def _limits(system: UnderactuatedSystem, value: Limit | None, name: str, unit: str) -> np.ndarray | None:
-    if value is None:
-        return None
-    if isinstance(value, (np.ndarray, list, tuple)):  # one per actuated velocity coordinate
-        out = np.asarray(value, dtype=float)
-        if out.shape != (system.n_a,):
-            from ..exceptions import ShapeError
-
-            raise ShapeError(name, (system.n_a,), out.shape)
-        if not np.all(np.isfinite(out)):
-            raise ConfigurationError(f"{name} must be finite [{unit}], got {value!r}", name, value)
-    else:
-        out = actuated_vector(system, value, name, positive=True)
-    if not np.all(out > 0.0):
-        raise ConfigurationError(f"{name} must be positive [{unit}], got {value!r}", name, value)
-    return out

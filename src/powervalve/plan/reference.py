@@ -14,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import PlanError
-from ..references import actuated_vector, resolve_targets
+from ..references import Gains, actuated_vector, resolve_targets
 from ..system import UnderactuatedSystem
 
 if TYPE_CHECKING:
@@ -33,7 +33,7 @@ class PlanReference:
         a_a(t) = a_plan(t) + kp (q_plan(t) − q_a) + kd (v_plan(t) − v_a)
     """
 
-    def __init__(self, plan: Plan, start_time: float = 0.0, kp: float = 2.0, kd: float = 2.5) -> None:
+    def __init__(self, plan: Plan, start_time: float = 0.0, kp: Gains = 2.0, kd: Gains = 2.5) -> None:
         s = plan.system
         self.plan = plan
         self.system = s
@@ -111,8 +111,8 @@ class PlannedReference:
         horizon: float | None = None,
         dt: float = 0.005,
         start: np.ndarray | None = None,
-        kp: float = 2.0,
-        kd: float = 2.5,
+        kp: Gains = 2.0,
+        kd: Gains = 2.5,
         **options: Any,
     ) -> None:
         self.system = system
@@ -173,7 +173,7 @@ def _summary(plans: Sequence[Plan]) -> dict[str, Any]:
 class _Hold:
     """PD to a fixed configuration at rest."""
 
-    def __init__(self, system: UnderactuatedSystem, q: np.ndarray, kp: float, kd: float) -> None:
+    def __init__(self, system: UnderactuatedSystem, q: np.ndarray, kp: Gains, kd: Gains) -> None:
         self.system, self.q = system, q
         self.kp = actuated_vector(system, kp, "kp")
         self.kd = actuated_vector(system, kd, "kd")

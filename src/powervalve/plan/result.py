@@ -1,0 +1,96 @@
+"""What planning a move gives: a :class:`Plan` and its :class:`PlanStatus`."""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..exceptions import PlanError
+from ..references import Gains
+from ..system import UnderactuatedSystem
+from ..trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from .reference import PlanReference
+
+
+class PlanStatus(enum.Enum):
+    """How planning a move ended."""
+
+    CONVERGED = "converged"
+    """The plan meets every constraint on the fine grid and ends at the target at rest."""
+    INFEASIBLE = "infeasible"
+    """No horizon up to the search's cap gave a feasible plan (minimum time)."""
+    ITERATION_LIMIT = "iteration limit"
+    """The solver stopped before the plan met the constraints (fixed horizon)."""
+    FAILED = "failed"
+    """The model could not be evaluated (a NaN, or an error inside the model)."""
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A planned move (times from the move's start).
+
+    Attributes:
+        t: Node times [s], (N+1,).
+        q, v: Planned states at the nodes, (N+1, nq), (N+1, nv).
+        a: Actuated accelerations held over each node interval, (N, n_a) [m/s², rad/s²].
+        energy: E_u at the nodes [J], (N+1,).
+        duration: N · node_dt [s].
+        status: :class:`PlanStatus`.
+        iterations: SQP iterations, over every try of the search.
+        solve_time: Wall time of planning [s], search and re-simulation included.
+        energy_limit: E_umax [J].
+        energy_peak: The largest E_u of the fine-grid re-simulation [J].
+        residual_energy: E_u at the end less the rest posture's [J].
+        goal: The rest posture the move ends in, (nq,).
+        sample_dt: The valve's sampling period [s]; node_dt is a whole number of it.
+        resimulated: The fine-grid re-simulation (:func:`powervalve.rollout`).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    energy: np.ndarray
+    duration: float
+    status: PlanStatus
+    iterations: int
+    solve_time: float
+    energy_limit: float
+    energy_peak: float
+    residual_energy: float
+    goal: np.ndarray
+    sample_dt: float
+    resimulated: Trajectory = field(repr=False)
+    system: UnderactuatedSystem = field(repr=False)
+
+    @property
+    def feasible(self) -> bool:
+        return self.status is PlanStatus.CONVERGED
+
+    @property
+    def node_dt(self) -> float:
+        return float(self.t[1] - self.t[0]) if self.t.size > 1 else self.sample_dt
+
+    def sampled_acceleration(self) -> np.ndarray:
+        """a_a per valve sample, (K, n_a): each node's held over its samples."""
+        per = int(round(self.node_dt / self.sample_dt))
+        return np.repeat(self.a, per, axis=0)
+
+    def reference(self, start_time: float = 0.0, kp: Gains = 2.0, kd: Gains = 2.5) -> PlanReference:
+        """A reference for :func:`powervalve.rollout`: the plan's acceleration per sample
+        from ``start_time`` on, with tracking of its states (gains kp [1/s²], kd [1/s];
+        zero error on the model), then the goal at rest (PD with the same gains).
+
+        Raises:
+            PlanError: The plan is not feasible.
+        """
+        from .reference import PlanReference
+
+        if not self.feasible:
+            raise PlanError(f"the plan is not feasible ({self.status.value})", self.status)
+        return PlanReference(self, start_time, kp, kd)

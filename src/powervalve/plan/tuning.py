@@ -1,0 +1,40 @@
+"""The planner's constants, each with its reason."""
+
+from __future__ import annotations
+
+#: The planner aims E_u at E_umax (1 − ENERGY_MARGIN) on its nodes, so that the peak
+#: between nodes, on the fine grid, stays within E_umax (and below the valve's target).
+ENERGY_MARGIN = 5e-3
+#: A plan reaches the target when, at its end, E_u exceeds the rest posture's by at most
+#: this fraction of E_umax, and the actuated joints are within POSITION_TOLERANCE of the
+#: travel (and at rest to the same fraction of travel / duration).
+RESIDUAL_FRACTION = 2e-5
+POSITION_TOLERANCE = 1e-5
+TERMINAL_SLACK = 0.5 * RESIDUAL_FRACTION
+#: Node spacing: the largest whole number of valve samples not above this fraction of
+#: the fastest swing period of the unactuated joints (and not above MAX_NODE_DT).
+NODES_PER_PERIOD = 25
+MAX_NODE_DT = 0.05
+#: Weight of the cost ½ w Σ (a_j / limit_j)²: smooth motion within the constraints.
+CONTROL_WEIGHT = 1e-2
+#: SQP iterations of one solve, for a fixed horizon and for each try of the search.
+FIXED_ITERATIONS = 100
+SEARCH_ITERATIONS = 30
+#: The search grows the horizon by this factor until a plan is feasible.
+GROWTH = 1.35
+#: ... up to this many times the acceleration limits' own lower bound (and MAX_HORIZON).
+MAX_HORIZON_FACTOR = 20.0
+MAX_HORIZON = 120.0
+#: SQP iterations between checks of the plan; a chunk that leaves the violation
+#: (constraints + dynamics gaps) above STALL times the last one's ends the solve.
+CHUNK = 5
+STALL = 0.7
+#: Where the fine grid exceeds E_umax between nodes, the nodes' bound is lowered by twice
+#: the excess, down to this fraction of E_umax.
+MIN_BOUND_FRACTION = 0.5
+#: CSQP's KKT tolerance, and its QP's (ADMM) tolerances: the QP's default 1e-4 gives
+#: inexact steps that stall the SQP on the crane (60 iterations instead of 3).
+TERMINATION_TOLERANCE = 1e-5
+QP_TOLERANCE = 1e-6
+#: The line search of CSQP: merit (False) or filter (True).
+FILTER_LINE_SEARCH = False
