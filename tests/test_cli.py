@@ -98,3 +98,10 @@ def test_planned_scenario_that_cannot_be_planned_is_one_line(tmp_path):
     r = run_cli("run", sc)
     assert r.returncode == 1
     assert r.stderr.count("\n") == 1 and "could not be planned" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_version():
+    import powervalve
+
+    r = run_cli("--version")
+    assert r.returncode == 0 and r.stdout.strip() == f"powervalve {powervalve.__version__}"

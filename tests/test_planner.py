@@ -225,11 +225,13 @@ def test_an_energy_limit_too_tight_to_move_is_reported(crane):
     """No plan within the search's cap: a reported status, and a clear error from the
     planned reference; never a silent bad plan."""
     q0 = crane.configuration({"trolley": 0.1})
-    plan = pv.plan_move(crane, q0, None, {"trolley": 0.3}, energy_limit=1e-9, acceleration_limit=0.8)
+    plan = pv.plan_move(crane, q0, None, {"trolley": 0.3}, energy_limit=1e-9, acceleration_limit=0.8, max_horizon=4.0)
     assert plan.status is pv.PlanStatus.INFEASIBLE and not plan.feasible
+    assert plan.duration <= 4.0
     with pytest.raises(pv.PlanError, match="not feasible"):
         plan.reference()
-    ref = pv.PlannedReference(crane, [(0.0, {"trolley": 0.3})], energy_limit=1e-9, acceleration_limit=0.8)
+    ref = pv.PlannedReference(crane, [(0.0, {"trolley": 0.3})], energy_limit=1e-9, acceleration_limit=0.8,
+                              max_horizon=4.0)  # fmt: skip
     with pytest.raises(pv.PlanError, match=r"move 1 \(at t = 0 s\) could not be planned: infeasible"):
         pv.rollout(crane, pv.PowerValve(crane, 1e-9, 0.005), ref, q0, duration=1.0)
 

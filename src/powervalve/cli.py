@@ -221,6 +221,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="powervalve", description="Power-valve trajectory filtering for underactuated mechanisms.")
     parser.add_argument("--debug", action="store_true", help="show a traceback on errors")
+    from . import __version__
+
+    parser.add_argument("--version", action="version", version=f"powervalve {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
     run = sub.add_parser("run", help="simulate a scenario file")
