@@ -42,9 +42,9 @@ class TimedValve(pv.PowerValve):
         super().__init__(*args, **kwargs)
         self.times: list[float] = []
 
-    def filter(self, q, v, a_ref):
+    def filter(self, q, v, a_ref, **kwargs):
         t0 = time.perf_counter_ns()
-        out = super().filter(q, v, a_ref)
+        out = super().filter(q, v, a_ref, **kwargs)
         self.times.append((time.perf_counter_ns() - t0) / 1e3)
         return out
 
@@ -57,7 +57,7 @@ class CBFQPValve(TimedValve):
         super().__init__(system, energy_limit, dt, mode="none")
         import qpsolvers  # noqa: F401  (fail early when the bench extra is missing)
 
-    def filter(self, q, v, a_ref):
+    def filter(self, q, v, a_ref, **kwargs):
         import qpsolvers
 
         t0 = time.perf_counter_ns()

@@ -127,11 +127,11 @@ def rollout(
                 )
             if not math.isfinite(a_ref.dot(a_ref)):  # NaN or inf anywhere (a scalar test)
                 raise NonFiniteError(f"the reference returned a non-finite acceleration at t = {t:g} s", "reference")
-            if certify is None:
-                out = valve.filter(q, v, a_ref)
+            bound = None if certify is None else certify(t, q, v)
+            if bound is not None and bound <= valve.energy_limit:
+                out = valve.filter(q, v, a_ref, certified=True)
             else:
-                bound = certify(t, q, v)
-                out = valve.filter(q, v, a_ref, certified=bound is not None and bound <= valve.energy_limit)
+                out = valve.filter(q, v, a_ref)
             if k == 0:
                 energy[0] = out.energy
             a_a = out.acceleration
