@@ -191,6 +191,15 @@ def run_variant(name: str, scenario: pv.Scenario, urdf: Path | None, design_syst
     trajectories["planner"] = record("planner, minimum time, + default valve", tr, valve.times)
     rows[-1]["plan_s"] = tr.plan_time
     rows[-1]["plan_status"] = tr.plan_status
+    # ... and replanning from the measured state (every 0.5 s at most) once the motion has
+    # left the plan: on the model it never does
+    planner = pv.PlannedReference(design, scenario.targets, energy_limit=L, acceleration_limit=limits, dt=dt,
+                                  start=q0, kp=scenario.kp, kd=scenario.kd, replan=0.5)  # fmt: skip
+    valve = TimedValve(system, L, dt)
+    tr = pv.rollout(system, valve, planner, q0, duration=T)
+    trajectories["planner, replan"] = record("planner, replan ≤ 2 Hz, + default valve", tr, valve.times)
+    rows[-1]["plan_s"] = tr.plan_time
+    rows[-1]["plan_status"] = tr.plan_status
     for label, imp in (
         ("ZV shaper", [(0.5, 0.0), (0.5, period / 2)]),
         ("ZVD shaper", [(0.25, 0.0), (0.5, period / 2), (0.25, period)]),
@@ -234,8 +243,8 @@ def print_table(result) -> None:
         print(f"| {r['method']} | {ratio} | {settle} | {r['residual_J']:.4g} | {cost} |")
     for r in result["rows"]:
         if "plan_s" in r:
-            print(f"\n{r['method']}: planning took {r['plan_s']:.2f} s for {len(r['plan_status'])} moves "
-                  f"({', '.join(r['plan_status'])})")
+            print(f"\n{r['method']}: planning took {r['plan_s']:.2f} s for {len(r['plan_status'])} plans "
+                  f"({r['plan_status'].count('converged')} converged)")
 
 
 def main() -> None:

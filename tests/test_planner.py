@@ -191,6 +191,12 @@ def test_planned_reference_under_the_valve_on_a_longer_rope(tmp_path):
     assert bare.peak_ratio > 1.0
     assert guarded.peak_ratio <= 1.0
     assert guarded.plan_status == ["converged"]
+    # replanning from the measured state: the swing the first plan leaves on this plant
+    ref = pv.PlannedReference(model, [(0.0, MOVE_1)], energy_limit=0.025, acceleration_limit=LIMITS, replan=0.5)
+    replanned = pv.rollout(plant, pv.PowerValve(plant, 0.025, 0.005), ref, q0, duration=4.0)
+    assert replanned.peak_ratio <= 1.0 and replanned.cannot_hold_steps == 0
+    assert len(ref.plans) > 1 and replanned.plan_status.count("converged") == len(ref.plans)
+    assert replanned.energy[-1] < 0.1 * guarded.energy[-1]
 
 
 # ---------------------------------------------------------------------- bad requests

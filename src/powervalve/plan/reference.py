@@ -8,6 +8,7 @@ passes it through; on a plant that differs from the model, the valve holds the b
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -94,6 +95,9 @@ class PlannedReference:
         dt: The valve's sampling period [s].
         start: Configuration held before the first target.
         kp, kd: Tracking gains [1/s²], [1/s].
+        replan: Plan the current move again from the measured state when the motion has
+            left its plan (a plant that is not the model), at most every this many
+            seconds; None (default): never.
         **options: Passed on to :func:`powervalve.plan_move` (``node_dt``, ``margin``, …).
 
     Raises (from :meth:`observe`):
@@ -113,9 +117,11 @@ class PlannedReference:
         start: np.ndarray | None = None,
         kp: Gains = 2.0,
         kd: Gains = 2.5,
+        replan: float | None = None,
         **options: Any,
     ) -> None:
         self.system = system
+        self.replan = replan
         self._moves = resolve_targets(system, targets, start)
         self._start = system.neutral() if start is None else np.array(start, dtype=float)
         self._options = dict(energy_limit=energy_limit, acceleration_limit=acceleration_limit,
@@ -124,20 +130,40 @@ class PlannedReference:
             raise PlanError("a minimum-time plan needs an acceleration limit ([limits] acceleration)")
         self.kp, self.kd = kp, kd
         self.plans: list[Plan] = []
-        """The plans made so far, one per move."""
+        """The plans followed so far: one per move, and each replan."""
+        self.failed_replans: list[Plan] = []
+        """Replans that were not feasible (the last plan was kept)."""
         self._current: PlanReference | None = None
         self._hold = _Hold(system, self._start, kp, kd)
         self._dt = float(dt)
+        self._moves_started = 0
+        self._last_plan = -math.inf
 
     def observe(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
-        """Plan the next move when its time has come, from the measured (q, v)."""
+        """Plan the next move when its time has come, from the measured (q, v); with
+        ``replan``, plan the current move again from (q, v) when the motion has left its
+        plan, at most every ``replan`` seconds (a replan that fails keeps the last plan)."""
+        k = self._moves_started
+        if k < len(self._moves) and t >= self._moves[k][0] - 0.5 * self._dt:
+            self._moves_started += 1
+            self._plan(t, q, v, k)
+            return
+        current = self._current
+        if (self.replan is not None and current is not None and k > 0
+                and t - self._last_plan >= self.replan - 0.5 * self._dt
+                and t - current.start_time < current.plan.duration
+                and current.certified_limit(t, q, v) is None):  # fmt: skip
+            self._plan(t, q, v, k - 1, replanning=True)
+
+    def _plan(self, t: float, q: np.ndarray, v: np.ndarray, k: int, replanning: bool = False) -> None:
         from .planner import plan_move
 
-        k = len(self.plans)
-        if k >= len(self._moves) or t < self._moves[k][0] - 0.5 * self._dt:
-            return
         time, goal = self._moves[k]
         plan = plan_move(self.system, q, v, goal, **self._options)
+        self._last_plan = t
+        if not plan.feasible and replanning:
+            self.failed_replans.append(plan)
+            return
         if not plan.feasible:
             raise PlanError(
                 f"move {k + 1} (at t = {time:g} s) could not be planned: {plan.status.value} "
