@@ -7,8 +7,8 @@ passes it through; on a plant that differs from the model, the valve holds the b
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
 import math
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
