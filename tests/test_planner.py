@@ -219,6 +219,10 @@ def test_bad_requests_raise(crane):
         pv.plan_move(crane, q0, None, {"swing_radial": 0.1}, **kw)
     with pytest.raises(pv.ConfigurationError, match="no gain for actuated joint"):
         pv.plan_move(crane, q0, None, MOVE_1, energy_limit=0.025, acceleration_limit={"slew": 1.0})
+    lo, hi = crane.model.lowerPositionLimit[1], crane.model.upperPositionLimit[1]
+    with pytest.raises(pv.PlanError, match="outside the joint's limits"):
+        pv.plan_move(crane, q0, None, {"slew": 0.0, "trolley": float(hi) + 1.0}, **kw)
+    assert lo < 0.5 < hi
     bad = q0.copy()
     bad[0] = math.nan
     with pytest.raises(pv.NonFiniteError):

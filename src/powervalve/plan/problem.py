@@ -95,6 +95,7 @@ class MoveProblem:
 
                     raise UnknownJointError(str(name), system.actuated, "target (actuated joints)")
                 system._set_joint(q_target, name, value, "target")
+        _check_within_limits(system, q_target)
         self.goal, held = rest_posture(system, q_target)
         self.goal_energy = system.energy(self.goal, np.zeros(system.nv))
         self.travel = np.abs(pin.difference(system.model, q0, self.goal)[system.sa])
@@ -287,6 +288,24 @@ class MoveProblem:
         )  # fmt: skip
 
 
+
+
+def _check_within_limits(system: UnderactuatedSystem, q: np.ndarray) -> None:
+    """The target's actuated coordinates within the model's (the URDF's) position limits,
+    where those are finite; continuous joints have none."""
+    m = system.model
+    for name in system.actuated:
+        j = m.joints[m.getJointId(name)]
+        sl = slice(j.idx_q, j.idx_q + j.nq)
+        lo, hi, x = m.lowerPositionLimit[sl], m.upperPositionLimit[sl], q[sl]
+        if j.nq != j.nv:  # (cos, sin) and quaternions: no position limits
+            continue
+        bad = (np.isfinite(lo) & (x < lo - 1e-12)) | (np.isfinite(hi) & (x > hi + 1e-12))
+        if np.any(bad):
+            raise PlanError(
+                f"the target {name} = {', '.join(f'{v:g}' for v in x)} lies outside the joint's limits "
+                f"[{', '.join(f'{v:g}' for v in lo)}, {', '.join(f'{v:g}' for v in hi)}]"
+            )
 
 
 def _fastest_period(system: UnderactuatedSystem, q: np.ndarray) -> float:
