@@ -19,6 +19,7 @@ import pinocchio as pin
 
 from .exceptions import PowerValveError
 from .io import write_atomically
+from .resources import bundled_scenario, bundled_urdf
 from .system import UnderactuatedSystem
 from .valve import MODES, PowerValve
 
@@ -105,10 +106,9 @@ def bench_system(
 def default_systems() -> list[tuple[str, UnderactuatedSystem]]:
     """The crane, ur5 (wrist unactuated), solo12 / talos / tiago_dual (free-flyer unactuated)."""
     from . import robots
-    from .cli import bundled_scenario
 
     crane = UnderactuatedSystem.from_urdf(
-        bundled_scenario().parent.parent / "urdf" / "tower_crane.urdf",
+        bundled_urdf(),
         ["swing_radial", "swing_tangential"],
     )
     out = [("tower crane", crane)]
@@ -137,7 +137,6 @@ def bench_simulation(repeats: int = 3, duration: float | None = None) -> Simulat
     """The paper's scenario through ``pv.simulate`` (its valve, 3 RK4 substeps: four
     dynamics evaluations per substep) against 20 ``pin.aba`` calls per sample (80,000 for
     the 4000 samples), each timed as the median of ``repeats`` runs."""
-    from .cli import bundled_scenario
     from .scenario import load_scenario
     from .simulate import simulate
 
@@ -189,7 +188,6 @@ PAPER_LIMITS = {"slew": 0.873, "trolley": 0.8}
 def bench_planning(simulate_s: float, repeats: int = 3) -> list[PlanningRow]:
     """Each move of the paper's scenario planned from rest, with a fixed 3.2 s horizon and
     in minimum time under PAPER_LIMITS; medians of ``repeats`` plans (after a warm-up)."""
-    from .cli import bundled_scenario
     from .plan import plan_move
     from .scenario import load_scenario
 

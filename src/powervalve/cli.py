@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import NoReturn
 
 from .exceptions import PowerValveError
+from .resources import bundled_scenario
 from .valve import DEFAULT_MODE, MODES
 
 
@@ -29,16 +30,6 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
         sys.stderr.write(f"powervalve: error: {message} (see '{self.prog} --help')\n")
         raise SystemExit(2)
-
-
-def bundled_scenario() -> Path:
-    """The paper's scenario: the repository's ``examples/`` when run from a checkout,
-    else the copy installed with the package."""
-    here = Path(__file__).resolve().parent
-    repo = here.parents[1] / "examples" / "tower_crane_paper.toml"
-    if repo.is_file():
-        return repo
-    return here / "data" / "examples" / "tower_crane_paper.toml"
 
 
 def _progress_bar(enabled: bool, label: str) -> tuple[Callable[[int, int], None] | None, Callable[[], None]]:

@@ -17,6 +17,9 @@ from .linalg import negated_solver
 if TYPE_CHECKING:
     from .system import UnderactuatedSystem
 
+#: RK4 substeps per sample of the simulator: the fine grid on which the bound is judged.
+DEFAULT_SUBSTEPS = 3
+
 #: accel(q, v) -> ([a_a; a_u], M(q))
 Accel = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 

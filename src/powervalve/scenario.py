@@ -22,8 +22,8 @@ from typing import Any
 import numpy as np
 
 from .exceptions import PowerValveError, ScenarioError, did_you_mean
+from .integrate import DEFAULT_SUBSTEPS
 from .references import PDReference, Reference
-from .simulate import DEFAULT_SUBSTEPS
 from .system import UnderactuatedSystem
 from .valve import MODES, PowerValve
 

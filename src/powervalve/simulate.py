@@ -18,7 +18,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import ConfigurationError, NonFiniteError
-from .integrate import held_acceleration, rk4_step
+from .integrate import DEFAULT_SUBSTEPS, held_acceleration, rk4_step
 from .references import Reference, as_reference
 from .system import UnderactuatedSystem
 from .trajectory import Trajectory
@@ -27,7 +27,6 @@ from .valve import PowerValve
 if TYPE_CHECKING:
     from .scenario import Scenario
 
-DEFAULT_SUBSTEPS = 3
 
 
 def simulate(

@@ -9,13 +9,15 @@ Modules: :mod:`~powervalve.plan.model` (the crocoddyl action models and their
 derivatives), :mod:`~powervalve.plan.equilibrium` (the rest posture a move ends in),
 :mod:`~powervalve.plan.problem` (one move's problem, solved for a node count, checked on
 the fine grid), :mod:`~powervalve.plan.search` (minimum time), :mod:`~powervalve.plan.planner`
-(:func:`plan_move`), :mod:`~powervalve.plan.reference` (plans as references),
+(:func:`plan_move`), :mod:`~powervalve.plan.reference` (a plan as a reference),
+:mod:`~powervalve.plan.planned` (a reference that plans each move),
 :mod:`~powervalve.plan.result` and :mod:`~powervalve.plan.tuning`.
 """
 
+from .planned import PlannedReference
 from .planner import plan_move
 from .problem import MoveProblem
-from .reference import PlannedReference, PlanReference
+from .reference import PlanReference
 from .result import Plan, PlanStatus
 
 __all__ = ["MoveProblem", "Plan", "PlanReference", "PlanStatus", "PlannedReference", "plan_move"]
