@@ -135,7 +135,7 @@ def test_the_braking_radius_carries_over_and_reset_forgets_it():
     valve = pv.PowerValve(system, sc.energy_limit, sc.dt)
     for k in range(len(tr.beta)):  # replay the run's states through the valve
         state = tr.q[k], tr.v[k], tr.a_ref[k]
-        engaged = valve._brake_radius is not None
+        engaged = valve._strategy.guard._brake_radius is not None
         carried = valve.filter(*state)
         if engaged:
             fresh = pv.PowerValve(system, sc.energy_limit, sc.dt).filter(*state)
@@ -152,9 +152,9 @@ def test_lookahead_option_is_checked():
     system = sc.system()
     with pytest.raises(pv.ValveModeError, match="braking_lookahead"):
         pv.PowerValve(system, 0.01, 0.005, mode="paper", braking_lookahead=True)
-    assert pv.PowerValve(system, 0.01, 0.005)._lookahead is not None  # on: U couples
+    assert pv.PowerValve(system, 0.01, 0.005).braking_lookahead is True  # on: U couples
     crane = pv.load_scenario(ROOT / "examples" / "tower_crane_paper.toml").system()
-    assert pv.PowerValve(crane, 0.01, 0.005)._lookahead is None  # off: U separates
+    assert pv.PowerValve(crane, 0.01, 0.005).braking_lookahead is False  # off: U separates
 
 
 def test_isolating_acceleration_stays_bounded_where_the_coupling_vanishes():

@@ -7,9 +7,10 @@ import pytest
 
 import powervalve as pv
 from powervalve import braking
-from powervalve import valve as valve_mod
+from powervalve.valve import predictive as predictive_mod
+from powervalve.valve import tuning as valve_mod
 from powervalve.linalg import negated_solver
-from powervalve.valve import _solve_coupling
+from powervalve.valve.paper import solve_coupling as _solve_coupling
 
 from .conftest import CRANE_UNACTUATED, CRANE_URDF, cart_pendulum_urdf, random_state, write
 from .test_power_identities import free_flyer_arm_urdf
@@ -97,7 +98,7 @@ def test_far_gate_gives_what_the_full_prediction_gives(tmp_path, monkeypatch):
             E = s.energy(q, v)
             limit = abs(E) * rng.uniform(1.0, 4.0) + 1e-3
             fast = pv.PowerValve(s, limit, 0.005, braking_lookahead=False).filter(q, v, a_ref)
-            monkeypatch.setattr(valve_mod, "FAR_FRACTION", -np.inf)
+            monkeypatch.setattr(predictive_mod, "FAR_FRACTION", -np.inf)
             full = pv.PowerValve(s, limit, 0.005, braking_lookahead=False).filter(q, v, a_ref)
             monkeypatch.undo()
             np.testing.assert_array_equal(fast.acceleration, full.acceleration)

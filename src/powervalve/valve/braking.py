@@ -1,0 +1,174 @@
+"""The braking lookahead as the default valve uses it (docs/design.md §5): the gate that
+skips it far from the limit, the radius it carries between steps while engaged, and the
+blend toward the brake where the one-sample choice fails. The rollout itself is
+:class:`powervalve.braking.BrakingLookahead`."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..braking import HORIZON, BrakingLookahead, brake
+from ..linalg import solve
+from ..system import UnderactuatedSystem
+from .output import ValveOutput, ValveStatus
+from .prediction import Evaluator
+from .tuning import (
+    BRAKE_BETA,
+    BRAKE_FRACTION,
+    BRAKE_ITERATIONS,
+    BRAKE_SLACK,
+    ENGAGED_FRACTION,
+    PREDICTION_TOLERANCE,
+    STATIC_SAFETY,
+    TARGET_MARGIN,
+)
+
+
+class BrakingGuard:
+    """Checks a one-sample choice against the brake that would follow it."""
+
+    def __init__(self, system: UnderactuatedSystem, ev: Evaluator, energy_limit: float, dt: float) -> None:
+        self.system, self._ev, self.energy_limit, self.dt = system, ev, energy_limit, dt
+        self._lookahead = BrakingLookahead(system, dt)
+        self._brake_radius: float | None = None
+        self._gate = _LookaheadGate()
+
+    def reset(self) -> None:
+        """Forget the braking radius carried between steps."""
+        self._brake_radius = None
+        self._gate = _LookaheadGate()
+
+    def release(self) -> None:
+        """The brake no longer follows from an earlier check (a certified step)."""
+        self._brake_radius = None
+
+    def check(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, out: ValveOutput) -> ValveOutput:
+        """Where U couples q_a and q_u: keep the state after the sample one from which
+        braking v_a to rest holds the bound (:mod:`powervalve.braking`), else blend the
+        one-sample choice toward the brake."""
+        ev = self._ev
+        E0 = out.energy
+        T = self.energy_limit * (1.0 - TARGET_MARGIN)
+        target = T if E0 <= T else E0
+        # the brake's radius: the reference's magnitude (a PD reference's changes slowly,
+        # while |a_iso| can collapse within a few samples), within the ball
+        R = math.sqrt(float(a_ref @ a_ref))
+        if R == 0.0:
+            R = float(np.linalg.norm(ev.isolating()))
+        radius = BRAKE_FRACTION * R
+        if self._brake_radius is not None:
+            # while engaged, keep braking at the radius the last check assumed: then the
+            # brake from here is the tail of that check's rollout (recursively safe)
+            radius = min(self._brake_radius, R)
+        busy = out.active or E0 > T
+        if not busy:
+            # Far from the limit: STATIC_SAFETY times a rough account of what the brake
+            # could bring in stays below the target. Its parts: the kick of an instant stop
+            # after the sample (v_u jumps by M_uu⁻¹ M_ua v_a), P_g kept up for the brake, and
+            # the sample's energy flow kept up for it.
+            sa, su = self.system.sa, self.system.su
+            va = v[sa] + out.acceleration * self.dt  # v_a where the brake would start
+            speed = math.sqrt(float(va.dot(va)))
+            t_brake = min(speed / radius, HORIZON) if radius > 0.0 else HORIZON
+            y = ev.M_ua.dot(va)
+            kick = float(v[su].dot(y)) + 0.5 * float(y.dot(solve(ev.M[ev.ix_uu], y)))
+            rough = max(kick, 0.0) + abs(ev.Pg) * t_brake + 0.5 * ev.flow * (self.dt + t_brake)
+            if out.predicted_peak + STATIC_SAFETY * rough <= T:
+                self._brake_radius = None
+                return out
+        gate = self._gate
+        if gate.skip(radius, busy):
+            return out
+        w, b = ev.w, ev.b
+        look = self._lookahead
+        a = out.acceleration
+        G = look.peak(q, v, a, radius)
+        if G <= target:
+            # engaged once the rollout comes near the target: within a fraction of E_umax,
+            # or of the rise of the rollout (a brake that lifts E_u by several limits is
+            # that much more sensitive to its radius)
+            engaged = target - G < ENGAGED_FRACTION * max(T, G - E0)
+            self._brake_radius = radius if engaged else None
+            gate.checked(G, target, radius, engaged)
+            return out
+        self._brake_radius = radius
+        gate.checked(G, target, radius, True)
+        a_b = brake(v[self.system.sa], radius, self.dt)
+        G_b = look.peak(q, v, a_b, radius)
+        first_b = look.first
+        if G_b > target:
+            # the whole ball may still brake hard enough
+            R_ball = max(R, float(np.linalg.norm(ev.isolating())))
+            if R_ball > radius * 1.01:
+                a_hard = brake(v[self.system.sa], R_ball, self.dt)
+                G_hard = look.peak(q, v, a_hard, R_ball)
+                if G_hard < G_b:
+                    radius, a_b, G_b, first_b = R_ball, a_hard, G_hard, look.first
+                    self._brake_radius = radius
+        if G_b > target:
+            # even braking now cannot hold the bound: brake or go on, whichever peaks lower;
+            # report it unless that peak is within the prediction's tolerance
+            status = out.status if min(G, G_b) <= target + PREDICTION_TOLERANCE * T else ValveStatus.CANNOT_HOLD
+            if G < G_b:
+                return out._replace(status=status)
+            P = float(w @ a_b) + b
+            return out._replace(acceleration=a_b, beta=BRAKE_BETA, power=P, active=True,
+                                status=status, predicted_peak=max(E0, first_b))
+        # regula falsi on s in a_b + s (a − a_b): G(0) = G_b ≤ target < G(1) = G, nearly
+        # affine in s (s moves only the first sample)
+        # (aiming a little below the target: the next sample's check then has room for
+        # what this one's rollout missed)
+        aim = target - BRAKE_SLACK * (target - G_b)
+        s_lo, g_lo, s_hi, g_hi, first = 0.0, G_b, 1.0, G, first_b
+        d = a - a_b
+        for _ in range(BRAKE_ITERATIONS):
+            s_ = s_lo + (s_hi - s_lo) * max(aim - g_lo, 0.0) / (g_hi - g_lo)
+            g = look.peak(q, v, a_b + s_ * d, radius)
+            if g <= target:
+                s_lo, g_lo, first = s_, g, look.first
+                if g >= aim:
+                    break
+            else:
+                s_hi, g_hi = s_, g
+        a = a_b + s_lo * d
+        P = float(w @ a) + b
+        beta = BRAKE_BETA + s_lo * (out.beta - BRAKE_BETA)
+        return out._replace(acceleration=a, beta=beta, power=P, active=True, predicted_peak=max(E0, first))
+
+
+class _LookaheadGate:
+    """When the braking lookahead may be skipped: after a check that left headroom H below
+    the target, for as many samples as an eighth of H lasts at the rate its peak drifted
+    between the last two checks (at most MAX_SKIP); never while the valve is active, above
+    the limit, engaged, or when the brake's radius moved by more than 5 %."""
+
+    MAX_SKIP = 8
+    SAFETY = 8.0
+
+    def __init__(self) -> None:
+        self.G = math.nan  # the peak of the last check
+        self.radius = math.nan
+        self.gap = 0  # samples since it
+        self.left = 0  # samples that may still be skipped
+        self.drift = math.inf  # per-sample change of the peak, last estimate
+
+    def skip(self, radius: float, busy: bool) -> bool:
+        self.gap += 1
+        if busy or self.left <= 0 or not abs(radius - self.radius) <= 0.05 * self.radius:
+            return False
+        self.left -= 1
+        return True
+
+    def checked(self, G: float, target: float, radius: float, engaged: bool) -> None:
+        drift = abs(G - self.G) / self.gap if math.isfinite(self.G) else math.inf
+        if self.left == 0 and self.gap == 1:  # consecutive checks: the freshest estimate
+            self.drift = drift
+        else:  # after skipping: the drift may have grown, never trust less than before
+            self.drift = drift = max(drift, self.drift)
+        headroom = target - G
+        self.left = 0
+        if not engaged and drift > 0.0 and headroom > 0.0:
+            self.left = int(min(self.MAX_SKIP, headroom / (self.SAFETY * drift)))
+        self.G, self.radius, self.gap = G, radius, 0

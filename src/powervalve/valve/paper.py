@@ -1,0 +1,80 @@
+"""Mode "paper": eqs. (10)–(11) exactly as published (docs/design.md §3), beside their
+coupling solve."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from .output import ValveOutput, ValveStatus
+from .prediction import Evaluator
+from .tuning import PAPER_BETA_CLIP, PAPER_RCOND
+
+
+class PaperValve:
+    """Mode "paper"."""
+
+    def __init__(self, ev: Evaluator, energy_limit: float, dt: float) -> None:
+        self._ev, self.energy_limit, self.dt = ev, energy_limit, dt
+
+    def reset(self) -> None:
+        pass
+
+    def step(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, certified: bool = False) -> ValveOutput:
+        ev = self._ev
+        ev.energy_power(q, v, a_ref)
+        E = ev.E
+        P_max = (self.energy_limit - E) / self.dt  # eq. (11)
+        # eq. (9): the paper's P_u = v_uᵀ F_u (it has no gravity-coupling term P_g)
+        P_paper = ev.P_paper
+        if not P_paper > P_max:  # eq. (10), "otherwise" branch
+            return ValveOutput(a_ref.copy(), 1.0, ev.P_ref, P_max, E, False, ev.P_ref)
+        status = ValveStatus.OK
+        if abs(P_max) < PAPER_BETA_CLIP * abs(P_paper):
+            beta = P_max / P_paper  # eq. (10)
+        else:
+            beta = math.copysign(PAPER_BETA_CLIP, P_max) * (1.0 if P_paper >= 0 else -1.0)
+            status = ValveStatus.UNBOUNDED_BETA
+        # eq. (10): a = β a_ref + (β − 1) M_ua⁻¹ C_ua v_a = a_ref + (β − 1) M_ua⁻¹ r_u, with
+        # r_u = M_ua a_ref + C_ua v_a from the RNEA passes; then P_u = β P_paper + P_g
+        a = solve_coupling(pin.crba(ev.model, ev.data, q)[ev.ix_ua], ev.r[ev.su], a_ref, beta - 1.0)
+        if a is not None:
+            return ValveOutput(a, beta, beta * P_paper + ev.Pg, P_max, E, True, ev.P_ref, status)
+        ev.blocks()  # singular M_ua: the least-squares M_ua⁺ C_ua v_a in eq. (10)
+        x = np.linalg.lstsq(ev.M_ua, ev.C_ua_va, rcond=1e-10)[0]
+        if status is ValveStatus.OK:
+            status = ValveStatus.SINGULAR_COUPLING
+        a = beta * a_ref + (beta - 1.0) * x
+        P = float(ev.w.dot(a)) + ev.b
+        return ValveOutput(a, beta, P, P_max, E, True, ev.P_ref, status)
+
+
+def solve_coupling(A: np.ndarray, rhs: np.ndarray, a_ref: np.ndarray, c: float) -> np.ndarray | None:
+    """a_ref + c A⁻¹ rhs for the square M_ua (eq. 10), or None where A is singular (1-norm
+    reciprocal condition number below PAPER_RCOND). Closed form in Python floats for
+    n ≤ 2, where numpy's per-call overhead dominates."""
+    n = A.shape[0]
+    if n == 1:
+        a = A[0, 0]
+        return None if a == 0.0 else a_ref + c * (rhs / a)
+    if n == 2:
+        (a, b), (d, e) = A.tolist()
+        r0, r1 = rhs.tolist()
+        det = a * e - b * d
+        norm = max(abs(a) + abs(d), abs(b) + abs(e))
+        inv_norm = max(abs(e) + abs(d), abs(b) + abs(a)) / abs(det) if det != 0.0 else math.inf
+        if not norm * inv_norm < 1.0 / PAPER_RCOND:
+            return None
+        s0, s1 = a_ref.tolist()
+        c /= det
+        return np.array([s0 + c * (e * r0 - b * r1), s1 + c * (a * r1 - d * r0)])
+    try:
+        inv = np.linalg.inv(A)
+    except np.linalg.LinAlgError:
+        return None
+    cond = np.abs(A).sum(axis=0).max() * np.abs(inv).sum(axis=0).max()
+    if not (np.isfinite(cond) and cond < 1.0 / PAPER_RCOND):
+        return None
+    return a_ref + c * inv.dot(rhs)

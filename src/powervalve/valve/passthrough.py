@@ -1,0 +1,24 @@
+"""Mode "none": the reference passes through; E_u and P_u are still reported."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .output import ValveOutput
+from .prediction import Evaluator
+
+
+class PassThrough:
+    """Mode "none"."""
+
+    def __init__(self, ev: Evaluator, energy_limit: float, dt: float) -> None:
+        self._ev, self.energy_limit, self.dt = ev, energy_limit, dt
+
+    def reset(self) -> None:
+        pass
+
+    def step(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, certified: bool = False) -> ValveOutput:
+        ev = self._ev
+        ev.energy_power(q, v, a_ref)
+        P = ev.P_ref
+        return ValveOutput(a_ref.copy(), 1.0, P, (self.energy_limit - ev.E) / self.dt, ev.E, False, P)

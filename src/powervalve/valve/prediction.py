@@ -1,0 +1,268 @@
+"""The valve's kernel: the blocks and the one-sample energy prediction at a state
+(docs/design.md §2, §4)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from ..braking import HORIZON
+from ..linalg import negated_solver, solve
+from ..system import UnderactuatedSystem, coupling_scale, isolating_solution
+from .tuning import BRAKING_RESERVE, FAR_SAFETY, FLOW_MARGIN, PREDICTION_MARGIN
+
+_WORLD = pin.Convention.WORLD
+
+
+class Evaluator:
+    """Per-state work of the valve, on preallocated buffers (the hot path).
+
+    O(n) formulation (issue 5): besides one CRBA for the blocks M_ua and M_uu, it needs
+    only RNEA passes, never the O(n²) Coriolis matrix. Write y = [v_a; 0], z = [0; v_u]
+    (so v = y + z) and h(x) = rnea(q, x, 0) − g(q) = C(q, x) x. The Christoffel C(q, x) y
+    is symmetric bilinear in x and y, so h(½ (v + y)) − h(½ (v − y)) = C(q, v) y, and
+
+        rnea(q, [v_a; ½ v_u], [a_a; 0]) − rnea(q, [0; ½ v_u], 0) = M_:a a_a + C(q, v) y
+
+    (gravity cancels). Its u-rows are M_ua a_a + C_ua v_a, so P_u = −v_uᵀ (them) + P_g:
+    two RNEA passes per state (the tests check them against the Coriolis matrix).
+    """
+
+    def __init__(self, system: UnderactuatedSystem) -> None:
+        s = system
+        self.model, self.data = s.model, s.data
+        self.sa, self.su = s.sa, s.su
+        self.ix_ua, self.ix_uu, self.ix_aa = s.ix_ua, s.ix_uu, s.ix_aa
+        nv = s.nv
+        actuated = np.zeros(nv, dtype=bool)
+        actuated[s.idx_a] = True
+        self._half_vy = np.where(actuated, 1.0, 0.5)  # v ∘ this = ½ (v + y) = [v_a; ½ v_u]
+        self._half_z = np.where(actuated, 0.0, 0.5)  # v ∘ this = ½ z = [0; ½ v_u]
+        self._zeros = np.zeros(nv)
+        self._acc = np.zeros(nv)  # [a_a; a_u]
+        self._acc_a = np.zeros(nv)  # [a_a; 0]
+        self._rest = s.rest_configuration  # (q_a, q_u⁰) in the system's scratch buffer
+        # Where U separates, U(q) − U(q_a, q_u⁰) = U(q_a*, q_u) − U(q_a*, q_u⁰) for one fixed
+        # q_a* (the neutral one): one potential-energy pass instead of two.
+        self._squ = s.squ
+        self._q_fixed_a = s.rest_configuration(pin.neutral(s.model)).copy()  # (q_a*, ·)
+        self._U_fixed_rest = float(pin.computePotentialEnergy(s.model, s.data, self._q_fixed_a))
+        self._gravity_difference = s.gravity_difference  # Δg_a(q); used only where U couples
+        self.gravity_separates = gravity_separates(s)
+        self._neg_solve = negated_solver(s.n_u)  # −M_uu⁻¹ r, closed form for n_u ≤ 2
+        self.K: np.ndarray | None = None
+        self.a_ref: np.ndarray | None = None
+        self.heun = False  # predict from the Heun end state instead of the Taylor one
+        self.P1 = 0.0  # P_u at the end state of the last prediction
+        self.brake = 0.0  # |a_ref| [m/s² or rad/s²], for the braking reserve
+        self.flow = 0.0  # the energy rates that flow over the last predicted sample [W]
+
+    def _coupling(self, q: np.ndarray, v: np.ndarray, acc_a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(½ z, M acc_a + C(q, v) y): two RNEA passes (see the class doc), the one at
+        velocity ½ z last (:meth:`energy_power` reads the body velocities it leaves)."""
+        m, d = self.model, self.data
+        half_z = v * self._half_z
+        r = pin.rnea(m, d, q, v * self._half_vy, acc_a)
+        r -= pin.rnea(m, d, q, half_z, self._zeros)
+        return half_z, r
+
+    def evaluate(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray | None = None) -> None:
+        """E_u at (q, v), and P_u of the reference a_ref (zeros when None), with the blocks.
+
+        Sets ``E``, ``Pg``, ``P_ref`` = P_u(a_ref) and ``P_paper`` = P_ref − P_g (eq. 9 as
+        published) from two RNEA passes, the CRBA (for ``M_ua``, ``w``, ``b`` and
+        ``C_ua_va``, see :meth:`blocks`) and one potential-energy pass (plus two gravity
+        passes when U couples q_a and q_u). :meth:`energy_power` does without the CRBA.
+        """
+        m, d = self.model, self.data
+        self.q, self.v = q, v
+        if a_ref is None:
+            acc = self._zeros
+        else:
+            acc = self._acc_a
+            acc[self.sa] = a_ref
+        self.a_ref = a_ref
+        half_z, r = self._coupling(q, v, acc)  # r = M_:a a_ref + C(q, v) y
+        self.r = r
+        self.P_paper = P_paper = -2.0 * float(half_z.dot(r))
+        self.Pg = Pg = 0.0 if self.gravity_separates else self._gravity(q, v)
+        self.P_ref = P_paper + Pg
+        # eq. (3) generalised: E_u = ½ v_uᵀ M_uu v_u + U(q) − U(q_a, q_u⁰)
+        self.blocks()
+        U = pin.computePotentialEnergy(m, d)  # from the placements the CRBA just left
+        self.E = self._kinetic + U - pin.computePotentialEnergy(m, d, self._rest(q))
+
+    def _gravity(self, q: np.ndarray, v: np.ndarray) -> float:
+        """P_g = v_aᵀ Δg_a at the evaluated state, Δg_a = g_a(q) − g_a(q_a, q_u⁰) kept as ``dga``."""
+        self.dga = dga = self._gravity_difference(q)
+        return float(v[self.sa].dot(dga))
+
+    def energy_power(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray) -> None:
+        """E_u and P_u(a_ref) alone, without the CRBA (modes "paper" and "none").
+
+        The same ``E``, ``Pg``, ``P_ref``, ``P_paper`` and ``r`` as :meth:`evaluate`, with
+        fewer passes and no CRBA: the kinetic energy T(½ z) = ¼ T_u comes from the body
+        velocities that the second RNEA pass leaves in ``data``, and where U separates the
+        potential part needs one pass (see ``_q_fixed_a``). :meth:`blocks` can follow.
+        """
+        m, d = self.model, self.data
+        self.q, self.v, self.a_ref = q, v, a_ref
+        acc = self._acc_a
+        acc[self.sa] = a_ref
+        half_z, r = self._coupling(q, v, acc)  # its last pass leaves the velocities of ½ z
+        self.r = r
+        self.P_paper = P = -2.0 * float(half_z.dot(r))
+        kinetic = 4.0 * pin.computeKineticEnergy(m, d)
+        if self.gravity_separates:
+            self.Pg = 0.0
+            self.P_ref = P
+            qf = self._q_fixed_a
+            qf[self._squ] = q[self._squ]
+            self.E = kinetic + pin.computePotentialEnergy(m, d, qf) - self._U_fixed_rest
+        else:
+            self.Pg = Pg = self._gravity(q, v)
+            self.P_ref = P + Pg
+            U = pin.computePotentialEnergy(m, d, q)
+            self.E = kinetic + U - pin.computePotentialEnergy(m, d, self._rest(q))
+
+    def blocks(self) -> None:
+        """The CRBA and what follows from it at the evaluated state: ``M``, ``M_ua``,
+        ``C_ua_va``, and P_u = wᵀ a_a + b with w = −M_uaᵀ v_u, b = −v_uᵀ C_ua v_a + P_g."""
+        su = self.su
+        # the WORLD convention leaves the joint placements at q in data (same cost, same M)
+        M = pin.crba(self.model, self.data, self.q, _WORLD)
+        self.M = M
+        self.M_ua = M_ua = M[self.ix_ua]
+        self.K = None
+        vu = self.v[su]
+        Cy = self.r[su]
+        if self.a_ref is not None:
+            Cy = Cy - M_ua @ self.a_ref
+        self.C_ua_va = Cy
+        y = vu.dot(M[su])  # one product gives v_uᵀ M_ua (at sa) and v_uᵀ M_uu (at su)
+        self._kinetic = 0.5 * y[su].dot(vu)
+        self.w = -y[self.sa]
+        self.b = self.Pg - float(vu.dot(Cy))
+
+    def unactuated(self, a_a: np.ndarray) -> np.ndarray:
+        """a_u = −M_uu⁻¹ (M_ua a_a + nle_u) (eq. 7) for one a_a: one RNEA pass."""
+        acc = self._acc_a
+        acc[self.sa] = a_a
+        r = pin.rnea(self.model, self.data, self.q, self.v, acc)[self.su]
+        return self._neg_solve(self.M[self.ix_uu], r)
+
+    def prepare_prediction(self) -> None:
+        """For many a_a: a_u(a_a) = −(K a_a + k), K = M_uu⁻¹ M_ua, k = M_uu⁻¹ nle_u (eq. 7)."""
+        nle_u = pin.rnea(self.model, self.data, self.q, self.v, self._zeros)[self.su]
+        sol = solve(self.M[self.ix_uu], np.column_stack((self.M_ua, nle_u)))
+        self.K = sol[:, :-1]
+        self.k = sol[:, -1]
+
+    def isolating(self) -> np.ndarray:
+        """a_iso: M_ua a = −C_ua v_a (F_u = 0), damped least squares."""
+        M = self.M
+        return isolating_solution(self.M_ua, self.C_ua_va, coupling_scale(M[self.ix_uu], M[self.ix_aa]))
+
+    def far_bound(self, a_a: np.ndarray, P0: float, dt: float, a_u: np.ndarray) -> float:
+        """An upper bound on E_u over the coming sample under constant a_a, from the start
+        state alone (no end state): |P_u| ≤ |v_u| |r_u| + |P_g| with r_u = M_ua a_a + C_ua v_a
+        (Cauchy–Schwarz), v_u grown by dt |a_u| and P_g by dt |a_aᵀ Δg_a|; FAR_SAFETY times
+        that over dt covers what first order leaves out. Where U couples, the braking reserve
+        of :meth:`predict` is added. Sets ``flow`` as :meth:`predict` would with P_u(dt) =
+        P_u(0) (the braking lookahead's rough account uses it)."""
+        # r_u: the evaluated one when a_a is the evaluated reference
+        r_u = self.r[self.su] if a_a is self.a_ref else self.C_ua_va + self.M_ua @ a_a
+        vu = self.v[self.su]
+        speed = math.sqrt(float(vu.dot(vu))) + dt * math.sqrt(float(a_u.dot(a_u)))
+        flow = speed * math.sqrt(float(r_u.dot(r_u)))
+        reserve = 0.0
+        if not self.gravity_separates:
+            Pg_bound = abs(self.Pg) + dt * abs(float(a_a.dot(self.dga)))
+            flow += Pg_bound
+            if self.brake > 0.0:
+                va = self.v[self.sa] + a_a * dt
+                reserve = BRAKING_RESERVE * Pg_bound * min(math.sqrt(float(va.dot(va))) / self.brake, HORIZON)
+        Pg = self.Pg
+        self.flow = abs(P0 - Pg) + abs(Pg) + abs(P0) + (0.0 if self.gravity_separates else abs(Pg))
+        return self.E + FAR_SAFETY * dt * flow + reserve
+
+    def predict(self, a_a: np.ndarray, P0: float, dt: float, a_u: np.ndarray | None = None) -> tuple[float, float]:
+        """Predicted E_u over [0, dt] under constant a_a: (f, peak).
+
+        The state x1 at dt comes from a second-order Taylor step (a_u from eq. 7, given or
+        from :meth:`prepare_prediction`); P_u(dt) is evaluated there exactly, and
+        E_u(dt) = E0 + ½ dt (P0 + P1) (trapezoid rule, error O(dt³)). P_u(τ) is taken
+        linear in between, so E_u(τ) is the quadratic with E(0) = E0, Ė(0) = P0,
+        Ė(dt) = P1. ``peak`` is its largest value on [0, dt]; ``f`` the same without the
+        start point E0 (the part the valve can still change).
+        """
+        sa, su, m = self.sa, self.su, self.model
+        acc = self._acc
+        acc[sa] = a_a
+        acc[su] = -(self.K @ a_a + self.k) if a_u is None else a_u
+        v = self.v
+        q1 = pin.integrate(m, self.q, (v + acc * (0.5 * dt)) * dt)
+        v1 = v + acc * dt
+        acc_a = self._acc_a
+        acc_a[sa] = a_a
+        if self.heun:
+            # Heun: a_u again at the Taylor end state, then the end state under a constant
+            # jerk (error O(dt³) in v instead of O(dt²)). One CRBA and one RNEA more.
+            acc1 = acc.copy()
+            rhs = pin.rnea(m, self.data, q1, v1, acc_a)[su]
+            acc1[su] = self._neg_solve(pin.crba(m, self.data, q1)[self.ix_uu], rhs)
+            q1 = pin.integrate(m, self.q, (v + acc * (dt / 3.0) + acc1 * (dt / 6.0)) * dt)
+            v1 = v + (acc + acc1) * (0.5 * dt)
+        half_z, r = self._coupling(q1, v1, acc_a)
+        # eq. (9) at x1: P_u = −v_uᵀ (M_ua a_a + C_ua v_a) + P_g
+        P1 = -2.0 * float(half_z.dot(r))
+        reserve = 0.0
+        # the energy that flows over the sample, kinetic and potential parts apart: the
+        # scale of the prediction's error where they nearly cancel
+        flow = abs(P0 - self.Pg) + abs(self.Pg) + abs(P1)
+        if not self.gravity_separates:
+            Pg1 = float(v1[sa].dot(self._gravity_difference(q1)))
+            flow += abs(Pg1)
+            P1 += Pg1
+            if Pg1 > 0.0 and self.brake > 0.0:
+                t_brake = min(float(np.linalg.norm(v1[sa])) / self.brake, HORIZON)
+                reserve = BRAKING_RESERVE * Pg1 * t_brake
+        self.P1, self.flow = P1, flow
+        E0 = self.E
+        E1 = E0 + 0.5 * dt * (P0 + P1)
+        f = E1
+        if P0 > 0.0 > P1:  # interior maximum of the quadratic, where P_u crosses zero
+            f = max(E1, E0 + 0.5 * P0 * (P0 * dt / (P0 - P1)))
+        # The trapezoid rule errs by dt³ P̈ / 12: where P_u swings within the sample, that
+        # error can push E_u up a little every sample and ratchet it over the bound. Bound
+        # it by a fraction of the swing of P_u across the sample, plus a fraction of the
+        # energy that flows (where a sample moves E_u by several times the limit).
+        f += PREDICTION_MARGIN * dt * abs(P1 - P0) + FLOW_MARGIN * dt * flow + reserve
+        return f, max(f, E0)
+
+
+def gravity_separates(system: UnderactuatedSystem, samples: int = 6) -> bool:
+    """True when g_a does not depend on q_u (U = U_a + U_u), so P_g ≡ 0.
+
+    Checked at random configurations, to 1e-12 of the gravity scale.
+    """
+    m, d = system.model, system.data
+    rng = np.random.default_rng(12345)
+    for _ in range(samples):
+        q = pin.randomConfiguration(m, -np.pi * np.ones(m.nq), np.pi * np.ones(m.nq))
+        q = _finite_configuration(m, q, rng)
+        g = pin.computeGeneralizedGravity(m, d, q)
+        scale = 1e-12 * max(1.0, float(np.max(np.abs(g[system.sa]), initial=0.0)))
+        if np.max(np.abs(system.gravity_difference(q, g)), initial=0.0) > scale:
+            return False
+    return True
+
+
+def _finite_configuration(m: pin.Model, q: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """A random configuration, robust to infinite joint limits."""
+    if np.all(np.isfinite(q)):
+        return q
+    v = rng.uniform(-1.0, 1.0, m.nv)
+    return pin.integrate(m, pin.neutral(m), v)
