@@ -68,7 +68,7 @@ def test_lookahead_matches_an_independent_rollout(radius):
     v = np.array([-0.8, 1.1])
     a_first = np.array([1.3])
     look = BrakingLookahead(system, dt)
-    got = look.peak(q, v, a_first, radius)
+    got, first = look.peak(q, v, a_first, radius)
 
     def policy(t: float, q_a: np.ndarray, v_a: np.ndarray) -> np.ndarray:
         return a_first if t < 0.5 * dt else brake(v_a, radius, dt)
@@ -82,7 +82,7 @@ def test_lookahead_matches_an_independent_rollout(radius):
     scale = np.ptp(np.concatenate(([ref.energy[0]], ref.energy_peak)))
     assert scale > 0.0
     assert abs(got - expected) <= 1e-3 * scale, (got, expected, scale)
-    assert abs(look.first - ref.energy[1]) <= 1e-6 * scale
+    assert abs(first - ref.energy[1]) <= 1e-6 * scale
 
 
 @pytest.mark.parametrize("elbow", ["revolute", "continuous"])

@@ -123,14 +123,15 @@ def test_prediction_matches_the_dynamics_at_the_predicted_state(tmp_path):
             a_a = rng.uniform(-2, 2, s.n_a)
             ev.evaluate(q, v)
             ev.prepare_prediction()
-            ev.heun = k % 2 == 1
-            ev.brake = float(np.linalg.norm(a_a))
+            heun = k % 2 == 1
+            brake = float(np.linalg.norm(a_a))
             P0 = float(ev.w @ a_a) + ev.b
-            E1 = ev.predict(a_a, P0, dt)[0]
+            prediction = ev.predict(a_a, P0, dt, heun=heun, brake=brake)
+            E1 = prediction.f
             acc = s.acceleration(q, v, a_a)
             q1 = pin.integrate(s.model, q, v * dt + acc * (0.5 * dt * dt))
             v1 = v + acc * dt
-            if ev.heun:
+            if heun:
                 acc1 = s.acceleration(q1, v1, a_a)
                 q1 = pin.integrate(s.model, q, v * dt + dt * dt * (acc / 3 + acc1 / 6))
                 v1 = v + 0.5 * dt * (acc + acc1)
@@ -141,10 +142,11 @@ def test_prediction_matches_the_dynamics_at_the_predicted_state(tmp_path):
             Pg0, Pg1 = s.gravity_power(q, v), s.gravity_power(q1, v1)
             flow = abs(P0 - Pg0) + abs(Pg0) + abs(P1 - Pg1) + abs(Pg1)
             E1_ref += valve_mod.PREDICTION_MARGIN * dt * abs(P1 - P0) + valve_mod.FLOW_MARGIN * dt * flow
-            if Pg1 > 0.0 and ev.brake > 0.0:  # the braking reserve (coupled potentials)
-                t_brake = min(np.linalg.norm(v1[s.idx_a]) / ev.brake, braking.HORIZON)
+            if Pg1 > 0.0 and brake > 0.0:  # the braking reserve (coupled potentials)
+                t_brake = min(np.linalg.norm(v1[s.idx_a]) / brake, braking.HORIZON)
                 E1_ref += valve_mod.BRAKING_RESERVE * Pg1 * t_brake
             assert E1 == pytest.approx(E1_ref, rel=1e-10, abs=1e-12)
+            assert prediction.flow == pytest.approx(flow, rel=1e-10, abs=1e-12)
 
 
 def test_closed_form_solves_match_lapack():

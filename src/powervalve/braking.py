@@ -64,7 +64,6 @@ class BrakingLookahead:
         self.horizon = horizon
         self._acc = np.zeros(system.nv)  # [a_a; 0]: the held acceleration
         self._accel = held_acceleration(system, self._acc)
-        self.first = math.nan  # E_u at the end of the first sample of the last rollout
 
     def _run(self, q: np.ndarray, v: np.ndarray, h: float, n: int, peak: float, stop: bool) -> tuple:  # type: ignore[type-arg]
         """n RK4 steps of h under the held a_a; the largest E_u after each (E_u at a step's
@@ -80,18 +79,18 @@ class BrakingLookahead:
         e = s.energy(q, v)
         return q, v, max(peak, e), e
 
-    def peak(self, q: np.ndarray, v: np.ndarray, a_first: np.ndarray, radius: float) -> float:
-        """The largest E_u on the steps of: one sample under ``a_first``, then the brake at
-        ``radius`` until v_a = 0 (or the horizon). Sets ``first`` to E_u after one sample."""
+    def peak(self, q: np.ndarray, v: np.ndarray, a_first: np.ndarray, radius: float) -> tuple[float, float]:
+        """(the largest E_u on the steps of: one sample under ``a_first``, then the brake at
+        ``radius`` until v_a = 0 (or the horizon); E_u after the first sample)."""
         sa = self.system.sa
         acc = self._acc
         acc[sa] = a_first
         h = self.dt / SUBSTEPS
-        q, v, peak, self.first = self._run(q, v, h, SUBSTEPS, -math.inf, False)
+        q, v, peak, first = self._run(q, v, h, SUBSTEPS, -math.inf, False)
         va = v[sa]
         speed = math.sqrt(float(va @ va))
         if speed == 0.0:
-            return peak  # at rest: E_u stays constant from here
+            return peak, first  # at rest: E_u stays constant from here
         if radius > 0.0:
             duration = brake_samples(speed, radius, self.dt) * self.dt
             acc[sa] = brake(va, radius, self.dt)
@@ -100,4 +99,4 @@ class BrakingLookahead:
             acc[sa] = 0.0
         horizon = min(duration, self.horizon)
         n = min(BRAKE_STEPS, max(1, math.ceil(horizon / h - 1e-9)))
-        return self._run(q, v, horizon / n, n, peak, duration <= self.horizon)[2]
+        return self._run(q, v, horizon / n, n, peak, duration <= self.horizon)[2], first

@@ -44,7 +44,7 @@ class BrakingGuard:
         """The brake no longer follows from an earlier check (a certified step)."""
         self._brake_radius = None
 
-    def check(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, out: ValveOutput) -> ValveOutput:
+    def check(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, out: ValveOutput, flow: float) -> ValveOutput:
         """Where U couples q_a and q_u: keep the state after the sample one from which
         braking v_a to rest holds the bound (:mod:`powervalve.braking`), else blend the
         one-sample choice toward the brake."""
@@ -74,7 +74,7 @@ class BrakingGuard:
             t_brake = min(speed / radius, HORIZON) if radius > 0.0 else HORIZON
             y = ev.M_ua.dot(va)
             kick = float(v[su].dot(y)) + 0.5 * float(y.dot(solve(ev.M[ev.ix_uu], y)))
-            rough = max(kick, 0.0) + abs(ev.Pg) * t_brake + 0.5 * ev.flow * (self.dt + t_brake)
+            rough = max(kick, 0.0) + abs(ev.Pg) * t_brake + 0.5 * flow * (self.dt + t_brake)
             if out.predicted_peak + STATIC_SAFETY * rough <= T:
                 self._brake_radius = None
                 return out
@@ -84,7 +84,7 @@ class BrakingGuard:
         w, b = ev.w, ev.b
         look = self._lookahead
         a = out.acceleration
-        G = look.peak(q, v, a, radius)
+        G, _ = look.peak(q, v, a, radius)
         if G <= target:
             # engaged once the rollout comes near the target: within a fraction of E_umax,
             # or of the rise of the rollout (a brake that lifts E_u by several limits is
@@ -96,16 +96,15 @@ class BrakingGuard:
         self._brake_radius = radius
         gate.checked(G, target, radius, True)
         a_b = brake(v[self.system.sa], radius, self.dt)
-        G_b = look.peak(q, v, a_b, radius)
-        first_b = look.first
+        G_b, first_b = look.peak(q, v, a_b, radius)
         if G_b > target:
             # the whole ball may still brake hard enough
             R_ball = max(R, float(np.linalg.norm(ev.isolating())))
             if R_ball > radius * 1.01:
                 a_hard = brake(v[self.system.sa], R_ball, self.dt)
-                G_hard = look.peak(q, v, a_hard, R_ball)
+                G_hard, first_hard = look.peak(q, v, a_hard, R_ball)
                 if G_hard < G_b:
-                    radius, a_b, G_b, first_b = R_ball, a_hard, G_hard, look.first
+                    radius, a_b, G_b, first_b = R_ball, a_hard, G_hard, first_hard
                     self._brake_radius = radius
         if G_b > target:
             # even braking now cannot hold the bound: brake or go on, whichever peaks lower;
@@ -125,9 +124,9 @@ class BrakingGuard:
         d = a - a_b
         for _ in range(BRAKE_ITERATIONS):
             s_ = s_lo + (s_hi - s_lo) * max(aim - g_lo, 0.0) / (g_hi - g_lo)
-            g = look.peak(q, v, a_b + s_ * d, radius)
+            g, first_s = look.peak(q, v, a_b + s_ * d, radius)
             if g <= target:
-                s_lo, g_lo, first = s_, g, look.first
+                s_lo, g_lo, first = s_, g, first_s
                 if g >= aim:
                     break
             else:

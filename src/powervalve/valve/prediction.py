@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -14,6 +15,18 @@ from ..system import UnderactuatedSystem, coupling_scale, isolating_solution
 from .tuning import BRAKING_RESERVE, FAR_SAFETY, FLOW_MARGIN, PREDICTION_MARGIN
 
 _WORLD = pin.Convention.WORLD
+
+
+class Prediction(NamedTuple):
+    """E_u predicted over the coming sample (:meth:`Evaluator.predict`)."""
+
+    f: float
+    """The largest E_u over the sample, less the start point: the part a step changes [J]."""
+    peak: float
+    """max(f, E_u at the sample) [J]."""
+    flow: float
+    """The energy rates that flow over the sample, kinetic and potential parts apart [W]:
+    the scale of the prediction's error."""
 
 
 class Evaluator:
@@ -54,10 +67,6 @@ class Evaluator:
         self._neg_solve = negated_solver(s.n_u)  # −M_uu⁻¹ r, closed form for n_u ≤ 2
         self.K: np.ndarray | None = None
         self.a_ref: np.ndarray | None = None
-        self.heun = False  # predict from the Heun end state instead of the Taylor one
-        self.P1 = 0.0  # P_u at the end state of the last prediction
-        self.brake = 0.0  # |a_ref| [m/s² or rad/s²], for the braking reserve
-        self.flow = 0.0  # the energy rates that flow over the last predicted sample [W]
 
     def _coupling(self, q: np.ndarray, v: np.ndarray, acc_a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(½ z, M acc_a + C(q, v) y): two RNEA passes (see the class doc), the one at
@@ -154,7 +163,10 @@ class Evaluator:
         return self._neg_solve(self.M[self.ix_uu], r)
 
     def prepare_prediction(self) -> None:
-        """For many a_a: a_u(a_a) = −(K a_a + k), K = M_uu⁻¹ M_ua, k = M_uu⁻¹ nle_u (eq. 7)."""
+        """For many a_a: a_u(a_a) = −(K a_a + k), K = M_uu⁻¹ M_ua, k = M_uu⁻¹ nle_u (eq. 7);
+        once per evaluated state."""
+        if self.K is not None:
+            return
         nle_u = pin.rnea(self.model, self.data, self.q, self.v, self._zeros)[self.su]
         sol = solve(self.M[self.ix_uu], np.column_stack((self.M_ua, nle_u)))
         self.K = sol[:, :-1]
@@ -165,13 +177,14 @@ class Evaluator:
         M = self.M
         return isolating_solution(self.M_ua, self.C_ua_va, coupling_scale(M[self.ix_uu], M[self.ix_aa]))
 
-    def far_bound(self, a_a: np.ndarray, P0: float, dt: float, a_u: np.ndarray) -> float:
+    def far_bound(self, a_a: np.ndarray, P0: float, dt: float, a_u: np.ndarray, brake: float = 0.0) -> tuple[float, float]:
         """An upper bound on E_u over the coming sample under constant a_a, from the start
         state alone (no end state): |P_u| ≤ |v_u| |r_u| + |P_g| with r_u = M_ua a_a + C_ua v_a
         (Cauchy–Schwarz), v_u grown by dt |a_u| and P_g by dt |a_aᵀ Δg_a|; FAR_SAFETY times
-        that over dt covers what first order leaves out. Where U couples, the braking reserve
-        of :meth:`predict` is added. Sets ``flow`` as :meth:`predict` would with P_u(dt) =
-        P_u(0) (the braking lookahead's rough account uses it)."""
+        that over dt covers what first order leaves out. Where U couples and ``brake`` > 0,
+        the braking reserve of :meth:`predict` is added. Returns (bound, flow), the flow as
+        :meth:`predict` would give it with P_u(dt) = P_u(0) (the braking lookahead's rough
+        account uses it)."""
         # r_u: the evaluated one when a_a is the evaluated reference
         r_u = self.r[self.su] if a_a is self.a_ref else self.C_ua_va + self.M_ua @ a_a
         vu = self.v[self.su]
@@ -181,18 +194,22 @@ class Evaluator:
         if not self.gravity_separates:
             Pg_bound = abs(self.Pg) + dt * abs(float(a_a.dot(self.dga)))
             flow += Pg_bound
-            if self.brake > 0.0:
+            if brake > 0.0:
                 va = self.v[self.sa] + a_a * dt
-                reserve = BRAKING_RESERVE * Pg_bound * min(math.sqrt(float(va.dot(va))) / self.brake, HORIZON)
+                reserve = BRAKING_RESERVE * Pg_bound * min(math.sqrt(float(va.dot(va))) / brake, HORIZON)
         Pg = self.Pg
-        self.flow = abs(P0 - Pg) + abs(Pg) + abs(P0) + (0.0 if self.gravity_separates else abs(Pg))
-        return self.E + FAR_SAFETY * dt * flow + reserve
+        reported = abs(P0 - Pg) + abs(Pg) + abs(P0) + (0.0 if self.gravity_separates else abs(Pg))
+        return self.E + FAR_SAFETY * dt * flow + reserve, reported
 
-    def predict(self, a_a: np.ndarray, P0: float, dt: float, a_u: np.ndarray | None = None) -> tuple[float, float]:
-        """Predicted E_u over [0, dt] under constant a_a: (f, peak).
+    def predict(self, a_a: np.ndarray, P0: float, dt: float, a_u: np.ndarray | None = None, *,
+                heun: bool = False, brake: float = 0.0) -> Prediction:  # fmt: skip
+        """Predicted E_u over [0, dt] under constant a_a.
 
         The state x1 at dt comes from a second-order Taylor step (a_u from eq. 7, given or
-        from :meth:`prepare_prediction`); P_u(dt) is evaluated there exactly, and
+        from :meth:`prepare_prediction`), or with ``heun`` from a Heun step (a_u again at the
+        Taylor end state: error O(dt³) in v instead of O(dt²), one CRBA and one RNEA more);
+        where U couples, ``brake`` > 0 (|a_ref|) adds the braking reserve (BRAKING_RESERVE).
+        P_u(dt) is evaluated there exactly, and
         E_u(dt) = E0 + ½ dt (P0 + P1) (trapezoid rule, error O(dt³)). P_u(τ) is taken
         linear in between, so E_u(τ) is the quadratic with E(0) = E0, Ė(0) = P0,
         Ė(dt) = P1. ``peak`` is its largest value on [0, dt]; ``f`` the same without the
@@ -207,9 +224,8 @@ class Evaluator:
         v1 = v + acc * dt
         acc_a = self._acc_a
         acc_a[sa] = a_a
-        if self.heun:
-            # Heun: a_u again at the Taylor end state, then the end state under a constant
-            # jerk (error O(dt³) in v instead of O(dt²)). One CRBA and one RNEA more.
+        if heun:
+            # Heun: a_u again at the Taylor end state, then the end state under a constant jerk
             acc1 = acc.copy()
             rhs = pin.rnea(m, self.data, q1, v1, acc_a)[su]
             acc1[su] = self._neg_solve(pin.crba(m, self.data, q1)[self.ix_uu], rhs)
@@ -226,10 +242,9 @@ class Evaluator:
             Pg1 = float(v1[sa].dot(self._gravity_difference(q1)))
             flow += abs(Pg1)
             P1 += Pg1
-            if Pg1 > 0.0 and self.brake > 0.0:
-                t_brake = min(float(np.linalg.norm(v1[sa])) / self.brake, HORIZON)
+            if Pg1 > 0.0 and brake > 0.0:
+                t_brake = min(float(np.linalg.norm(v1[sa])) / brake, HORIZON)
                 reserve = BRAKING_RESERVE * Pg1 * t_brake
-        self.P1, self.flow = P1, flow
         E0 = self.E
         E1 = E0 + 0.5 * dt * (P0 + P1)
         f = E1
@@ -240,7 +255,7 @@ class Evaluator:
         # it by a fraction of the swing of P_u across the sample, plus a fraction of the
         # energy that flows (where a sample moves E_u by several times the limit).
         f += PREDICTION_MARGIN * dt * abs(P1 - P0) + FLOW_MARGIN * dt * flow + reserve
-        return f, max(f, E0)
+        return Prediction(f, max(f, E0), flow)
 
 
 def gravity_separates(system: UnderactuatedSystem, samples: int = 6) -> bool:

@@ -4,15 +4,39 @@ q_u."""
 
 from __future__ import annotations
 
+import functools
 import math
+from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 
 from ..system import UnderactuatedSystem
 from .braking import BrakingGuard
 from .output import ValveOutput, ValveStatus
-from .prediction import Evaluator
+from .prediction import Evaluator, Prediction
 from .tuning import FAR_FRACTION, HEUN_FRACTION, PREDICTION_TOLERANCE, TARGET_MARGIN, UNRESOLVED_GAP
+
+#: predict(a_a, P_u(0), dt) -> Prediction, with the step's settings bound.
+Predict = Callable[[np.ndarray, float, float], Prediction]
+
+#: What a candidate is: the reference (β = 1), the isolating acceleration (0), the
+#: extracting one (−1), or a projection's point.
+REFERENCE, ISOLATING, EXTRACTING, PROJECTED = "reference", "isolating", "extracting", "projected"
+
+
+class Candidate(NamedTuple):
+    """A candidate acceleration of the search, with its prediction."""
+
+    f: float
+    """Its prediction f [J] (see :class:`~powervalve.valve.prediction.Prediction`)."""
+    beta: float
+    """Its place on the path reference (1) → isolating (0) → extracting (−1)."""
+    a: np.ndarray
+    P: float
+    """P_u at the sample [W]."""
+    peak: float
+    kind: str = PROJECTED
 
 
 class PredictiveValve:
@@ -34,30 +58,65 @@ class PredictiveValve:
         if certified:
             if self.guard is not None:
                 self.guard.release()
-            return self.one_sample(q, v, a_ref, braking_reserve=False)
-        out = self.one_sample(q, v, a_ref)
+            return self.one_sample(q, v, a_ref, braking_reserve=False)[0]
+        out, flow = self.one_sample(q, v, a_ref)
         if self.guard is None:
             return out
-        return self.guard.check(q, v, a_ref, out)
+        return self.guard.check(q, v, a_ref, out, flow)
 
-    def one_sample(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, braking_reserve: bool = True) -> ValveOutput:
+    def one_sample(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray,
+                   braking_reserve: bool = True) -> tuple[ValveOutput, float]:  # fmt: skip
+        """The one-sample valve (docs/design.md §4), and the energy flow [W] of the
+        prediction that decided an accepted reference (the braking guard's rough account).
+        ``braking_reserve``: where U couples, count what P_g > 0 would still bring in while
+        a brake follows (a certified step knows what follows instead)."""
         ev = self._ev
         ev.evaluate(q, v, a_ref)
-        E0 = ev.E
-        dt = self.dt
+        E0, dt = ev.E, self.dt
         P_max = (self.energy_limit - E0) / dt  # eq. (11), reported for comparison
         T = self.energy_limit * (1.0 - TARGET_MARGIN)
+        P_user = ev.P_ref
+        a_user = a_ref
+        a_ref, P_ref, shed, a_iso = self._damped(a_ref, E0, T)
+
+        def accept(status: ValveStatus, peak: float) -> ValveOutput:
+            return ValveOutput(a_ref.copy(), 1.0, P_ref, P_max, E0, shed, P_user, status, peak)
+
+        brake = float(np.linalg.norm(a_ref)) if braking_reserve and not ev.gravity_separates else 0.0
+        a_u = ev.unactuated(a_ref)
+        # Far below the limit: a bound from the sample's start state instead of a prediction
+        if E0 < FAR_FRACTION * T:
+            far, flow = ev.far_bound(a_ref, P_ref, dt, a_u, brake)
+            if far <= FAR_FRACTION * T:
+                return accept(ValveStatus.OK, far), flow
+        taylor = ev.predict(a_ref, P_ref, dt, a_u, brake=brake)
+        # Clearly inside: even an error of half the energy that flows over the sample (the
+        # Taylor end state errs by O(dt²) in v) would keep E_u below the target.
+        if taylor.f + HEUN_FRACTION * dt * taylor.flow <= T:
+            return accept(_ok_or_recovering(E0, T), taylor.peak), taylor.flow
+        ev.prepare_prediction()  # the search predicts many candidates
+        predict = functools.partial(ev.predict, heun=True, brake=brake)  # near the limit
+        ref = predict(a_ref, P_ref, dt)
+        # Taylor and Heun disagree by a good part of the limit: the sample is too long for
+        # this motion, and the (next-order) error of the Heun prediction is not small either
+        unresolved = abs(ref.f - taylor.f) > UNRESOLVED_GAP * self.energy_limit
+        holding = ValveStatus.UNRESOLVED if unresolved else _ok_or_recovering(E0, T)
+        if ref.f <= T:
+            return accept(holding, ref.peak), ref.flow
+        return self._searched(predict, a_user, a_ref, P_ref, ref, a_iso, E0, T, P_max, P_user, holding), ref.flow
+
+    def _damped(self, a_ref: np.ndarray, E0: float, T: float) -> tuple[np.ndarray, float, bool, np.ndarray | None]:
+        """Damping injection a_ref − κ w lowers P_u by κ |w|², κ = 1 / (τ tr(M_uu⁻¹ M_ua M_uaᵀ)),
+        so that the scale does not depend on the masses; no frequency is needed. Above the
+        limit it is how the valve comes down (τ = recovery_time); below it, only with the
+        shedding option (τ = shed_time). Returns (a_ref, P_ref, shed, a_iso if computed)."""
+        ev = self._ev
         w, b = ev.w, ev.b
         P_ref = P_user = ev.P_ref
         shed = False
-        # Damping injection a_ref − κ w lowers P_u by κ |w|², κ = 1 / (τ tr(M_uu⁻¹ M_ua M_uaᵀ))
-        # so that the scale does not depend on the masses; no frequency is needed. Above the
-        # limit it is how the valve comes down (τ = recovery_time); below it, only with the
-        # shedding option (τ = shed_time).
         tau = self.shed_time
         if E0 > T:
             tau = self.recovery_time if tau is None else min(tau, self.recovery_time)
-        a_user = a_ref
         a_iso = None
         if tau is not None:
             ev.prepare_prediction()
@@ -76,64 +135,40 @@ class PredictiveValve:
                 a_ref = a_ref - w * kappa
                 P_ref = float(w @ a_ref) + b
                 shed = P_ref != P_user
-        # f(a): the predicted energy to keep below the target over the coming sample: the
-        # larger of E_u at its end and any interior maximum (see _Evaluator.predict).
-        ev.heun = False
-        # the braking reserve (see BRAKING_RESERVE) assumes the brake as what follows; a
-        # certified step knows what follows
-        ev.brake = float(np.linalg.norm(a_ref)) if braking_reserve and not ev.gravity_separates else 0.0
-        a_u = ev.unactuated(a_ref)
-        # Far below the limit: a bound from the sample's start state instead of a prediction
-        if E0 < FAR_FRACTION * T:
-            far = ev.far_bound(a_ref, P_ref, dt, a_u)
-            if far <= FAR_FRACTION * T:
-                return ValveOutput(a_ref.copy(), 1.0, P_ref, P_max, E0, shed, P_user, ValveStatus.OK, far)
-        f_ref, pk_ref = ev.predict(a_ref, P_ref, dt, a_u)
-        # Clearly inside: even an error of half the energy that flows over the sample (the
-        # Taylor end state errs by O(dt²) in v) would keep E_u below the target.
-        if f_ref + HEUN_FRACTION * dt * ev.flow <= T:
-            return ValveOutput(a_ref.copy(), 1.0, P_ref, P_max, E0, shed, P_user, _ok_or_recovering(E0, T), pk_ref)
-        if ev.K is None:
-            ev.prepare_prediction()  # the search predicts many candidates
-        # Near the limit: predict from the more accurate Heun end state (see predict)
-        ev.heun = True
-        f_taylor = f_ref
-        f_ref, pk_ref = ev.predict(a_ref, P_ref, dt)
-        # Taylor and Heun disagree by a good part of the limit: the sample is too long for
-        # this motion, and the (next-order) error of the Heun prediction is not small either
-        unresolved = abs(f_ref - f_taylor) > UNRESOLVED_GAP * self.energy_limit
-        holding = ValveStatus.UNRESOLVED if unresolved else _ok_or_recovering(E0, T)
-        if f_ref <= T:
-            return ValveOutput(a_ref.copy(), 1.0, P_ref, P_max, E0, shed, P_user, holding, pk_ref)
+        return a_ref, P_ref, shed, a_iso
 
+    def _searched(self, predict: Predict, a_user: np.ndarray, a_ref: np.ndarray, P_ref: float, ref: Prediction,
+                  a_iso: np.ndarray | None, E0: float, T: float, P_max: float, P_user: float,
+                  holding: ValveStatus) -> ValveOutput:  # fmt: skip
+        """The reference would break the bound: the candidate nearest it that fits (see
+        :func:`_search`), else the lowest prediction, reported."""
+        ev, dt = self._ev, self.dt
+        w, b = ev.w, ev.b
         if a_iso is None:
             a_iso = ev.isolating()  # F_u = 0 (least squares, minimum norm)
         # the ball (with the shedding option: that of the shed reference)
         R = max(float(np.linalg.norm(a_user)), float(np.linalg.norm(a_ref)), float(np.linalg.norm(a_iso)))
         P_iso = float(w @ a_iso) + b
-        f_iso, pk_iso = ev.predict(a_iso, P_iso, dt)
-        cands = [(f_ref, 1.0, a_ref, P_ref, pk_ref), (f_iso, 0.0, a_iso, P_iso, pk_iso)]
+        iso = predict(a_iso, P_iso, dt)
+        cands = [Candidate(ref.f, 1.0, a_ref, P_ref, ref.peak, REFERENCE),
+                 Candidate(iso.f, 0.0, a_iso, P_iso, iso.peak, ISOLATING)]  # fmt: skip
         # Above the limit: never rise (the damping injection brings E_u down)
         target = T if E0 <= T else E0
         wn = float(np.linalg.norm(w))
         # needed only where neither the reference nor a_iso fits, and only where a_a can
         # move P_u at all (w is not round-off: M_ua can vanish while C_ua v_a pumps)
-        if R * wn > 1e-9 * ev.flow and f_iso > target and f_ref > target:
+        if R * wn > 1e-9 * iso.flow and iso.f > target and ref.f > target:
             a_ext = w * (-R / wn)  # the point of the ball with the lowest P_u
             P_ext = float(w @ a_ext) + b
-            f_ext, pk_ext = ev.predict(a_ext, P_ext, dt)
-            cands.append((f_ext, -1.0, a_ext, P_ext, pk_ext))
-        found = _search(ev, a_ref, cands, R, target, dt)
+            ext = predict(a_ext, P_ext, dt)
+            cands.append(Candidate(ext.f, -1.0, a_ext, P_ext, ext.peak, EXTRACTING))
+        found = _search(predict, ev, a_ref, cands, R, target, dt)
         if found is not None:
-            f, beta, a, P, pk = found
-            return ValveOutput(np.array(a, dtype=float), beta, P, P_max, E0, True, P_user, holding, pk)
+            return ValveOutput(np.array(found.a, dtype=float), found.beta, found.P, P_max, E0, True, P_user, holding, found.peak)
         # Nothing fits: the lowest prediction found, and say so.
-        f, beta, a, P, pk = min(cands, key=_first)
-        if f <= T * (1.0 + PREDICTION_TOLERANCE):
-            status = holding
-        else:
-            status = ValveStatus.CANNOT_HOLD
-        return ValveOutput(np.array(a, dtype=float), beta, P, P_max, E0, True, P_user, status, pk)
+        best = min(cands, key=_first)
+        status = holding if best.f <= T * (1.0 + PREDICTION_TOLERANCE) else ValveStatus.CANNOT_HOLD
+        return ValveOutput(np.array(best.a, dtype=float), best.beta, best.P, P_max, E0, True, P_user, status, best.peak)
 
 
 def _ok_or_recovering(E0: float, T: float) -> ValveStatus:
@@ -141,22 +176,16 @@ def _ok_or_recovering(E0: float, T: float) -> ValveStatus:
     return ValveStatus.RECOVERING if E0 > T else ValveStatus.OK
 
 
-def _first(t: tuple) -> float:  # type: ignore[type-arg]
-    return float(t[0])
+def _first(c: Candidate) -> float:
+    return c.f
 
 
-def _search(
-    ev: Evaluator,
-    a_ref: np.ndarray,
-    cands: list,  # type: ignore[type-arg]
-    R: float,
-    target: float,
-    dt: float,
-) -> tuple | None:  # type: ignore[type-arg]
+def _search(predict: Predict, ev: Evaluator, a_ref: np.ndarray, cands: list[Candidate], R: float, target: float,
+            dt: float) -> Candidate | None:  # fmt: skip
     """The acceleration nearest the reference whose prediction f fits under ``target``.
 
-    ``cands`` holds (f, beta, a, P_u, peak) for the reference (beta = 1), the isolating
-    acceleration (0) and, when it exists, the extracting one (−1). Tried in order:
+    ``cands`` holds the reference, the isolating acceleration and, when it exists, the
+    extracting one. Tried in order:
     0. the reference itself (above the limit it may already come down fast enough);
     1. the segment isolating → reference (the paper's idea with beta in [0, 1]);
     2. the segment extracting → isolating;
@@ -164,59 +193,50 @@ def _search(
     Returns None when none fits. A failed projection's points join ``cands``.
     """
     ref, iso = cands[0], cands[1]
-    if ref[0] <= target:  # above the limit, the reference itself already comes down
+    if ref.f <= target:  # above the limit, the reference itself already comes down
         return ref
-    if iso[0] <= target:
-        s_, a, P, pk = _largest_feasible(ev, iso[2], ref[2], iso[3], ref[3], iso[0], ref[0], target, dt)
-        return (target, s_, a, P, pk)
-    if len(cands) > 2 and cands[2][1] == -1.0:
+    if iso.f <= target:
+        s_, a, P, pk = _largest_feasible(predict, ev.E, iso, ref, target, dt)
+        return Candidate(target, s_, a, P, pk)
+    if len(cands) > 2 and cands[2].kind == EXTRACTING:
         ext = cands[2]
-        if ext[0] <= target:
-            s_, a, P, pk = _largest_feasible(ev, ext[2], iso[2], ext[3], iso[3], ext[0], iso[0], target, dt)
-            return (target, -(1.0 - s_), a, P, pk)
+        if ext.f <= target:
+            s_, a, P, pk = _largest_feasible(predict, ev.E, ext, iso, target, dt)
+            return Candidate(target, -(1.0 - s_), a, P, pk)
     if R > 0.0:
-        best = _project(ev, a_ref, R, target, dt, min(cands, key=_first))
-        if best[0] <= target:
+        best = _project(predict, ev, a_ref, R, target, dt, min(cands, key=_first))
+        if best.f <= target:
             return best
         cands.append(best)
     return None
 
 
-def _largest_feasible(
-    ev: Evaluator,
-    a_lo: np.ndarray,
-    a_hi: np.ndarray,
-    P_lo: float,
-    P_hi: float,
-    f_lo: float,
-    f_hi: float,
-    target: float,
-    dt: float,
-    iterations: int = 4,
-) -> tuple[float, np.ndarray, float, float]:
+def _largest_feasible(predict: Predict, E0: float, lo: Candidate, hi: Candidate, target: float, dt: float,
+                      iterations: int = 4) -> tuple[float, np.ndarray, float, float]:  # fmt: skip
     """Largest s in [0, 1] with f(a_lo + s (a_hi − a_lo)) ≤ target, given f_lo ≤ target
     < f_hi. Regula falsi on the nearly affine f(s) (P_u is affine in a; the rest is
     O(dt²)), Illinois variant: where f(s) bends and the same end is kept twice, that end's
     weight halves, so it does not creep in from one side. Returns (s, a, P_u, predicted
     peak), always a point that was checked."""
+    a_lo, P_lo, f_lo = lo.a, lo.P, lo.f
     s_lo, s_hi = 0.0, 1.0
-    g_lo, g_hi = f_lo - target, f_hi - target
-    d = a_hi - a_lo
-    dP = P_hi - P_lo
+    g_lo, g_hi = f_lo - target, hi.f - target
+    d = hi.a - a_lo
+    dP = hi.P - P_lo
     best_s = 0.0
-    best_pk = max(f_lo, ev.E)  # predict() gives peak = max(f, E0)
+    best_pk = max(f_lo, E0)  # predict() gives peak = max(f, E0)
     side = 0  # +1: the last point replaced the low end, −1: the high end (0: none yet)
     for _ in range(iterations):
         s = s_lo + (s_hi - s_lo) * (-g_lo) / (g_hi - g_lo)
         s = s_lo + 0.9995 * (s - s_lo)  # a hair inside, so the accepted side is reached
         if s <= s_lo:
             break
-        f, pk = ev.predict(a_lo + s * d, P_lo + s * dP, dt)
+        f, pk, _ = predict(a_lo + s * d, P_lo + s * dP, dt)
         g = f - target
         if g <= 0.0:
             best_s, best_pk = s, pk
             s_lo, g_lo = s, g
-            if g > -1e-4 * (f_hi - f_lo):  # within 0.01 % of the span: close enough
+            if g > -1e-4 * (hi.f - f_lo):  # within 0.01 % of the span: close enough
                 break
             if side == 1:
                 g_hi *= 0.5
@@ -229,33 +249,26 @@ def _largest_feasible(
     return best_s, a_lo + best_s * d, P_lo + best_s * dP, best_pk
 
 
-def _project(
-    ev: Evaluator,
-    a_ref: np.ndarray,
-    R: float,
-    target: float,
-    dt: float,
-    best: tuple,  # type: ignore[type-arg]
-    iterations: int = 4,
-) -> tuple:  # type: ignore[type-arg]
+def _project(predict: Predict, ev: Evaluator, a_ref: np.ndarray, R: float, target: float, dt: float,
+             best: Candidate, iterations: int = 4) -> Candidate:  # fmt: skip
     """Gauss-Newton projection of a_ref onto {a : f(a) ≤ target, |a| ≤ R}.
 
     Linearises the prediction f at the current point (finite differences), projects a_ref
     onto that half-space, then onto the ball; repeats. Returns the feasible point nearest
-    a_ref that was found, else the point with the lowest f, as (f, beta, a, P_u, peak).
+    a_ref that was found, else the point with the lowest f.
     """
     w, b = ev.w, ev.b
     n = a_ref.size
-    a = np.array(best[2], dtype=float)
-    f = best[0]
-    feasible = None
+    a = np.array(best.a, dtype=float)
+    f = best.f
+    feasible: Candidate | None = None
     h = 1e-4 * R
     for _ in range(iterations):
         grad = np.empty(n)
         for i in range(n):
             x = a.copy()
             x[i] += h
-            grad[i] = (ev.predict(x, float(w @ x) + b, dt)[0] - f) / h
+            grad[i] = (predict(x, float(w @ x) + b, dt).f - f) / h
         gn2 = float(grad @ grad)
         if not gn2 > 0.0:
             break
@@ -268,13 +281,13 @@ def _project(
             # the half-space misses the ball's near side: descend as steeply as allowed
             x = x * (R / norm) if viol <= 0.0 else _ball_descent(a, grad, R)
         P = float(w @ x) + b
-        fx, pk = ev.predict(x, P, dt)
+        fx, pk, _ = predict(x, P, dt)
         if fx <= target:
-            if feasible is None or np.linalg.norm(x - a_ref) < np.linalg.norm(feasible[2] - a_ref):
-                feasible = (fx, -1.0, x, P, pk)
+            if feasible is None or np.linalg.norm(x - a_ref) < np.linalg.norm(feasible.a - a_ref):
+                feasible = Candidate(fx, -1.0, x, P, pk)
             break
-        if fx < best[0]:
-            best = (fx, -1.0, x, P, pk)
+        if fx < best.f:
+            best = Candidate(fx, -1.0, x, P, pk)
         a, f = x, fx
     return feasible if feasible is not None else best
 
