@@ -47,7 +47,8 @@ class BrakingGuard:
     def check(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, out: ValveOutput, flow: float) -> ValveOutput:
         """Where U couples q_a and q_u: keep the state after the sample one from which
         braking v_a to rest holds the bound (:mod:`powervalve.braking`), else blend the
-        one-sample choice toward the brake."""
+        one-sample choice toward the brake. ``flow``: the energy flow of the prediction that
+        accepted the reference [W] (for the rough account)."""
         ev = self._ev
         E0 = out.energy
         T = self.energy_limit * (1.0 - TARGET_MARGIN)
@@ -63,38 +64,45 @@ class BrakingGuard:
             # brake from here is the tail of that check's rollout (recursively safe)
             radius = min(self._brake_radius, R)
         busy = out.active or E0 > T
-        if not busy:
-            # Far from the limit: STATIC_SAFETY times a rough account of what the brake
-            # could bring in stays below the target. Its parts: the kick of an instant stop
-            # after the sample (v_u jumps by M_uu⁻¹ M_ua v_a), P_g kept up for the brake, and
-            # the sample's energy flow kept up for it.
-            sa, su = self.system.sa, self.system.su
-            va = v[sa] + out.acceleration * self.dt  # v_a where the brake would start
-            speed = math.sqrt(float(va.dot(va)))
-            t_brake = min(speed / radius, HORIZON) if radius > 0.0 else HORIZON
-            y = ev.M_ua.dot(va)
-            kick = float(v[su].dot(y)) + 0.5 * float(y.dot(solve(ev.M[ev.ix_uu], y)))
-            rough = max(kick, 0.0) + abs(ev.Pg) * t_brake + 0.5 * flow * (self.dt + t_brake)
-            if out.predicted_peak + STATIC_SAFETY * rough <= T:
-                self._brake_radius = None
-                return out
-        gate = self._gate
-        if gate.skip(radius, busy):
+        if not busy and self._far(v, out, radius, flow, T):
+            self._brake_radius = None
             return out
-        w, b = ev.w, ev.b
-        look = self._lookahead
-        a = out.acceleration
-        G, _ = look.peak(q, v, a, radius)
+        if self._gate.skip(radius, busy):
+            return out
+        G, _ = self._lookahead.peak(q, v, out.acceleration, radius)
         if G <= target:
             # engaged once the rollout comes near the target: within a fraction of E_umax,
             # or of the rise of the rollout (a brake that lifts E_u by several limits is
             # that much more sensitive to its radius)
             engaged = target - G < ENGAGED_FRACTION * max(T, G - E0)
             self._brake_radius = radius if engaged else None
-            gate.checked(G, target, radius, engaged)
+            self._gate.checked(G, target, radius, engaged)
             return out
         self._brake_radius = radius
-        gate.checked(G, target, radius, True)
+        self._gate.checked(G, target, radius, True)
+        return self._toward_brake(q, v, out, R, radius, G, target, T)
+
+    def _far(self, v: np.ndarray, out: ValveOutput, radius: float, flow: float, T: float) -> bool:
+        """Far from the limit: STATIC_SAFETY times a rough account of what the brake could
+        bring in stays below the target. Its parts: the kick of an instant stop after the
+        sample (v_u jumps by M_uu⁻¹ M_ua v_a), P_g kept up for the brake, and the sample's
+        energy flow kept up for it."""
+        ev = self._ev
+        sa, su = self.system.sa, self.system.su
+        va = v[sa] + out.acceleration * self.dt  # v_a where the brake would start
+        speed = math.sqrt(float(va.dot(va)))
+        t_brake = min(speed / radius, HORIZON) if radius > 0.0 else HORIZON
+        y = ev.M_ua.dot(va)
+        kick = float(v[su].dot(y)) + 0.5 * float(y.dot(solve(ev.M[ev.ix_uu], y)))
+        rough = max(kick, 0.0) + abs(ev.Pg) * t_brake + 0.5 * flow * (self.dt + t_brake)
+        return out.predicted_peak + STATIC_SAFETY * rough <= T
+
+    def _toward_brake(self, q: np.ndarray, v: np.ndarray, out: ValveOutput, R: float, radius: float, G: float,
+                      target: float, T: float) -> ValveOutput:  # fmt: skip
+        """The one-sample choice fails the check (peak G > target): blend it toward the
+        brake, or, where even the brake fails, take whichever peaks lower and report it."""
+        ev, look = self._ev, self._lookahead
+        w, b, E0 = ev.w, ev.b, out.energy
         a_b = brake(v[self.system.sa], radius, self.dt)
         G_b, first_b = look.peak(q, v, a_b, radius)
         if G_b > target:
@@ -116,12 +124,11 @@ class BrakingGuard:
             return out._replace(acceleration=a_b, beta=BRAKE_BETA, power=P, active=True,
                                 status=status, predicted_peak=max(E0, first_b))
         # regula falsi on s in a_b + s (a − a_b): G(0) = G_b ≤ target < G(1) = G, nearly
-        # affine in s (s moves only the first sample)
-        # (aiming a little below the target: the next sample's check then has room for
-        # what this one's rollout missed)
+        # affine in s (s moves only the first sample), aiming a little below the target:
+        # the next sample's check then has room for what this one's rollout missed
         aim = target - BRAKE_SLACK * (target - G_b)
         s_lo, g_lo, s_hi, g_hi, first = 0.0, G_b, 1.0, G, first_b
-        d = a - a_b
+        d = out.acceleration - a_b
         for _ in range(BRAKE_ITERATIONS):
             s_ = s_lo + (s_hi - s_lo) * max(aim - g_lo, 0.0) / (g_hi - g_lo)
             g, first_s = look.peak(q, v, a_b + s_ * d, radius)
