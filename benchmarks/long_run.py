@@ -32,8 +32,10 @@ def leak_check(system, valve, ref, q0, runs: int = 8) -> None:
         gc.collect()
         with open("/proc/self/statm") as fh:
             out.append(int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE"))
-    print(f"RSS after each of {runs} runs of 6 simulated minutes, results dropped [MB]: "
-          + ", ".join(f"{r / 1e6:.1f}" for r in out))
+    print(
+        f"RSS after each of {runs} runs of 6 simulated minutes, results dropped [MB]: "
+        + ", ".join(f"{r / 1e6:.1f}" for r in out)
+    )
 
 
 def main() -> None:
@@ -42,7 +44,9 @@ def main() -> None:
     ap.add_argument("--leak-check", action="store_true", help="also run the repeated-run RSS check")
     args = ap.parse_args()
     duration = 3600.0 * args.hours
-    system = pv.UnderactuatedSystem.from_urdf(ROOT / "urdf" / "tower_crane.urdf", ["swing_radial", "swing_tangential"])
+    system = pv.UnderactuatedSystem.from_urdf(
+        ROOT / "urdf" / "tower_crane.urdf", ["swing_radial", "swing_tangential"]
+    )
     valve = pv.PowerValve(system, energy_limit=0.025, dt=0.005)
     targets = []
     for k in range(int(duration // 14) + 1):
@@ -60,12 +64,19 @@ def main() -> None:
     t0 = time.perf_counter()
     tr = pv.rollout(system, valve, ref, q0, duration=duration, progress=progress)
     wall = time.perf_counter() - t0
-    finite = all(np.all(np.isfinite(x)) for x in (tr.q, tr.v, tr.a, tr.energy, tr.energy_peak, tr.power, tr.beta))
+    finite = all(
+        np.all(np.isfinite(x))
+        for x in (tr.q, tr.v, tr.a, tr.energy, tr.energy_peak, tr.power, tr.beta)
+    )
     print(f"simulated {duration:.0f} s ({tr.a.shape[0]} samples) in {wall:.1f} s wall")
-    print(f"peak E_u / E_umax on the fine grid: {tr.peak_ratio:.6f}; all finite: {finite}; "
-          f"CANNOT_HOLD samples: {tr.cannot_hold_steps}; valve active {tr.active_time:.1f} s")
-    print("resident memory every 6 simulated minutes [MB] (the result arrays are allocated at the start): "
-          + ", ".join(f"{r / 1e6:.1f}" for r in rss))
+    print(
+        f"peak E_u / E_umax on the fine grid: {tr.peak_ratio:.6f}; all finite: {finite}; "
+        f"CANNOT_HOLD samples: {tr.cannot_hold_steps}; valve active {tr.active_time:.1f} s"
+    )
+    print(
+        "resident memory every 6 simulated minutes [MB] (the result arrays are allocated at the start): "
+        + ", ".join(f"{r / 1e6:.1f}" for r in rss)
+    )
     print(f"peak RSS: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
     if args.leak_check:
         del tr

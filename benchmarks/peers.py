@@ -71,7 +71,10 @@ class CBFQPValve(TimedValve):
             a = -bound * np.sign(dyn.w)
         out = pv.PowerValve.filter(self, q, v, a)
         self.times.append((time.perf_counter_ns() - t0) / 1e3)
-        return out._replace(active=bool(np.any(np.abs(a - a_ref) > 1e-12)), reference_power=float(dyn.w @ a_ref + dyn.b))
+        return out._replace(
+            active=bool(np.any(np.abs(a - a_ref) > 1e-12)),
+            reference_power=float(dyn.w @ a_ref + dyn.b),
+        )
 
 
 class TimedReference:
@@ -142,10 +145,14 @@ def settle_times(tr: pv.Trajectory, system, targets, start) -> list[float]:
 
 
 def run_variant(name: str, scenario: pv.Scenario, urdf: Path | None, design_system=None):
-    system = pv.UnderactuatedSystem.from_urdf(urdf or scenario.urdf, scenario.unactuated, gravity=scenario.gravity)
+    system = pv.UnderactuatedSystem.from_urdf(
+        urdf or scenario.urdf, scenario.unactuated, gravity=scenario.gravity
+    )
     design = design_system or system
     q0 = scenario.initial_configuration(system)
-    start = {j: float(q0[system.model.joints[system.model.getJointId(j)].idx_q]) for j in system.actuated}
+    start = {
+        j: float(q0[system.model.joints[system.model.getJointId(j)].idx_q]) for j in system.actuated
+    }
     base = pv.PDReference(system, scenario.targets, scenario.kp, scenario.kd, start=q0)
     L, dt, T = scenario.energy_limit, scenario.dt, scenario.duration
     omega = natural_frequencies(design, design.neutral())[0]
@@ -170,12 +177,30 @@ def run_variant(name: str, scenario: pv.Scenario, urdf: Path | None, design_syst
         try:
             valve = TimedValve(system, L, dt, mode=mode, shed_time=shed)
         except pv.ValveModeError:
-            rows.append({"method": label, "peak_ratio": None, "settle_s": [], "residual_J": None, "step_us": None, "note": "refused: M_ua not square"})
+            rows.append(
+                {
+                    "method": label,
+                    "peak_ratio": None,
+                    "settle_s": [],
+                    "residual_J": None,
+                    "step_us": None,
+                    "note": "refused: M_ua not square",
+                }
+            )
             continue
         try:
             tr = pv.rollout(system, valve, base, q0, duration=T)
         except pv.NonFiniteError:
-            rows.append({"method": label, "peak_ratio": None, "settle_s": [], "residual_J": None, "step_us": None, "note": "diverged"})
+            rows.append(
+                {
+                    "method": label,
+                    "peak_ratio": None,
+                    "settle_s": [],
+                    "residual_J": None,
+                    "step_us": None,
+                    "note": "diverged",
+                }
+            )
             continue
         trajectories[label] = record(label, tr, valve.times if mode != "none" else [])
     # the move planner (minimum time, the PD's own peak accelerations as limits), planned on
@@ -197,23 +222,47 @@ def run_variant(name: str, scenario: pv.Scenario, urdf: Path | None, design_syst
                                   start=q0, kp=scenario.kp, kd=scenario.kd, replan=0.5)  # fmt: skip
     valve = TimedValve(system, L, dt)
     tr = pv.rollout(system, valve, planner, q0, duration=T)
-    trajectories["planner, replan"] = record("planner, replan ≤ 2 Hz, + default valve", tr, valve.times)
+    trajectories["planner, replan"] = record(
+        "planner, replan ≤ 2 Hz, + default valve", tr, valve.times
+    )
     rows[-1]["plan_s"] = tr.plan_time
     rows[-1]["plan_status"] = tr.plan_status
     for label, imp in (
         ("ZV shaper", [(0.5, 0.0), (0.5, period / 2)]),
         ("ZVD shaper", [(0.25, 0.0), (0.5, period / 2), (0.25, period)]),
     ):
-        ref = TimedReference(pv.PDReference(system, shaped_first(scenario.targets, imp, start), scenario.kp, scenario.kd, start=q0))
+        ref = TimedReference(
+            pv.PDReference(
+                system,
+                shaped_first(scenario.targets, imp, start),
+                scenario.kp,
+                scenario.kd,
+                start=q0,
+            )
+        )
         tr = pv.rollout(system, pv.PowerValve(system, L, dt, mode="none"), ref, q0, duration=T)
         trajectories[label] = record(f"{label} (ω = {omega:.2f} rad/s)", tr, ref.times)
     # PD with |a| <= A, A by bisection to the largest value that meets the bound
     lo, hi = 1e-3, 1.0
-    while pv.rollout(system, pv.PowerValve(system, L, dt, mode="none"), LimitedPD(base, hi), q0, duration=T).peak_ratio <= 1.0:
+    while (
+        pv.rollout(
+            system, pv.PowerValve(system, L, dt, mode="none"), LimitedPD(base, hi), q0, duration=T
+        ).peak_ratio
+        <= 1.0
+    ):
         hi *= 2
     for _ in range(14):
         mid = 0.5 * (lo + hi)
-        ok = pv.rollout(system, pv.PowerValve(system, L, dt, mode="none"), LimitedPD(base, mid), q0, duration=T).peak_ratio <= 1.0
+        ok = (
+            pv.rollout(
+                system,
+                pv.PowerValve(system, L, dt, mode="none"),
+                LimitedPD(base, mid),
+                q0,
+                duration=T,
+            ).peak_ratio
+            <= 1.0
+        )
         lo, hi = (mid, hi) if ok else (lo, mid)
     ref = TimedReference(LimitedPD(base, lo))
     tr = pv.rollout(system, pv.PowerValve(system, L, dt, mode="none"), ref, q0, duration=T)
@@ -228,23 +277,37 @@ def run_variant(name: str, scenario: pv.Scenario, urdf: Path | None, design_syst
 
 
 def print_table(result) -> None:
-    print(f"\n## {result['variant']} (E_umax = {result['energy_limit']:g} J, shaper ω = {result['omega_design']:.3f} rad/s)")
+    print(
+        f"\n## {result['variant']} (E_umax = {result['energy_limit']:g} J, shaper ω = {result['omega_design']:.3f} rad/s)"
+    )
     n = max((len(r.get("settle_s", [])) for r in result["rows"]), default=2)
-    head = "| method | peak E_u ÷ limit | " + " | ".join(f"settle, move {i + 1} [s]" for i in range(n)) + " | E_u at end [J] | per step [µs] |"
+    head = (
+        "| method | peak E_u ÷ limit | "
+        + " | ".join(f"settle, move {i + 1} [s]" for i in range(n))
+        + " | E_u at end [J] | per step [µs] |"
+    )
     print(head)
     print("|" + "---|" * (head.count("|") - 1))
     for r in result["rows"]:
         if r.get("peak_ratio") is None:
             print(f"| {r['method']} | {r.get('note', '')} |" + " |" * (n + 2))
             continue
-        settle = " | ".join("not settled" if s == float("inf") else f"{s:.2f}" for s in r["settle_s"])
+        settle = " | ".join(
+            "not settled" if s == float("inf") else f"{s:.2f}" for s in r["settle_s"]
+        )
         cost = "—" if r["step_us"] != r["step_us"] else f"{r['step_us']:.1f}"
-        ratio = f"{r['peak_ratio']:.3f}" if r["peak_ratio"] < 1e3 else f"{r['peak_ratio']:.3g} (diverging)"
+        ratio = (
+            f"{r['peak_ratio']:.3f}"
+            if r["peak_ratio"] < 1e3
+            else f"{r['peak_ratio']:.3g} (diverging)"
+        )
         print(f"| {r['method']} | {ratio} | {settle} | {r['residual_J']:.4g} | {cost} |")
     for r in result["rows"]:
         if "plan_s" in r:
-            print(f"\n{r['method']}: planning took {r['plan_s']:.2f} s for {len(r['plan_status'])} plans "
-                  f"({r['plan_status'].count('converged')} converged)")
+            print(
+                f"\n{r['method']}: planning took {r['plan_s']:.2f} s for {len(r['plan_status'])} plans "
+                f"({r['plan_status'].count('converged')} converged)"
+            )
 
 
 def main() -> None:
@@ -261,9 +324,15 @@ def main() -> None:
         longer = Path(tmp) / "tower_crane_l06.urdf"
         text = (ROOT / "urdf" / "tower_crane.urdf").read_text()
         head, tail = text.split('<link name="payload">')
-        longer.write_text(head + '<link name="payload">' + tail.replace('xyz="0 0 -0.5"', 'xyz="0 0 -0.6"'))
-        design = pv.UnderactuatedSystem.from_urdf(paper.urdf, paper.unactuated, gravity=paper.gravity)
-        r, trajs = run_variant("rope +20 % (0.6 m; shapers designed for 0.5 m)", paper, longer, design_system=design)
+        longer.write_text(
+            head + '<link name="payload">' + tail.replace('xyz="0 0 -0.5"', 'xyz="0 0 -0.6"')
+        )
+        design = pv.UnderactuatedSystem.from_urdf(
+            paper.urdf, paper.unactuated, gravity=paper.gravity
+        )
+        r, trajs = run_variant(
+            "rope +20 % (0.6 m; shapers designed for 0.5 m)", paper, longer, design_system=design
+        )
         results.append(r)
     dp = pv.load_scenario(ROOT / "examples" / "battery" / "double_pendulum_crane.toml")
     r, trajs = run_variant("double pendulum (shapers designed for the first mode)", dp, None)

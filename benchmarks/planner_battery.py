@@ -29,7 +29,9 @@ CHAINS = ["tower_crane_brisk", "overhead_crane_3d", "double_pendulum_crane", "pa
 
 def start_of(scenario: pv.Scenario, system: pv.UnderactuatedSystem) -> dict[str, float]:
     q0 = scenario.initial_configuration(system)
-    return {j: float(q0[system.model.joints[system.model.getJointId(j)].idx_q]) for j in system.actuated}
+    return {
+        j: float(q0[system.model.joints[system.model.getJointId(j)].idx_q]) for j in system.actuated
+    }
 
 
 def rest_energy(scenario: pv.Scenario, system: pv.UnderactuatedSystem) -> float:
@@ -37,7 +39,9 @@ def rest_energy(scenario: pv.Scenario, system: pv.UnderactuatedSystem) -> float:
     from powervalve.plan.equilibrium import rest_posture
     from powervalve.references import resolve_targets
 
-    q_last = resolve_targets(system, scenario.targets, scenario.initial_configuration(system))[-1][1]
+    q_last = resolve_targets(system, scenario.targets, scenario.initial_configuration(system))[-1][
+        1
+    ]
     goal, _ = rest_posture(system, q_last)
     return system.energy(goal, np.zeros(system.nv))
 
@@ -68,7 +72,13 @@ def chain(name: str) -> dict:
 
         def run(mode=mode, shed=shed):  # type: ignore[no-untyped-def]
             valve = pv.PowerValve(system, pd.energy_limit, pd.dt, mode=mode, shed_time=shed)
-            return pv.rollout(system, valve, pd.reference(system), pd.initial_configuration(system), duration=pd.duration)
+            return pv.rollout(
+                system,
+                valve,
+                pd.reference(system),
+                pd.initial_configuration(system),
+                duration=pd.duration,
+            )
 
         rows.append(row(label, pd, run))
     return {"chain": name, "energy_limit": pd.energy_limit, "rows": rows}
@@ -79,8 +89,10 @@ def fmt(r: dict, moves: int) -> str:
         return f"| {r['method']} | {r['note'][:70]} |" + " |" * (moves + 3)
     settle = " | ".join("not settled" if s == float("inf") else f"{s:.2f}" for s in r["settle_s"])
     plan = "—" if r["plan_s"] is None else f"{r['plan_s']:.2f}"
-    return (f"| {r['method']} | {r['peak_ratio']:.4f} | {settle} | {r['residual_J']:.3g} | "
-            f"{r['above_rest_J'] / r['limit']:.2g} | {plan} |")
+    return (
+        f"| {r['method']} | {r['peak_ratio']:.4f} | {settle} | {r['residual_J']:.3g} | "
+        f"{r['above_rest_J'] / r['limit']:.2g} | {plan} |"
+    )
 
 
 def main() -> None:
@@ -96,12 +108,18 @@ def main() -> None:
             r["limit"] = res["energy_limit"]
         moves = max(len(r.get("settle_s", [])) for r in res["rows"])
         print(f"\n## {name} (E_umax = {res['energy_limit']:g} J)")
-        print("| method | peak ÷ limit | " + " | ".join(f"settle {i + 1} [s]" for i in range(moves))
-              + " | E_u at end [J] | above rest ÷ limit | planning [s] |")
+        print(
+            "| method | peak ÷ limit | "
+            + " | ".join(f"settle {i + 1} [s]" for i in range(moves))
+            + " | E_u at end [J] | above rest ÷ limit | planning [s] |"
+        )
         print("|" + "---|" * (moves + 5))
         for r in res["rows"]:
             print(fmt(r, moves), flush=True)
-    doc = {"machine": {"platform": platform.platform(), "python": platform.python_version()}, "results": results}
+    doc = {
+        "machine": {"platform": platform.platform(), "python": platform.python_version()},
+        "results": results,
+    }
     Path(args.json).write_text(json.dumps(doc, indent=2, default=float))
     print(f"\nwrote {args.json}")
 

@@ -34,9 +34,11 @@ def main() -> None:
         valve = pv.PowerValve(system, energy_limit=args.limit, dt=0.005, mode=mode)
         runs[mode or pv.DEFAULT_MODE] = pv.rollout(system, valve, ref, q0, duration=args.duration)
     for name, tr in runs.items():
-        print(f"{name:>11}: peak E_u = {tr.peak_energy:.4f} J ({tr.peak_ratio:.2f} x limit), "
-              f"valve active {tr.active_time:.2f} s, final q_a error "
-              f"{np.abs(tr.q[-1][system.iq_a] - ref.target(args.duration)[system.iq_a]).max():.1e}")
+        print(
+            f"{name:>11}: peak E_u = {tr.peak_energy:.4f} J ({tr.peak_ratio:.2f} x limit), "
+            f"valve active {tr.active_time:.2f} s, final q_a error "
+            f"{np.abs(tr.q[-1][system.iq_a] - ref.target(args.duration)[system.iq_a]).max():.1e}"
+        )
     viz.animation_html(system, runs[pv.DEFAULT_MODE], args.out, original=runs["none"],
                        package_dirs=robots.package_dirs("ur5"))  # fmt: skip
     print(f"wrote {args.out}")

@@ -23,9 +23,19 @@ def inertial(mass: float, xyz: str = "0 0 0", i: float | tuple[float, float, flo
     )
 
 
-def joint(name: str, kind: str, parent: str, child: str, axis: str = "0 0 1", xyz: str = "0 0 0", effort: float = 10.0) -> str:
-    limit = "" if kind in ("continuous", "fixed", "floating", "planar") else (
-        f'<limit lower="-10" upper="10" effort="{effort}" velocity="10"/>'
+def joint(
+    name: str,
+    kind: str,
+    parent: str,
+    child: str,
+    axis: str = "0 0 1",
+    xyz: str = "0 0 0",
+    effort: float = 10.0,
+) -> str:
+    limit = (
+        ""
+        if kind in ("continuous", "fixed", "floating", "planar")
+        else (f'<limit lower="-10" upper="10" effort="{effort}" velocity="10"/>')
     )
     return (
         f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
@@ -33,8 +43,13 @@ def joint(name: str, kind: str, parent: str, child: str, axis: str = "0 0 1", xy
     )
 
 
-def cart_pendulum_urdf(cart_mass: float = 2.0, mass: float = 0.7, lc: float = 0.4,
-                       inertia: float = 0.02, kind: str = "continuous") -> str:
+def cart_pendulum_urdf(
+    cart_mass: float = 2.0,
+    mass: float = 0.7,
+    lc: float = 0.4,
+    inertia: float = 0.02,
+    kind: str = "continuous",
+) -> str:
     """A cart on x, a pendulum about y whose COM is lc below the pivot, inertia about it."""
     return (
         '<robot name="cart_pendulum"><link name="rail"/>'

@@ -11,7 +11,13 @@ def test_all_names_exist():
 
 
 def test_contract_names():
-    for name in ("UnderactuatedSystem", "PowerValve", "load_scenario", "simulate", "PowerValveError"):
+    for name in (
+        "UnderactuatedSystem",
+        "PowerValve",
+        "load_scenario",
+        "simulate",
+        "PowerValveError",
+    ):
         assert name in pv.__all__
     fields = set(pv.ValveOutput._fields)
     assert {"acceleration", "beta", "power", "power_limit", "energy", "active"} <= fields

@@ -108,7 +108,10 @@ def test_paper_mode_overshoots_on_the_cart_pendulum():
 @pytest.mark.parametrize(
     "path, swing",
     [
-        (ROOT / "examples" / "tower_crane_paper.toml", {"trolley": 0.3, "swing_radial": 0.25, "swing_tangential": 0.1}),
+        (
+            ROOT / "examples" / "tower_crane_paper.toml",
+            {"trolley": 0.3, "swing_radial": 0.25, "swing_tangential": 0.1},
+        ),
         (BATTERY / "cart_pendulum.toml", {"pendulum": 0.5}),
         (BATTERY / "tower_crane_brisk.toml", {"swing_radial": 0.25, "swing_tangential": 0.1}),
         (BATTERY / "double_pendulum_crane.toml", {"hook_swing": 0.3}),
@@ -163,8 +166,16 @@ def test_shedding_option_lowers_residual_energy_and_keeps_the_bound():
     sc = pv.load_scenario(ROOT / "examples" / "tower_crane_paper.toml")
     system = sc.system()
     q0 = sc.initial_configuration(system)
-    plain = pv.rollout(system, pv.PowerValve(system, 0.025, 0.005), sc.reference(system), q0, duration=20.0)
-    shed = pv.rollout(system, pv.PowerValve(system, 0.025, 0.005, shed_time=0.5), sc.reference(system), q0, duration=20.0)
+    plain = pv.rollout(
+        system, pv.PowerValve(system, 0.025, 0.005), sc.reference(system), q0, duration=20.0
+    )
+    shed = pv.rollout(
+        system,
+        pv.PowerValve(system, 0.025, 0.005, shed_time=0.5),
+        sc.reference(system),
+        q0,
+        duration=20.0,
+    )
     assert shed.energy_peak.max() <= 0.025 * (1 + 1e-3)
     assert shed.energy[-1] < 0.9 * plain.energy[-1]
     with pytest.raises(pv.ValveModeError, match="shed_time"):

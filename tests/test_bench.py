@@ -13,7 +13,9 @@ from .conftest import CRANE_UNACTUATED, CRANE_URDF
 def test_bench_rows_on_the_crane():
     system = pv.UnderactuatedSystem.from_urdf(CRANE_URDF, CRANE_UNACTUATED)
     rows = bench_system("crane", system, number=5, repeats=2)
-    assert {(r.mode, r.step) for r in rows} == {(m, s) for m in pv.MODES for s in ("inactive", "active")}
+    assert {(r.mode, r.step) for r in rows} == {
+        (m, s) for m in pv.MODES for s in ("inactive", "active")
+    }
     for r in rows:
         assert r.median_us > 0 and r.floor_us > 0
         if r.mode != "none":
@@ -34,5 +36,9 @@ def test_bench_cli_writes_json(tmp_path, monkeypatch, capsys):
     assert "floor" in out and "minimum time" in out
     plans = doc["planning"]
     assert [(r["move"], r["objective"]) for r in plans] == [
-        (1, "fixed horizon"), (1, "minimum time"), (2, "fixed horizon"), (2, "minimum time")]
+        (1, "fixed horizon"),
+        (1, "minimum time"),
+        (2, "fixed horizon"),
+        (2, "minimum time"),
+    ]
     assert all(r["status"] == "converged" and r["median_s"] > 0 and r["ratio"] > 0 for r in plans)

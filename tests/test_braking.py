@@ -52,7 +52,9 @@ def test_energy_is_conserved_once_the_actuated_joints_rest():
     swing = np.ptp(tr.energy) / (np.abs(tr.energy).max())
     assert swing < 1e-6
     # and it is not conserved when the shoulder moves (the test can fail)
-    moved = pv.rollout(system, valve, lambda t, qa, va: np.array([2.0]), q, v, duration=2.0, substeps=4)
+    moved = pv.rollout(
+        system, valve, lambda t, qa, va: np.array([2.0]), q, v, duration=2.0, substeps=4
+    )
     assert np.ptp(moved.energy) / np.abs(moved.energy).max() > 1e-2
 
 
@@ -75,7 +77,15 @@ def test_lookahead_matches_an_independent_rollout(radius):
 
     speed = abs(v[0] + a_first[0] * dt)
     duration = dt + (dt * brake_samples(speed, radius, dt) if radius > 0 else braking.HORIZON)
-    ref = pv.rollout(system, pv.PowerValve(system, 1.0, dt, mode="none"), policy, q, v, duration=duration, substeps=16)
+    ref = pv.rollout(
+        system,
+        pv.PowerValve(system, 1.0, dt, mode="none"),
+        policy,
+        q,
+        v,
+        duration=duration,
+        substeps=16,
+    )
     if radius > 0:
         assert abs(ref.v[-1][system.idx_a]).max() < 1e-9  # the brake ended at rest
     expected = ref.energy_peak.max()
@@ -92,15 +102,23 @@ def test_pendubot_holds_with_the_lookahead_and_not_without(elbow):
     system = sc.system()
     if elbow == "continuous":
         urdf = (ROOT / "urdf" / "pendubot.urdf").read_text()
-        urdf = urdf.replace('<joint name="elbow" type="revolute">', '<joint name="elbow" type="continuous">')
+        urdf = urdf.replace(
+            '<joint name="elbow" type="revolute">', '<joint name="elbow" type="continuous">'
+        )
         system = pv.UnderactuatedSystem(pv.urdf.build_model(urdf), ["elbow"])
         assert (system.nq, system.nv) == (3, 2)
     limit = sc.energy_limit
 
     def run(**kw):
         valve = pv.PowerValve(system, limit, sc.dt, **kw)
-        return pv.rollout(system, valve, sc.reference(system), sc.initial_configuration(system),
-                          duration=sc.duration, substeps=sc.substeps)
+        return pv.rollout(
+            system,
+            valve,
+            sc.reference(system),
+            sc.initial_configuration(system),
+            duration=sc.duration,
+            substeps=sc.substeps,
+        )
 
     held, one_sample = run(), run(braking_lookahead=False)
     assert held.energy_peak.max() <= limit * (1 + 1e-3)
@@ -116,8 +134,14 @@ def test_random_coupled_chains_that_ran_away_now_hold(seed):
 
     def run(**kw):
         valve = pv.PowerValve(system, sc.energy_limit, sc.dt, **kw)
-        return pv.rollout(system, valve, sc.reference(system), sc.initial_configuration(system),
-                          duration=sc.duration, substeps=sc.substeps)
+        return pv.rollout(
+            system,
+            valve,
+            sc.reference(system),
+            sc.initial_configuration(system),
+            duration=sc.duration,
+            substeps=sc.substeps,
+        )
 
     held = run()
     assert held.energy_peak.max() <= sc.energy_limit * (1 + 1e-3)
@@ -166,8 +190,14 @@ def test_isolating_acceleration_stays_bounded_where_the_coupling_vanishes():
     small mid-move), and it reports so before it does."""
     sc = pv.load_scenario(DATA / "centrifugal_chain_202.toml")
     system = sc.system()
-    tr = pv.rollout(system, pv.PowerValve(system, sc.energy_limit, sc.dt), sc.reference(system),
-                    sc.initial_configuration(system), duration=sc.duration, substeps=sc.substeps)
+    tr = pv.rollout(
+        system,
+        pv.PowerValve(system, sc.energy_limit, sc.dt),
+        sc.reference(system),
+        sc.initial_configuration(system),
+        duration=sc.duration,
+        substeps=sc.substeps,
+    )
     assert np.all(np.isfinite(tr.a)) and np.all(np.isfinite(tr.energy_peak))
     assert np.abs(tr.a).max() < 2.0 * np.abs(tr.a_ref).max()
     over = np.nonzero(tr.energy_peak > sc.energy_limit * (1 + 1e-3))[0]
@@ -179,4 +209,6 @@ def test_isolating_acceleration_stays_bounded_where_the_coupling_vanishes():
     assert np.abs(dyn.M_ua).max() < 1e-12 < np.abs(dyn.C_ua @ v[system.idx_a]).max()
     a_iso = system.isolating_acceleration(q, v)
     lam = pv.system.ISOLATION_DAMPING * np.sqrt(np.trace(dyn.M_uu) * np.trace(dyn.M_aa))
-    assert np.linalg.norm(a_iso) <= np.linalg.norm(dyn.C_ua @ v[system.idx_a]) / (2 * lam) * (1 + 1e-9)
+    assert np.linalg.norm(a_iso) <= np.linalg.norm(dyn.C_ua @ v[system.idx_a]) / (2 * lam) * (
+        1 + 1e-9
+    )

@@ -32,7 +32,16 @@ def short_scenario(tmp_path, **overrides):
 
 def test_run_writes_npz_csv_and_plot(tmp_path):
     sc = short_scenario(tmp_path)
-    r = run_cli("run", sc, "--out", tmp_path / "r.npz", "--csv", tmp_path / "r.csv", "--plot", tmp_path / "f.png")
+    r = run_cli(
+        "run",
+        sc,
+        "--out",
+        tmp_path / "r.npz",
+        "--csv",
+        tmp_path / "r.csv",
+        "--plot",
+        tmp_path / "f.png",
+    )
     assert r.returncode == 0, r.stderr
     assert "peak E_u" in r.stdout
     with np.load(tmp_path / "r.npz", allow_pickle=False) as z:
@@ -55,7 +64,11 @@ def test_run_valve_flag_overrides_the_scenario(tmp_path):
         (["run"], 2, "the following arguments are required"),
         (["frobnicate"], 2, "invalid choice"),
         (["run", "{sc}", "--valve", "bogus"], 2, "invalid choice"),
-        (["run", "{sc}", "--out", "/nonexistent-dir/x.npz"], 1, "cannot write '/nonexistent-dir/x.npz'"),
+        (
+            ["run", "{sc}", "--out", "/nonexistent-dir/x.npz"],
+            1,
+            "cannot write '/nonexistent-dir/x.npz'",
+        ),
     ],
 )
 def test_errors_are_one_line(tmp_path, args, status, text):
@@ -69,7 +82,12 @@ def test_errors_are_one_line(tmp_path, args, status, text):
 
 
 def test_bad_joint_in_scenario_is_one_line(tmp_path):
-    sc = short_scenario(tmp_path, **{'unactuated = ["swing_radial", "swing_tangential"]': 'unactuated = ["swing_radial", "swing_tangental"]'})
+    sc = short_scenario(
+        tmp_path,
+        **{
+            'unactuated = ["swing_radial", "swing_tangential"]': 'unactuated = ["swing_radial", "swing_tangental"]'
+        },
+    )
     r = run_cli("run", sc)
     assert r.returncode == 1
     assert r.stderr.count("\n") == 1 and "did you mean 'swing_tangential'" in r.stderr
@@ -78,9 +96,17 @@ def test_bad_joint_in_scenario_is_one_line(tmp_path):
 def test_demo_writes_its_files(tmp_path):
     r = run_cli("demo", "--out", tmp_path / "demo")
     assert r.returncode == 0, r.stderr
-    for name in ("original.npz", "valve.npz", "planned.npz", "figure2.png", "animation_planned.html"):
+    for name in (
+        "original.npz",
+        "valve.npz",
+        "planned.npz",
+        "figure2.png",
+        "animation_planned.html",
+    ):
         assert (tmp_path / "demo" / name).stat().st_size > 0
-    assert "unfiltered" in r.stdout and "valve (paper)" in r.stdout and "planned + valve" in r.stdout
+    assert (
+        "unfiltered" in r.stdout and "valve (paper)" in r.stdout and "planned + valve" in r.stdout
+    )
     assert "2 move(s) planned (converged, converged)" in r.stdout
     with np.load(tmp_path / "demo" / "planned.npz", allow_pickle=False) as z:
         assert z["energy_peak"].max() <= 0.025
@@ -97,7 +123,11 @@ def test_planned_scenario_that_cannot_be_planned_is_one_line(tmp_path):
                                      "[reference]": '[limits]\nacceleration = 0.8\n[reference]\ntype = "planned"\nobjective = "fixed_horizon"\nhorizon = 0.5'})  # fmt: skip
     r = run_cli("run", sc)
     assert r.returncode == 1
-    assert r.stderr.count("\n") == 1 and "could not be planned" in r.stderr and "Traceback" not in r.stderr
+    assert (
+        r.stderr.count("\n") == 1
+        and "could not be planned" in r.stderr
+        and "Traceback" not in r.stderr
+    )
 
 
 def test_version():

@@ -47,7 +47,9 @@ def test_no_joint_or_every_joint_unactuated():
     with pytest.raises(pv.PartitionError, match="no joint is unactuated"):
         pv.UnderactuatedSystem.from_urdf(CRANE_URDF, [])
     with pytest.raises(pv.PartitionError, match="every joint is unactuated"):
-        pv.UnderactuatedSystem.from_urdf(CRANE_URDF, ["slew", "trolley", "swing_radial", "swing_tangential"])
+        pv.UnderactuatedSystem.from_urdf(
+            CRANE_URDF, ["slew", "trolley", "swing_radial", "swing_tangential"]
+        )
 
 
 def test_massless_subtree_names_the_joint(tmp_path):
@@ -106,7 +108,17 @@ def test_paper_mode_refuses_non_square_coupling(tmp_path):
     pv.PowerValve(s, energy_limit=0.1, dt=0.005)  # the default mode takes it
 
 
-@pytest.mark.parametrize("limit, dt", [(0.0, 0.005), (-1.0, 0.005), (0.1, 0.0), (0.1, -0.01), (float("nan"), 0.005), (0.1, float("inf"))])
+@pytest.mark.parametrize(
+    "limit, dt",
+    [
+        (0.0, 0.005),
+        (-1.0, 0.005),
+        (0.1, 0.0),
+        (0.1, -0.01),
+        (float("nan"), 0.005),
+        (0.1, float("inf")),
+    ],
+)
 def test_valve_rejects_bad_limits(crane, limit, dt):
     with pytest.raises(pv.ConfigurationError, match="must be positive and finite"):
         pv.PowerValve(crane, energy_limit=limit, dt=dt)

@@ -7,9 +7,9 @@ import pytest
 
 import powervalve as pv
 from powervalve import braking
+from powervalve.linalg import negated_solver
 from powervalve.valve import predictive as predictive_mod
 from powervalve.valve import tuning as valve_mod
-from powervalve.linalg import negated_solver
 from powervalve.valve.paper import solve_coupling as _solve_coupling
 
 from .conftest import CRANE_UNACTUATED, CRANE_URDF, cart_pendulum_urdf, random_state, write
@@ -19,8 +19,12 @@ from .test_power_identities import free_flyer_arm_urdf
 def systems(tmp_path):
     yield pv.UnderactuatedSystem.from_urdf(CRANE_URDF, CRANE_UNACTUATED)
     yield pv.UnderactuatedSystem.from_urdf(write(tmp_path, cart_pendulum_urdf()), ["pendulum"])
-    yield pv.UnderactuatedSystem.from_urdf(write(tmp_path, free_flyer_arm_urdf(), "f.urdf"), ["shoulder"], free_flyer=True)
-    yield pv.UnderactuatedSystem.from_urdf(write(tmp_path, free_flyer_arm_urdf(), "g.urdf"), ["root_joint"], free_flyer=True)
+    yield pv.UnderactuatedSystem.from_urdf(
+        write(tmp_path, free_flyer_arm_urdf(), "f.urdf"), ["shoulder"], free_flyer=True
+    )
+    yield pv.UnderactuatedSystem.from_urdf(
+        write(tmp_path, free_flyer_arm_urdf(), "g.urdf"), ["root_joint"], free_flyer=True
+    )
 
 
 def test_valve_evaluation_matches_system_dynamics(tmp_path):
@@ -36,7 +40,9 @@ def test_valve_evaluation_matches_system_dynamics(tmp_path):
             assert ev.b == pytest.approx(dyn.b, rel=1e-10, abs=1e-12)
             ev.prepare_prediction()
             a_a = rng.uniform(-2, 2, s.n_a)
-            np.testing.assert_allclose(-(ev.K @ a_a + ev.k), s.unactuated_acceleration(q, v, a_a), rtol=1e-10, atol=1e-10)
+            np.testing.assert_allclose(
+                -(ev.K @ a_a + ev.k), s.unactuated_acceleration(q, v, a_a), rtol=1e-10, atol=1e-10
+            )
             # RNEA polarization against the Coriolis matrix: C_ua v_a
             np.testing.assert_allclose(ev.C_ua_va, dyn.C_ua @ v[s.idx_a], rtol=1e-10, atol=1e-12)
 
@@ -141,7 +147,9 @@ def test_prediction_matches_the_dynamics_at_the_predicted_state(tmp_path):
                 E1_ref = max(E1_ref, ev.E + 0.5 * P0 * (P0 * dt / (P0 - P1)))
             Pg0, Pg1 = s.gravity_power(q, v), s.gravity_power(q1, v1)
             flow = abs(P0 - Pg0) + abs(Pg0) + abs(P1 - Pg1) + abs(Pg1)
-            E1_ref += valve_mod.PREDICTION_MARGIN * dt * abs(P1 - P0) + valve_mod.FLOW_MARGIN * dt * flow
+            E1_ref += (
+                valve_mod.PREDICTION_MARGIN * dt * abs(P1 - P0) + valve_mod.FLOW_MARGIN * dt * flow
+            )
             if Pg1 > 0.0 and brake > 0.0:  # the braking reserve (coupled potentials)
                 t_brake = min(np.linalg.norm(v1[s.idx_a]) / brake, braking.HORIZON)
                 E1_ref += valve_mod.BRAKING_RESERVE * Pg1 * t_brake
@@ -156,10 +164,14 @@ def test_closed_form_solves_match_lapack():
             X = rng.normal(size=(n, n))
             A = X @ X.T + 0.1 * np.eye(n)
             r = rng.normal(size=n)
-            np.testing.assert_allclose(negated_solver(n)(A, r), -np.linalg.solve(A, r), rtol=1e-10, atol=1e-12)
+            np.testing.assert_allclose(
+                negated_solver(n)(A, r), -np.linalg.solve(A, r), rtol=1e-10, atol=1e-12
+            )
             B = rng.normal(size=(n, n)) + 2 * np.eye(n)
             a, c = rng.normal(size=n), rng.normal()
-            np.testing.assert_allclose(_solve_coupling(B, r, a, c), a + c * np.linalg.solve(B, r), rtol=1e-10, atol=1e-12)
+            np.testing.assert_allclose(
+                _solve_coupling(B, r, a, c), a + c * np.linalg.solve(B, r), rtol=1e-10, atol=1e-12
+            )
     assert _solve_coupling(np.array([[1.0, 2.0], [2.0, 4.0]]), np.ones(2), np.zeros(2), 1.0) is None
 
 
@@ -170,7 +182,17 @@ def test_default_substeps_agree_with_a_fine_integration():
     sc = pv.load_scenario(PAPER_TOML)
     s = sc.system()
     q0 = sc.initial_configuration(s)
-    runs = [pv.rollout(s, pv.PowerValve(s, 0.025, 0.005, mode="paper"), sc.reference(s), q0, duration=8.0, substeps=n) for n in (3, 20)]
+    runs = [
+        pv.rollout(
+            s,
+            pv.PowerValve(s, 0.025, 0.005, mode="paper"),
+            sc.reference(s),
+            q0,
+            duration=8.0,
+            substeps=n,
+        )
+        for n in (3, 20)
+    ]
     np.testing.assert_allclose(runs[0].q, runs[1].q, atol=1e-8)
     np.testing.assert_allclose(runs[0].energy, runs[1].energy, atol=1e-9)
 
@@ -196,7 +218,10 @@ def test_isolating_solution_uses_the_smaller_system_and_agrees():
     for n_u, n_a in ((1, 3), (2, 5), (6, 32), (3, 3), (4, 2)):
         A = rng.normal(size=(n_u, n_a))
         r = rng.normal(size=n_u)
-        for coupling2 in (float(np.sum(A * A)), float(np.sum(A * A)) * rng.uniform(1.0, 100.0)):  # ≥ |M_ua|²
+        for coupling2 in (
+            float(np.sum(A * A)),
+            float(np.sum(A * A)) * rng.uniform(1.0, 100.0),
+        ):  # ≥ |M_ua|²
             lam2 = ISOLATION_DAMPING**2 * coupling2
             primal = -np.linalg.solve(A.T @ A + lam2 * np.eye(n_a), A.T @ r)
             # to 1e-10 of the solution's norm (the n_a × n_a form is the worse conditioned one)

@@ -20,10 +20,16 @@ def lagrangian_terms(T: sp.Expr, V: sp.Expr, q: list[sp.Symbol], dq: list[sp.Sym
     M = sp.Matrix(n, n, lambda i, j: sp.diff(T, dq[i], dq[j]))
     # d/dt ∂T/∂q̇ = M q̈ + Σ_k ∂(M q̇)/∂q_k q̇_k ; the rest of Lagrange's equation is − ∂T/∂q
     Mdq = M * sp.Matrix(dq)
-    Cv = sp.Matrix([sum(sp.diff(Mdq[i], q[k]) * dq[k] for k in range(n)) - sp.diff(T, q[i]) for i in range(n)])
+    Cv = sp.Matrix(
+        [sum(sp.diff(Mdq[i], q[k]) * dq[k] for k in range(n)) - sp.diff(T, q[i]) for i in range(n)]
+    )
     g = sp.Matrix([sp.diff(V, qi) for qi in q])
     args = (q, dq)
-    return (sp.lambdify(args, M, "numpy"), sp.lambdify(args, Cv, "numpy"), sp.lambdify([q], g, "numpy"))
+    return (
+        sp.lambdify(args, M, "numpy"),
+        sp.lambdify(args, Cv, "numpy"),
+        sp.lambdify([q], g, "numpy"),
+    )
 
 
 def crane_oracle():
@@ -37,7 +43,9 @@ def crane_oracle():
     t = sp.symbols("t")
     Mt, m, I, l = 7, 1, sp.Rational(68, 10), sp.Rational(1, 2)
     sub = {qi: sp.Function(f"f{i}")(t) for i, qi in enumerate(q)}
-    x_jib = sp.Matrix([eta + l * sp.sin(d1) * sp.cos(d2), l * sp.sin(d2), -l * sp.cos(d1) * sp.cos(d2)])
+    x_jib = sp.Matrix(
+        [eta + l * sp.sin(d1) * sp.cos(d2), l * sp.sin(d2), -l * sp.cos(d1) * sp.cos(d2)]
+    )
     Rz = sp.Matrix([[sp.cos(al), -sp.sin(al), 0], [sp.sin(al), sp.cos(al), 0], [0, 0, 1]])
     p = Rz * x_jib
     pt = Rz * sp.Matrix([eta, 0, 0])
@@ -83,7 +91,9 @@ def _check(system, oracle, q_of, rng, n=25, dummy_tol=0.0):
         g_ref = np.array(gf(qs), dtype=float).ravel()
         scale = np.max(np.abs(M_ref))
         np.testing.assert_allclose(M, M_ref, rtol=0, atol=1e-9 * scale + dummy_tol)
-        np.testing.assert_allclose(C @ dqs, Cv_ref, rtol=0, atol=1e-9 * max(1, np.max(np.abs(Cv_ref))) + 10 * dummy_tol)
+        np.testing.assert_allclose(
+            C @ dqs, Cv_ref, rtol=0, atol=1e-9 * max(1, np.max(np.abs(Cv_ref))) + 10 * dummy_tol
+        )
         np.testing.assert_allclose(g, g_ref, rtol=0, atol=1e-9 * max(1, np.max(np.abs(g_ref))))
         # the partitioned blocks are the same matrices, cut by joint name
         a, u = system.idx_a, system.idx_u

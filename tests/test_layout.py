@@ -45,8 +45,12 @@ def _imports(path: Path) -> set[str]:
             if mod.startswith("powervalve"):
                 out.add(mod)
                 for alias in node.names:  # "from . import plan" imports a module
-                    if (PACKAGE.parent / (mod + "." + alias.name).replace(".", os.sep)).with_suffix(".py").exists() or (
-                        PACKAGE.parent / (mod + "." + alias.name).replace(".", os.sep) / "__init__.py"
+                    if (PACKAGE.parent / (mod + "." + alias.name).replace(".", os.sep)).with_suffix(
+                        ".py"
+                    ).exists() or (
+                        PACKAGE.parent
+                        / (mod + "." + alias.name).replace(".", os.sep)
+                        / "__init__.py"
                     ).exists():
                         out.add(mod + "." + alias.name)
         elif isinstance(node, ast.Import):
@@ -58,7 +62,9 @@ def _imports(path: Path) -> set[str]:
 def test_no_import_cycles():
     graph = {_module_name(p): _imports(p) for p in PACKAGE.rglob("*.py")}
     # the package's own __init__ re-exports everything: it is the top, not a layer
-    graph = {m: {d for d in deps if d != "powervalve"} for m, deps in graph.items() if m != "powervalve"}
+    graph = {
+        m: {d for d in deps if d != "powervalve"} for m, deps in graph.items() if m != "powervalve"
+    }
     state: dict[str, int] = {}
     cycles = []
 
@@ -68,7 +74,7 @@ def test_no_import_cycles():
             if d not in graph:
                 continue
             if state.get(d) == 1:
-                cycles.append(stack[stack.index(d):] + [d] if d in stack else [m, d])
+                cycles.append(stack[stack.index(d) :] + [d] if d in stack else [m, d])
             elif d not in state:
                 visit(d, stack + [d])
         state[m] = 2
@@ -83,7 +89,10 @@ def test_bundled_data_is_one_copy():
     """The package's data are the repository's files (symbolic links), not copies."""
     for packaged, source in (
         (PACKAGE / "data" / "urdf" / "tower_crane.urdf", ROOT / "urdf" / "tower_crane.urdf"),
-        (PACKAGE / "data" / "examples" / "tower_crane_paper.toml", ROOT / "examples" / "tower_crane_paper.toml"),
+        (
+            PACKAGE / "data" / "examples" / "tower_crane_paper.toml",
+            ROOT / "examples" / "tower_crane_paper.toml",
+        ),
     ):
         assert packaged.is_symlink() and packaged.resolve() == source.resolve()
     assert resources.bundled_urdf().resolve() == (ROOT / "urdf" / "tower_crane.urdf").resolve()

@@ -53,7 +53,10 @@ def test_targets_are_reached(paper_runs):
 def test_valve_makes_the_tangential_swing_smaller(paper_runs):
     """The paper: the swing is smaller with the valve, most visibly in delta_alpha."""
     after = paper_runs["none"].t >= 8.5
-    amp = {m: np.abs(paper_runs[m].coordinate("swing_tangential")[after]).max() for m in ("none", "paper")}
+    amp = {
+        m: np.abs(paper_runs[m].coordinate("swing_tangential")[after]).max()
+        for m in ("none", "paper")
+    }
     assert amp["paper"] < 0.8 * amp["none"]
 
 

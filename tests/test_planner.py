@@ -37,7 +37,9 @@ def _finite_differences(model, x, u, h=1e-6):
     def f(x, u):
         d = model.createData()
         model.calc(d, x, u)
-        return np.atleast_1d(np.array(d.xout, dtype=float)), np.atleast_1d(np.array(d.g, dtype=float))
+        return np.atleast_1d(np.array(d.xout, dtype=float)), np.atleast_1d(
+            np.array(d.g, dtype=float)
+        )
 
     cols = []
     for i in range(state.ndx):
@@ -143,7 +145,9 @@ def test_swing_stays_at_rest_after_the_plan(crane_move, crane):
 
 def test_fixed_horizon_plan(crane):
     q0 = crane.configuration({"trolley": 0.1})
-    plan = pv.plan_move(crane, q0, None, MOVE_1, energy_limit=0.025, acceleration_limit=LIMITS, horizon=3.2)
+    plan = pv.plan_move(
+        crane, q0, None, MOVE_1, energy_limit=0.025, acceleration_limit=LIMITS, horizon=3.2
+    )
     assert plan.feasible and plan.duration == pytest.approx(3.2)
     assert plan.resimulated.peak_ratio <= 1.0 and plan.residual_energy <= 1e-4 * 0.025
 
@@ -172,7 +176,9 @@ def test_paper_scenario_planned(crane):
     assert tr.peak_ratio <= 1.0
     assert tr.energy[-1] <= 1e-6
     assert np.all(np.abs(tr.a[:, :2]) <= np.array([0.873, 0.8]) + 1e-12)
-    assert tr.plan_status == ["converged", "converged"] and tr.plan_iterations > 0 and tr.plan_time > 0
+    assert (
+        tr.plan_status == ["converged", "converged"] and tr.plan_iterations > 0 and tr.plan_time > 0
+    )
 
 
 def test_planned_reference_under_the_valve_on_a_longer_rope(tmp_path):
@@ -180,7 +186,9 @@ def test_planned_reference_under_the_valve_on_a_longer_rope(tmp_path):
     alone would break the bound; the valve on top holds it."""
     text = CRANE_URDF.read_text()
     head, tail = text.split('<link name="payload">')
-    longer = write(tmp_path, head + '<link name="payload">' + tail.replace('xyz="0 0 -0.5"', 'xyz="0 0 -0.6"'))
+    longer = write(
+        tmp_path, head + '<link name="payload">' + tail.replace('xyz="0 0 -0.5"', 'xyz="0 0 -0.6"')
+    )
     model = pv.UnderactuatedSystem.from_urdf(CRANE_URDF, CRANE_UNACTUATED)
     plant = pv.UnderactuatedSystem.from_urdf(longer, CRANE_UNACTUATED)
     q0 = model.configuration({"trolley": 0.1})
@@ -192,7 +200,9 @@ def test_planned_reference_under_the_valve_on_a_longer_rope(tmp_path):
     assert guarded.peak_ratio <= 1.0
     assert guarded.plan_status == ["converged"]
     # replanning from the measured state: the swing the first plan leaves on this plant
-    ref = pv.PlannedReference(model, [(0.0, MOVE_1)], energy_limit=0.025, acceleration_limit=LIMITS, replan=0.5)
+    ref = pv.PlannedReference(
+        model, [(0.0, MOVE_1)], energy_limit=0.025, acceleration_limit=LIMITS, replan=0.5
+    )
     replanned = pv.rollout(plant, pv.PowerValve(plant, 0.025, 0.005), ref, q0, duration=4.0)
     assert replanned.peak_ratio <= 1.0 and replanned.cannot_hold_steps == 0
     assert len(ref.plans) > 1 and replanned.plan_status.count("converged") == len(ref.plans)
@@ -210,7 +220,14 @@ def test_bad_requests_raise(crane):
     with pytest.raises(pv.PlanError, match="needs an acceleration limit"):
         pv.plan_move(crane, q0, None, MOVE_1, energy_limit=0.025, acceleration_limit=None)
     with pytest.raises(pv.ConfigurationError, match="acceleration_limit must be positive"):
-        pv.plan_move(crane, q0, None, MOVE_1, energy_limit=0.025, acceleration_limit={"slew": -1.0, "trolley": 0.8})
+        pv.plan_move(
+            crane,
+            q0,
+            None,
+            MOVE_1,
+            energy_limit=0.025,
+            acceleration_limit={"slew": -1.0, "trolley": 0.8},
+        )
     with pytest.raises(pv.ConfigurationError, match="energy_limit must be positive"):
         pv.plan_move(crane, q0, None, MOVE_1, energy_limit=0.0, acceleration_limit=LIMITS)
     with pytest.raises(pv.UnknownJointError, match="did you mean 'trolley'"):
@@ -228,42 +245,67 @@ def test_bad_requests_raise(crane):
     with pytest.raises(pv.NonFiniteError):
         pv.plan_move(crane, bad, None, MOVE_1, **kw)
     with pytest.raises(pv.ShapeError):
-        pv.plan_move(crane, q0, None, MOVE_1, energy_limit=0.025, acceleration_limit=[1.0, 2.0, 3.0])
+        pv.plan_move(
+            crane, q0, None, MOVE_1, energy_limit=0.025, acceleration_limit=[1.0, 2.0, 3.0]
+        )
 
 
 def test_an_energy_limit_too_tight_to_move_is_reported(crane):
     """No plan within the search's cap: a reported status, and a clear error from the
     planned reference; never a silent bad plan."""
     q0 = crane.configuration({"trolley": 0.1})
-    plan = pv.plan_move(crane, q0, None, {"trolley": 0.3}, energy_limit=1e-9, acceleration_limit=0.8, max_horizon=4.0)
+    plan = pv.plan_move(
+        crane,
+        q0,
+        None,
+        {"trolley": 0.3},
+        energy_limit=1e-9,
+        acceleration_limit=0.8,
+        max_horizon=4.0,
+    )
     assert plan.status is pv.PlanStatus.INFEASIBLE and not plan.feasible
     assert plan.duration <= 4.0
     with pytest.raises(pv.PlanError, match="not feasible"):
         plan.reference()
     ref = pv.PlannedReference(crane, [(0.0, {"trolley": 0.3})], energy_limit=1e-9, acceleration_limit=0.8,
                               max_horizon=4.0)  # fmt: skip
-    with pytest.raises(pv.PlanError, match=r"move 1 \(at t = 0 s\) could not be planned: infeasible"):
+    with pytest.raises(
+        pv.PlanError, match=r"move 1 \(at t = 0 s\) could not be planned: infeasible"
+    ):
         pv.rollout(crane, pv.PowerValve(crane, 1e-9, 0.005), ref, q0, duration=1.0)
 
 
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
-        ('[reference]\nkp', "reference.type must be one of"),
-        ('[valve]', "a minimum-time plan needs [limits] acceleration"),
-        ('[valve]', "needs reference.horizon"),
-        ('[valve]', "'limits.acceleration.slew' must be a positive finite number"),
-        ('[valve]', "reference.horizon goes with reference.type"),
+        ("[reference]\nkp", "reference.type must be one of"),
+        ("[valve]", "a minimum-time plan needs [limits] acceleration"),
+        ("[valve]", "needs reference.horizon"),
+        ("[valve]", "'limits.acceleration.slew' must be a positive finite number"),
+        ("[valve]", "reference.horizon goes with reference.type"),
     ],
 )
 def test_scenario_errors(tmp_path, edit, message):
-    text = (ROOT / "examples" / "tower_crane_paper.toml").read_text().replace('"../urdf/', f'"{ROOT}/urdf/')
+    text = (
+        (ROOT / "examples" / "tower_crane_paper.toml")
+        .read_text()
+        .replace('"../urdf/', f'"{ROOT}/urdf/')
+    )
     replacements = {
-        "reference.type must be one of": text.replace("[reference]", '[reference]\ntype = "optimal"'),
-        "a minimum-time plan needs [limits] acceleration": text.replace("[reference]", '[reference]\ntype = "planned"'),
-        "needs reference.horizon": text.replace("[reference]", '[reference]\ntype = "planned"\nobjective = "fixed_horizon"'),
-        "'limits.acceleration.slew' must be a positive finite number": text + "\n[limits]\nacceleration = { slew = -1.0, trolley = 0.8 }\n",
-        "reference.horizon goes with reference.type": text.replace("[reference]", "[reference]\nhorizon = 3.0"),
+        "reference.type must be one of": text.replace(
+            "[reference]", '[reference]\ntype = "optimal"'
+        ),
+        "a minimum-time plan needs [limits] acceleration": text.replace(
+            "[reference]", '[reference]\ntype = "planned"'
+        ),
+        "needs reference.horizon": text.replace(
+            "[reference]", '[reference]\ntype = "planned"\nobjective = "fixed_horizon"'
+        ),
+        "'limits.acceleration.slew' must be a positive finite number": text
+        + "\n[limits]\nacceleration = { slew = -1.0, trolley = 0.8 }\n",
+        "reference.horizon goes with reference.type": text.replace(
+            "[reference]", "[reference]\nhorizon = 3.0"
+        ),
     }
     p = write(tmp_path, replacements[message], "s.toml")
     with pytest.raises(pv.ScenarioError) as err:

@@ -46,17 +46,27 @@ def planar_urdf() -> str:
 
 def _systems(tmp_path):
     yield "crane", pv.UnderactuatedSystem.from_urdf(CRANE_URDF, CRANE_UNACTUATED)
-    yield "cart-pendulum (continuous)", pv.UnderactuatedSystem.from_urdf(
-        write(tmp_path, cart_pendulum_urdf(), "cp.urdf"), ["pendulum"]
+    yield (
+        "cart-pendulum (continuous)",
+        pv.UnderactuatedSystem.from_urdf(
+            write(tmp_path, cart_pendulum_urdf(), "cp.urdf"), ["pendulum"]
+        ),
     )
-    yield "free-flyer arm (base unactuated)", pv.UnderactuatedSystem.from_urdf(
-        write(tmp_path, free_flyer_arm_urdf(), "ff.urdf"), ["root_joint"], free_flyer=True
+    yield (
+        "free-flyer arm (base unactuated)",
+        pv.UnderactuatedSystem.from_urdf(
+            write(tmp_path, free_flyer_arm_urdf(), "ff.urdf"), ["root_joint"], free_flyer=True
+        ),
     )
-    yield "free-flyer arm (elbow unactuated)", pv.UnderactuatedSystem.from_urdf(
-        write(tmp_path, free_flyer_arm_urdf(), "ff2.urdf"), ["elbow"], free_flyer=True
+    yield (
+        "free-flyer arm (elbow unactuated)",
+        pv.UnderactuatedSystem.from_urdf(
+            write(tmp_path, free_flyer_arm_urdf(), "ff2.urdf"), ["elbow"], free_flyer=True
+        ),
     )
-    yield "planar base + pendulum", pv.UnderactuatedSystem.from_urdf(
-        write(tmp_path, planar_urdf(), "pl.urdf"), ["hang"]
+    yield (
+        "planar base + pendulum",
+        pv.UnderactuatedSystem.from_urdf(write(tmp_path, planar_urdf(), "pl.urdf"), ["hang"]),
     )
 
 
@@ -71,7 +81,9 @@ def test_mdot_equals_c_plus_ct(tmp_path):
             Mm = pin.crba(m, d, pin.integrate(m, q, -v * h)).copy()
             Mdot = (Mp - Mm) / (2 * h)
             C = pin.computeCoriolisMatrix(m, d, q, v)
-            np.testing.assert_allclose(Mdot, C + C.T, atol=1e-6 * max(1.0, np.abs(Mdot).max()), err_msg=name)
+            np.testing.assert_allclose(
+                Mdot, C + C.T, atol=1e-6 * max(1.0, np.abs(Mdot).max()), err_msg=name
+            )
 
 
 def _energy_derivative(s, q, v, a_a, h=1e-5):
@@ -99,13 +111,17 @@ def test_power_is_energy_rate_on_several_chains(tmp_path):
             assert float(dyn.w @ a_a + dyn.b) == pytest.approx(P, rel=1e-12, abs=1e-12)
             # F_u of eq. (9), and P_u = v_uᵀ F_u + P_g
             F = s.virtual_force(q, v, a_a)
-            assert float(v[s.idx_u] @ F) + dyn.gravity_power == pytest.approx(P, rel=1e-10, abs=1e-12)
+            assert float(v[s.idx_u] @ F) + dyn.gravity_power == pytest.approx(
+                P, rel=1e-10, abs=1e-12
+            )
 
 
 def test_gravity_power_is_needed_when_u_does_not_separate(tmp_path):
     """With the elbow unactuated on a free-flyer arm, U does not split into U_a + U_u:
     dropping P_g would break P_u = dE_u/dt (so that term is not decoration)."""
-    s = pv.UnderactuatedSystem.from_urdf(write(tmp_path, free_flyer_arm_urdf()), ["shoulder"], free_flyer=True)
+    s = pv.UnderactuatedSystem.from_urdf(
+        write(tmp_path, free_flyer_arm_urdf()), ["shoulder"], free_flyer=True
+    )
     rng = np.random.default_rng(5)
     worst = 0.0
     for _ in range(10):

@@ -35,15 +35,30 @@ def chains(draw):
         length = draw(st.floats(0.1, 0.6))
         mass = draw(st.floats(0.2, 3.0))
         ox = draw(st.floats(-0.3, 0.3))
-        joints.append(joint(f"j{i}", kind, f"l{i}", f"l{i + 1}", axis=axis, xyz=f"{ox:.3f} 0 {-length if i else 0:.3f}"))
+        joints.append(
+            joint(
+                f"j{i}",
+                kind,
+                f"l{i}",
+                f"l{i + 1}",
+                axis=axis,
+                xyz=f"{ox:.3f} 0 {-length if i else 0:.3f}",
+            )
+        )
         inert = draw(st.floats(1e-3, 5e-2))
-        links.append(f'<link name="l{i + 1}">{inertial(mass, f"0 0 {-length:.3f}", (inert, inert * 1.2, inert * 0.8))}</link>')
+        links.append(
+            f'<link name="l{i + 1}">{inertial(mass, f"0 0 {-length:.3f}", (inert, inert * 1.2, inert * 0.8))}</link>'
+        )
     urdf = '<robot name="random">' + "".join(links) + "".join(joints) + "</robot>"
     # Unactuated joints are revolute: a passive slider with gravity along it falls forever
     # (no equilibrium, E_u unbounded below), which no valve can or should bound.
     revolute = [i for i, k in enumerate(kinds) if k == "revolute"]
     assume(revolute and len(revolute) < n or len(revolute) >= 2)
-    unact = draw(st.lists(st.sampled_from(revolute), min_size=1, max_size=min(len(revolute), n - 1), unique=True))
+    unact = draw(
+        st.lists(
+            st.sampled_from(revolute), min_size=1, max_size=min(len(revolute), n - 1), unique=True
+        )
+    )
     targets = {f"j{i}": draw(st.floats(-1.5, 1.5)) for i in range(n) if i not in unact}
     kp = draw(st.floats(2.0, 8.0))
     kd = draw(st.floats(1.5, 5.0))
@@ -52,7 +67,12 @@ def chains(draw):
     return urdf, [f"j{i}" for i in sorted(unact)], targets, kp, kd, limit, dt
 
 
-@settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
+@settings(
+    max_examples=EXAMPLES,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+    derandomize=True,
+)
 @given(chains())
 def test_default_valve_holds_or_reports_on_random_chains(chain):
     urdf, unactuated, targets, kp, kd, limit, dt = chain
@@ -61,7 +81,9 @@ def test_default_valve_holds_or_reports_on_random_chains(chain):
         system = pv.UnderactuatedSystem(model, unactuated)
     except pv.SingularInertiaError:
         assume(False)  # e.g. a massless subtree for this choice of axes
-    valve = pv.PowerValve(system, energy_limit=limit, dt=dt, mode=os.environ.get("POWERVALVE_HYPOTHESIS_MODE"))
+    valve = pv.PowerValve(
+        system, energy_limit=limit, dt=dt, mode=os.environ.get("POWERVALVE_HYPOTHESIS_MODE")
+    )
     ref = pv.PDReference(system, [(0.0, targets)], kp=kp, kd=kd)
     tr = pv.rollout(system, valve, ref, system.neutral(), duration=2.5, substeps=4)
     for arr in (tr.q, tr.v, tr.a, tr.energy, tr.energy_peak, tr.power, tr.beta):
@@ -69,7 +91,9 @@ def test_default_valve_holds_or_reports_on_random_chains(chain):
     separable = valve._ev.gravity_separates
     silent = unreported_excursions(tr.energy_peak, tr.status, limit)
     over = tr.energy_peak > limit * (1 + 1e-3) + 1e-12
-    event(f"separable={separable}, active={tr.active.any()}, exceeded={over.any()}, silent={silent.size > 0}")
+    event(
+        f"separable={separable}, active={tr.active.any()}, exceeded={over.any()}, silent={silent.size > 0}"
+    )
     # Never silently: every excursion over the bound on the fine grid starts at a sample
     # where the valve reported CANNOT_HOLD or UNRESOLVED. (It does exceed on a few chains:
     # stiff ones, where a sample moves E_u by more than the limit, and ones where the
@@ -78,15 +102,22 @@ def test_default_valve_holds_or_reports_on_random_chains(chain):
     assert silent.size == 0, (tr.peak_ratio, silent[:5], np.unique(tr.status))
     if over.any() and os.environ.get("POWERVALVE_HYPOTHESIS_LOG"):  # for diagnosis
         with open(os.environ["POWERVALVE_HYPOTHESIS_LOG"], "a") as f:
-            f.write(json.dumps([urdf, unactuated, targets, kp, kd, limit, dt, float(tr.peak_ratio)]) + "\n")
+            f.write(
+                json.dumps([urdf, unactuated, targets, kp, kd, limit, dt, float(tr.peak_ratio)])
+                + "\n"
+            )
 
 
-def unreported_excursions(peak: np.ndarray, status: np.ndarray, limit: float, tol: float = 1e-3) -> np.ndarray:
+def unreported_excursions(
+    peak: np.ndarray, status: np.ndarray, limit: float, tol: float = 1e-3
+) -> np.ndarray:
     """First samples of the runs of samples whose fine-grid peak exceeds limit (1 + tol)
     without a CANNOT_HOLD or UNRESOLVED report at the run's first sample."""
     over = peak > limit * (1 + tol) + 1e-12
     starts = np.nonzero(over & ~np.concatenate(([False], over[:-1])))[0]
-    reported = (status[starts] == pv.ValveStatus.CANNOT_HOLD) | (status[starts] == pv.ValveStatus.UNRESOLVED)
+    reported = (status[starts] == pv.ValveStatus.CANNOT_HOLD) | (
+        status[starts] == pv.ValveStatus.UNRESOLVED
+    )
     return starts[~reported]
 
 

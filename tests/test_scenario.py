@@ -46,9 +46,17 @@ def test_missing_required_key(tmp_path):
 @pytest.mark.parametrize(
     "old, new, hint",
     [
-        ("dt = 0.005", "dt = 0.005\nduraton = 3", "unknown key 'duraton' (did you mean 'duration'?)"),
+        (
+            "dt = 0.005",
+            "dt = 0.005\nduraton = 3",
+            "unknown key 'duraton' (did you mean 'duration'?)",
+        ),
         ("kd = 2.5", "kd = 2.5\nkpp = 1", "unknown key 'reference.kpp' (did you mean 'kp'?)"),
-        ('mode = "paper"', 'mode = "paper"\nmod = 1', "unknown key 'valve.mod' (did you mean 'mode'?)"),
+        (
+            'mode = "paper"',
+            'mode = "paper"\nmod = 1',
+            "unknown key 'valve.mod' (did you mean 'mode'?)",
+        ),
         ('mode = "paper"', 'mode = "papr"', "unknown valve mode 'papr' (did you mean 'paper'?)"),
     ],
 )
@@ -67,7 +75,11 @@ def test_unknown_keys_get_a_hint(tmp_path, old, new, hint):
         ("energy_limit = 0.025", "energy_limit = nan", "'energy_limit' must be a positive"),
         ("trolley = 0.1", "trolley = inf", "initial.trolley must be finite"),
         ("kp = 2.0", "kp = -2.0", "reference.kp must be a finite number ≥ 0"),
-        ("gravity = [0.0, 0.0, -9.81]", "gravity = [0.0, -9.81]", "'gravity' must be a list of 3 numbers"),
+        (
+            "gravity = [0.0, 0.0, -9.81]",
+            "gravity = [0.0, -9.81]",
+            "'gravity' must be a list of 3 numbers",
+        ),
         ("dt = 0.005", "dt = 0.005\nsubsteps = 0", "'substeps' must be an integer ≥ 1"),
     ],
 )
@@ -80,8 +92,12 @@ def test_bad_joint_names_when_building(tmp_path):
     sc = load(tmp_path, scenario_text(**{"trolley = 0.1": "trolly = 0.1"}))
     with pytest.raises(pv.ScenarioError, match="unknown joint 'trolly' in initial positions"):
         pv.simulate(sc)
-    sc = load(tmp_path, scenario_text(**{"time = 7.0\nslew = 0.0": "time = 7.0\nswing_radial = 0.0"}))
-    with pytest.raises(pv.ScenarioError, match="joint 'swing_radial' is unactuated and cannot have a target"):
+    sc = load(
+        tmp_path, scenario_text(**{"time = 7.0\nslew = 0.0": "time = 7.0\nswing_radial = 0.0"})
+    )
+    with pytest.raises(
+        pv.ScenarioError, match="joint 'swing_radial' is unactuated and cannot have a target"
+    ):
         pv.simulate(sc)
     sc = load(tmp_path, scenario_text(**{"kp = 2.0": "kp = { slew = 2.0, trolly = 2.0 }"}))
     with pytest.raises(pv.ScenarioError, match="kp"):
@@ -89,7 +105,15 @@ def test_bad_joint_names_when_building(tmp_path):
 
 
 def test_gain_tables_per_joint(tmp_path):
-    sc = load(tmp_path, scenario_text(**{"kp = 2.0": "kp = { slew = 1.0, trolley = 3.0 }", "duration = 20.0": "duration = 0.1"}))
+    sc = load(
+        tmp_path,
+        scenario_text(
+            **{
+                "kp = 2.0": "kp = { slew = 1.0, trolley = 3.0 }",
+                "duration = 20.0": "duration = 0.1",
+            }
+        ),
+    )
     system = sc.system()
     ref = sc.reference(system)
     assert list(ref.kp) == [1.0, 3.0]

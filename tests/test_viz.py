@@ -38,7 +38,9 @@ def test_html_is_self_contained(tmp_path, short_runs):
     assert "<html" in html.lower() and len(html) > 100_000
     urls = set(re.findall(r"""(?:src|href)\s*=\s*["'](https?:)?//""", html))
     assert not urls, urls
-    assert not re.search(r"""https?://(?!www\\.w3\\.org)[a-z0-9.-]+\\.[a-z]{2,}/[^"' ]*\\.(?:js|css)""", html)
+    assert not re.search(
+        r"""https?://(?!www\\.w3\\.org)[a-z0-9.-]+\\.[a-z]{2,}/[^"' ]*\\.(?:js|css)""", html
+    )
 
 
 def test_urdf_without_visuals_still_animates(tmp_path):
@@ -87,7 +89,9 @@ def _screenshot(chromium: str, html_path, png_path, profile) -> np.ndarray:
                "--disable-component-update", "--disable-sync", "--no-first-run",
                "--disable-default-apps", f"--user-data-dir={profile}-{attempt}", "--window-size=800,600",
                "--virtual-time-budget=3000", f"--screenshot={png_path}", f"file://{html_path}"]  # fmt: skip
-        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        proc = subprocess.Popen(
+            cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+        )
         try:
             proc.wait(timeout=45)
         except subprocess.TimeoutExpired:
@@ -125,7 +129,9 @@ def test_crane_is_drawn_in_headless_chromium(tmp_path, short_runs):
     blank = _screenshot(chromium, tmp_path / "empty.html", tmp_path / "empty.png", tmp_path / "p2")
     differ = np.abs(crane - blank).sum(axis=2) > 0.1
     assert crane.shape == blank.shape
-    assert differ.mean() > 0.005, f"only {differ.mean():.2%} of the pixels differ from an empty scene"
+    assert differ.mean() > 0.005, (
+        f"only {differ.mean():.2%} of the pixels differ from an empty scene"
+    )
     # the crane's yellow steel is on screen
     yellow = (crane[..., 0] > 0.6) & (crane[..., 1] > 0.4) & (crane[..., 2] < 0.3)
     assert yellow.mean() > 0.001
@@ -138,12 +144,28 @@ def test_live_viewer_binds_to_loopback(short_runs, capsys):
 
 
 def test_inspect_lists_joints_links_and_suggests(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "powervalve.cli", "inspect", str(CRANE_URDF)], capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [sys.executable, "-m", "powervalve.cli", "inspect", str(CRANE_URDF)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 0, r.stderr
     assert "swing_radial" in r.stdout and "revolute" in r.stdout and "0 -1 0" in r.stdout
-    assert "payload" in r.stdout and "suggested unactuated joints: swing_radial, swing_tangential" in r.stdout
-    broken = write(tmp_path, '<robot name="r"><link name="a"/><joint name="j" type="revolute"><parent link="a"/><child link="nope"/><axis xyz="0 0 1"/><limit effort="1" velocity="1" lower="-1" upper="1"/></joint></robot>')
-    r = subprocess.run([sys.executable, "-m", "powervalve.cli", "inspect", str(broken)], capture_output=True, text=True, timeout=120)
+    assert (
+        "payload" in r.stdout
+        and "suggested unactuated joints: swing_radial, swing_tangential" in r.stdout
+    )
+    broken = write(
+        tmp_path,
+        '<robot name="r"><link name="a"/><joint name="j" type="revolute"><parent link="a"/><child link="nope"/><axis xyz="0 0 1"/><limit effort="1" velocity="1" lower="-1" upper="1"/></joint></robot>',
+    )
+    r = subprocess.run(
+        [sys.executable, "-m", "powervalve.cli", "inspect", str(broken)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 1 and "child link [nope]" in r.stderr and r.stderr.count("\n") == 1
 
 

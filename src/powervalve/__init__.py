@@ -49,6 +49,7 @@ def __getattr__(name: str) -> object:
         return getattr(plan, name)
     raise AttributeError(f"module 'powervalve' has no attribute '{name}'")
 
+
 __all__ = [
     "DEFAULT_MODE",
     "MODES",

@@ -98,8 +98,24 @@ def bench_system(
             except PowerValveError:
                 continue
             out = valve.filter(q, v, a_ref)
-            t = median_us(lambda valve=valve, a_ref=a_ref: valve.filter(q, v, a_ref), number, repeats)
-            rows.append(BenchRow(name, system.nv, system.n_u, mode, step, t, floor_us, t / floor_us, bool(out.active)))
+
+            def one_step(valve: PowerValve = valve, a_ref: np.ndarray = a_ref) -> object:
+                return valve.filter(q, v, a_ref)
+
+            t = median_us(one_step, number, repeats)
+            rows.append(
+                BenchRow(
+                    name,
+                    system.nv,
+                    system.n_u,
+                    mode,
+                    step,
+                    t,
+                    floor_us,
+                    t / floor_us,
+                    bool(out.active),
+                )
+            )
     return rows
 
 
@@ -113,7 +129,12 @@ def default_systems() -> list[tuple[str, UnderactuatedSystem]]:
     )
     out = [("tower crane", crane)]
     try:
-        out.append(("ur5 (wrist passive)", robots.load("ur5", ["wrist_1_joint", "wrist_2_joint", "wrist_3_joint"])))
+        out.append(
+            (
+                "ur5 (wrist passive)",
+                robots.load("ur5", ["wrist_1_joint", "wrist_2_joint", "wrist_3_joint"]),
+            )
+        )
         for name in ("solo12", "talos", "tiago_dual"):
             out.append((f"{name} (free-flyer)", robots.load(name, ["root_joint"], free_flyer=True)))
     except PowerValveError as exc:  # example-robot-data missing: still bench the crane
@@ -205,7 +226,11 @@ def bench_planning(simulate_s: float, repeats: int = 3) -> list[PlanningRow]:
             p = plan()  # warm-up
             times = [plan().solve_time for _ in range(repeats)]
             t = statistics.median(times)
-            rows.append(PlanningRow(k + 1, objective, t, p.duration, p.iterations, p.status.value, t / simulate_s))
+            rows.append(
+                PlanningRow(
+                    k + 1, objective, t, p.duration, p.iterations, p.status.value, t / simulate_s
+                )
+            )
         q = p.goal
     return rows
 
@@ -216,15 +241,25 @@ def run_bench(json_path: str | None = None, quick: bool = False) -> int:
     rows: list[BenchRow] = []
     for name, system in default_systems():
         rows.extend(bench_system(name, system, number, repeats))
-    print(f"{'robot':<24}{'nv':>4}{'n_u':>4}  {'mode':<11}{'step':<9}{'filter [µs]':>12}{'floor [µs]':>12}{'ratio':>8}")
+    print(
+        f"{'robot':<24}{'nv':>4}{'n_u':>4}  {'mode':<11}{'step':<9}{'filter [µs]':>12}{'floor [µs]':>12}{'ratio':>8}"
+    )
     for r in rows:
-        flag = "" if r.active == (r.step == "active") or r.mode == "none" else "  (setup check failed)"
-        print(f"{r.robot:<24}{r.nv:>4}{r.n_u:>4}  {r.mode:<11}{r.step:<9}{r.median_us:>12.2f}{r.floor_us:>12.2f}{r.ratio:>8.2f}{flag}")
-    print("floor = crba + computeCoriolisMatrix + computeGeneralizedGravity at the same state; medians of "
-          f"{repeats} x {number} calls")
+        flag = (
+            "" if r.active == (r.step == "active") or r.mode == "none" else "  (setup check failed)"
+        )
+        print(
+            f"{r.robot:<24}{r.nv:>4}{r.n_u:>4}  {r.mode:<11}{r.step:<9}{r.median_us:>12.2f}{r.floor_us:>12.2f}{r.ratio:>8.2f}{flag}"
+        )
+    print(
+        "floor = crba + computeCoriolisMatrix + computeGeneralizedGravity at the same state; medians of "
+        f"{repeats} x {number} calls"
+    )
     sim = bench_simulation(1, duration=1.0) if quick else bench_simulation()
-    print(f"pv.simulate, paper's scenario ({sim.samples} samples, {sim.substeps} RK4 substeps): "
-          f"{sim.simulate_s:.3f} s; {sim.aba_calls} pin.aba calls: {sim.aba_s:.3f} s; ratio {sim.ratio:.2f}")
+    print(
+        f"pv.simulate, paper's scenario ({sim.samples} samples, {sim.substeps} RK4 substeps): "
+        f"{sim.simulate_s:.3f} s; {sim.aba_calls} pin.aba calls: {sim.aba_s:.3f} s; ratio {sim.ratio:.2f}"
+    )
     full = sim if not quick else bench_simulation(1)  # the ratio is to the whole 20 s scenario
     planning = bench_planning(full.simulate_s, repeats=1 if quick else 3)
     print(f"\n{'planning (paper crane)':<24}{'objective':<16}{'median [s]':>11}{'move [s]':>10}{'iterations':>12}"
@@ -232,7 +267,9 @@ def run_bench(json_path: str | None = None, quick: bool = False) -> int:
     for p in planning:
         print(f"{'move ' + str(p.move):<24}{p.objective:<16}{p.median_s:>11.3f}{p.duration_s:>10.2f}"
               f"{p.iterations:>12d}{p.status:>11}{p.ratio:>12.2f}")  # fmt: skip
-    print(f"(÷ simulate: over one pv.simulate of the 20 s scenario, {full.simulate_s:.3f} s in this run)")
+    print(
+        f"(÷ simulate: over one pv.simulate of the 20 s scenario, {full.simulate_s:.3f} s in this run)"
+    )
     if json_path:
         doc = {
             "machine": {"python": platform.python_version(), "platform": platform.platform(),

@@ -65,7 +65,9 @@ class BrakingLookahead:
         self._acc = np.zeros(system.nv)  # [a_a; 0]: the held acceleration
         self._accel = held_acceleration(system, self._acc)
 
-    def _run(self, q: np.ndarray, v: np.ndarray, h: float, n: int, peak: float, stop: bool) -> tuple:  # type: ignore[type-arg]
+    def _run(
+        self, q: np.ndarray, v: np.ndarray, h: float, n: int, peak: float, stop: bool
+    ) -> tuple:  # type: ignore[type-arg]
         """n RK4 steps of h under the held a_a; the largest E_u after each (E_u at a step's
         start reuses the M of its first stage). With ``stop``, v_a ends at zero."""
         s, m = self.system, self.system.model
@@ -79,7 +81,9 @@ class BrakingLookahead:
         e = s.energy(q, v)
         return q, v, max(peak, e), e
 
-    def peak(self, q: np.ndarray, v: np.ndarray, a_first: np.ndarray, radius: float) -> tuple[float, float]:
+    def peak(
+        self, q: np.ndarray, v: np.ndarray, a_first: np.ndarray, radius: float
+    ) -> tuple[float, float]:
         """(the largest E_u on the steps of: one sample under ``a_first``, then the brake at
         ``radius`` until v_a = 0 (or the horizon); E_u after the first sample)."""
         sa = self.system.sa

@@ -17,10 +17,13 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import NoReturn
+from typing import TYPE_CHECKING, NoReturn
 
 from .exceptions import PowerValveError
 from .resources import bundled_scenario
+
+if TYPE_CHECKING:
+    from .trajectory import Trajectory
 from .valve import DEFAULT_MODE, MODES
 
 
@@ -32,7 +35,9 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
-def _progress_bar(enabled: bool, label: str) -> tuple[Callable[[int, int], None] | None, Callable[[], None]]:
+def _progress_bar(
+    enabled: bool, label: str
+) -> tuple[Callable[[int, int], None] | None, Callable[[], None]]:
     """A tqdm progress callback for long runs on a terminal, and its closer."""
     if not enabled or not sys.stderr.isatty():
         return None, lambda: None
@@ -73,7 +78,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     original = None
     if args.plot or args.html:
         original = tr if tr.mode == "none" else _run_scenario(scenario, "none", "run (none)")
-    if args.plot:
+    if args.plot and original is not None:
         from .plot import figure2
 
         figure2(original, tr, args.plot)
@@ -118,8 +123,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
     animation_html(system, move_run, out / "animation_planned.html", original=original)
     written = [out / "original.npz", out / "valve.npz", out / "planned.npz", out / "figure2.png",
                out / "animation.html", out / "animation_planned.html"]  # fmt: skip
-    print(f"The paper's tower-crane scenario (E_umax = {scenario.energy_limit:g} J, "
-          f"T_s = {scenario.dt * 1000:g} ms, {scenario.duration:g} s):")
+    print(
+        f"The paper's tower-crane scenario (E_umax = {scenario.energy_limit:g} J, "
+        f"T_s = {scenario.dt * 1000:g} ms, {scenario.duration:g} s):"
+    )
     rows = [("unfiltered", original), (f"valve ({mode})", planned), ("planned + valve", move_run)]
     _print_table(rows, elapsed, scenario)
     _print_plans(rows)
@@ -141,16 +148,20 @@ def _planned_version(scenario, original):  # type: ignore[no-untyped-def]
                                acceleration_limit=limits, mode=None)  # fmt: skip
 
 
-def _print_plans(rows: Sequence[tuple[str, object]]) -> None:
+def _print_plans(rows: Sequence[tuple[str, Trajectory]]) -> None:
     """A line per planned run: its moves' statuses, iterations and planning time."""
     for label, tr in rows:
         if getattr(tr, "planned", False):
-            status = ", ".join(tr.plan_status)  # type: ignore[attr-defined]
-            print(f"{label}: {len(tr.plan_status)} move(s) planned ({status}); "  # type: ignore[attr-defined]
-                  f"{tr.plan_iterations} SQP iterations in {tr.plan_time:.2f} s")  # type: ignore[attr-defined]
+            status = ", ".join(tr.plan_status)
+            print(
+                f"{label}: {len(tr.plan_status)} move(s) planned ({status}); "
+                f"{tr.plan_iterations} SQP iterations in {tr.plan_time:.2f} s"
+            )
 
 
-def _print_table(rows: Sequence[tuple[str, object]], elapsed: float, scenario: object = None) -> None:
+def _print_table(
+    rows: Sequence[tuple[str, Trajectory]], elapsed: float, scenario: object = None
+) -> None:
     """One row per run; with the scenario, also each move's settle time (2 % band)."""
     settle = scenario is not None and bool(getattr(scenario, "targets", None))
     header = (f"{'run':<18}{'peak E_u [J]':>13}{'peak/limit':>11}{'E_u end [J]':>12}"
@@ -159,12 +170,12 @@ def _print_table(rows: Sequence[tuple[str, object]], elapsed: float, scenario: o
     print("-" * len(header))
     for label, tr in rows:
         finals = ", ".join(
-            f"{n} = {tr.coordinate(n)[-1]:.4f}" for n in tr.actuated if n in tr.q_names  # type: ignore[attr-defined]
+            f"{n} = {tr.coordinate(n)[-1]:.4f}" for n in tr.actuated if n in tr.q_names
         )
         moves = f"  {_settle_text(tr, scenario):>11}" if settle else ""
         print(
-            f"{label:<18}{tr.peak_energy:>13.5f}{tr.peak_ratio:>11.4f}{tr.energy[-1]:>12.2e}"  # type: ignore[attr-defined]
-            f"{tr.active_time:>13.2f}{tr.cannot_hold_steps:>9d}{moves}  {finals}"  # type: ignore[attr-defined]
+            f"{label:<18}{tr.peak_energy:>13.5f}{tr.peak_ratio:>11.4f}{tr.energy[-1]:>12.2e}"
+            f"{tr.active_time:>13.2f}{tr.cannot_hold_steps:>9d}{moves}  {finals}"
         )
     print(f"(simulated in {elapsed:.2f} s)")
 
@@ -175,7 +186,9 @@ def _settle_text(tr, scenario) -> str:  # type: ignore[no-untyped-def]
     q0 = tr.q[0]
     start = {n: float(q0[tr.q_names.index(n)]) for n in tr.actuated if n in tr.q_names}
     targets = [(t, {j: x for j, x in goal.items() if j in start}) for t, goal in scenario.targets]
-    return " / ".join("-" if s == float("inf") else f"{s:.2f}" for s in settle_times(tr, targets, start))
+    return " / ".join(
+        "-" if s == float("inf") else f"{s:.2f}" for s in settle_times(tr, targets, start)
+    )
 
 
 def cmd_view(args: argparse.Namespace) -> int:
@@ -210,7 +223,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="powervalve", description="Power-valve trajectory filtering for underactuated mechanisms.")
+    parser = _Parser(
+        prog="powervalve",
+        description="Power-valve trajectory filtering for underactuated mechanisms.",
+    )
     parser.add_argument("--debug", action="store_true", help="show a traceback on errors")
     from . import __version__
 
@@ -219,29 +235,47 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="simulate a scenario file")
     run.add_argument("scenario", help="scenario TOML file")
-    run.add_argument("--valve", choices=MODES, help=f"valve mode (default: the scenario's, else '{DEFAULT_MODE}')")
+    run.add_argument(
+        "--valve",
+        choices=MODES,
+        help=f"valve mode (default: the scenario's, else '{DEFAULT_MODE}')",
+    )
     run.add_argument("--out", help="write the result .npz here")
     run.add_argument("--csv", help="write the result as CSV here")
-    run.add_argument("--plot", help="write the Fig. 2 style PNG here (runs the unfiltered case too)")
-    run.add_argument("--html", help="write a self-contained Meshcat animation here (with the unfiltered ghost)")
-    run.add_argument("--package-dir", action="append", help="folder for package:// mesh URIs (repeatable)")
+    run.add_argument(
+        "--plot", help="write the Fig. 2 style PNG here (runs the unfiltered case too)"
+    )
+    run.add_argument(
+        "--html", help="write a self-contained Meshcat animation here (with the unfiltered ghost)"
+    )
+    run.add_argument(
+        "--package-dir", action="append", help="folder for package:// mesh URIs (repeatable)"
+    )
     run.set_defaults(func=cmd_run)
 
     view = sub.add_parser("view", help="play a result file in a live Meshcat viewer on 127.0.0.1")
     view.add_argument("result", help="result .npz")
     view.add_argument("--original", help="a second result to show as a translucent ghost")
     view.add_argument("--urdf", help="the URDF (default: the one the result names)")
-    view.add_argument("--package-dir", action="append", help="folder for package:// mesh URIs (repeatable)")
+    view.add_argument(
+        "--package-dir", action="append", help="folder for package:// mesh URIs (repeatable)"
+    )
     view.add_argument("--seconds", type=float, help="stop after this long (default: until Ctrl-C)")
     view.set_defaults(func=cmd_view)
 
-    insp = sub.add_parser("inspect", help="list a URDF's joints and links, and suggest the unactuated ones")
+    insp = sub.add_parser(
+        "inspect", help="list a URDF's joints and links, and suggest the unactuated ones"
+    )
     insp.add_argument("urdf", help="URDF file")
     insp.set_defaults(func=cmd_inspect)
 
-    demo = sub.add_parser("demo", help="the paper's tower-crane scenario: unfiltered, filtered, and planned")
+    demo = sub.add_parser(
+        "demo", help="the paper's tower-crane scenario: unfiltered, filtered, and planned"
+    )
     demo.add_argument("--out", default="demo_out", help="output directory (default: demo_out)")
-    demo.add_argument("--valve", choices=MODES, help="valve mode (default: the scenario's, 'paper')")
+    demo.add_argument(
+        "--valve", choices=MODES, help="valve mode (default: the scenario's, 'paper')"
+    )
     demo.set_defaults(func=cmd_demo)
 
     bench = sub.add_parser("bench", help="per-step cost of the valve")

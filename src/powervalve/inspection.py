@@ -9,6 +9,7 @@ from __future__ import annotations
 import io
 import os
 from dataclasses import dataclass
+from typing import Any
 
 from .exceptions import PowerValveError, URDFError
 from .urdf import build_model, read_urdf, suggest_unactuated
@@ -41,12 +42,18 @@ class URDFReport:
     def text(self) -> str:
         out = io.StringIO()
         w = out.write
-        w(f"{self.path}: robot '{self.robot}', Pinocchio model nq = {self.nq}, nv = {self.nv} (valid)\n\n")
-        w(f"{'joint':<28}{'type':<12}{'axis':<18}{'lower':>9}{'upper':>9}{'effort':>9}{'velocity':>10}  mimic\n")
+        w(
+            f"{self.path}: robot '{self.robot}', Pinocchio model nq = {self.nq}, nv = {self.nv} (valid)\n\n"
+        )
+        w(
+            f"{'joint':<28}{'type':<12}{'axis':<18}{'lower':>9}{'upper':>9}{'effort':>9}{'velocity':>10}  mimic\n"
+        )
         for j in self.joints:
             axis = "" if j.axis is None else " ".join(f"{a:g}" for a in j.axis)
             f = lambda x: "" if x is None else f"{x:g}"  # noqa: E731
-            w(f"{j.name:<28}{j.type:<12}{axis:<18}{f(j.lower):>9}{f(j.upper):>9}{f(j.effort):>9}{f(j.velocity):>10}  {j.mimic or ''}\n")
+            w(
+                f"{j.name:<28}{j.type:<12}{axis:<18}{f(j.lower):>9}{f(j.upper):>9}{f(j.effort):>9}{f(j.velocity):>10}  {j.mimic or ''}\n"
+            )
         w(f"\n{'link':<32}{'mass [kg]':>10}\n")
         for name, mass in self.links:
             w(f"{name:<32}{mass:>10.6g}\n")
@@ -71,7 +78,9 @@ def inspect_urdf(path: str | os.PathLike[str]) -> URDFReport:
     text = read_urdf(p, mimic="independent")
     model = build_model(text, p, mimic="independent")  # Pinocchio is the validator
     try:
-        robot = yourdfpy.URDF.load(p, build_scene_graph=False, load_meshes=False, build_collision_scene_graph=False)
+        robot = yourdfpy.URDF.load(
+            p, build_scene_graph=False, load_meshes=False, build_collision_scene_graph=False
+        )
     except Exception as exc:  # yourdfpy raises many kinds; wrap them all
         raise URDFError(f"yourdfpy cannot read '{p}': {exc}", p) from None
     joints = []
@@ -79,7 +88,7 @@ def inspect_urdf(path: str | os.PathLike[str]) -> URDFReport:
         lim = j.limit
         joints.append(JointInfo(
             name=j.name, type=j.type,
-            axis=None if j.type == "fixed" or j.axis is None else tuple(float(a) for a in j.axis),
+            axis=None if j.type == "fixed" or j.axis is None else _axis(j.axis),
             lower=None if lim is None or lim.lower is None else float(lim.lower),
             upper=None if lim is None or lim.upper is None else float(lim.upper),
             effort=None if lim is None or lim.effort is None else float(lim.effort),
@@ -92,4 +101,11 @@ def inspect_urdf(path: str | os.PathLike[str]) -> URDFReport:
         suggested, err = suggest_unactuated(text, p), ""
     except PowerValveError as exc:
         suggested, err = [], str(exc)
-    return URDFReport(p, robot.robot.name, joints, links, suggested, err, int(model.nq), int(model.nv))
+    return URDFReport(
+        p, robot.robot.name, joints, links, suggested, err, int(model.nq), int(model.nv)
+    )
+
+
+def _axis(axis: Any) -> tuple[float, float, float]:
+    x, y, z = (float(a) for a in axis)
+    return (x, y, z)

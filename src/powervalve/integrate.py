@@ -41,7 +41,9 @@ def held_acceleration(system: UnderactuatedSystem, acc: np.ndarray) -> Accel:
     return accel
 
 
-def rk4_step(model: pin.Model, q: np.ndarray, v: np.ndarray, h: float, accel: Accel, k1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def rk4_step(
+    model: pin.Model, q: np.ndarray, v: np.ndarray, h: float, accel: Accel, k1: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """(q, v) after h, from k1 = accel(q, v)[0] (the caller usually needs its M too);
     ``pin.integrate`` keeps continuous joints and free-flyers on their manifolds."""
     hh = 0.5 * h

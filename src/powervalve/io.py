@@ -52,7 +52,11 @@ def _umask() -> int:
     return mask
 
 
-def write_atomically(path: str | os.PathLike[str], writer: Callable[[IO], None], mode: str = "wb") -> None:  # type: ignore[type-arg]
+def write_atomically(
+    path: str | os.PathLike[str],
+    writer: Callable[[IO], object],  # type: ignore[type-arg]
+    mode: str = "wb",
+) -> None:
     """Call ``writer(fh)`` on a temporary file, then move it to ``path``."""
     with atomic_write(path, mode) as fh:
         writer(fh)

@@ -11,9 +11,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
+_solve_vector: Any
+_solve_matrix: Any
 try:  # numpy's own gufuncs, behind numpy.linalg.solve since numpy 1.8
     from numpy.linalg import _umath_linalg as _gufuncs
 

@@ -43,7 +43,8 @@ class PDReference:
         system: The system.
         targets: ``[(time, {joint: position}), ...]``. Each holds from its time on; a
             joint missing from a target keeps its previous target (initially ``start``).
-        kp, kd: T_p [1/s²] and T_d [1/s]: a number, or ``{joint: gain}``.
+        kp: T_p [1/s²]: a number, or ``{joint: gain}``.
+        kd: T_d [1/s]: a number, or ``{joint: gain}``.
         start: Configuration whose actuated part is the target before the first time.
     """
 
@@ -128,8 +129,11 @@ class SampledReference:
 
     Args:
         t: Sample times [s], shape (N,), strictly increasing.
-        q_a, v_a, a_a: Shapes (N, nq_a), (N, n_a), (N, n_a).
-        kp, kd: Tracking gains, numbers [1/s²], [1/s].
+        q_a: Actuated configurations, shape (N, nq_a).
+        v_a: Actuated velocities, shape (N, n_a).
+        a_a: Actuated accelerations, shape (N, n_a).
+        kp: Tracking gain on position, a number [1/s²].
+        kd: Tracking gain on velocity, a number [1/s].
     """
 
     def __init__(
@@ -197,7 +201,9 @@ def as_reference(obj: object) -> Reference:
     )
 
 
-def actuated_vector(system: UnderactuatedSystem, gains: Gains, what: str, positive: bool = False) -> np.ndarray:
+def actuated_vector(
+    system: UnderactuatedSystem, gains: Gains, what: str, positive: bool = False
+) -> np.ndarray:
     """Per actuated velocity coordinate (``system.actuated`` order), from a number or
     ``{actuated joint: value}`` (a joint with nv > 1 takes a number or nv numbers); every
     actuated joint must be named, and every value finite and ≥ 0 (> 0 with ``positive``)."""
@@ -218,7 +224,11 @@ def actuated_vector(system: UnderactuatedSystem, gains: Gains, what: str, positi
             if name not in offset:
                 raise UnknownJointError(str(name), system.actuated, what)
             i, nv = offset[name]
-            arr = np.broadcast_to(np.asarray(value, dtype=float), (nv,)) if np.ndim(value) == 0 else np.asarray(value, dtype=float)
+            arr = (
+                np.broadcast_to(np.asarray(value, dtype=float), (nv,))
+                if np.ndim(value) == 0
+                else np.asarray(value, dtype=float)
+            )
             if arr.shape != (nv,):
                 raise ShapeError(f"{what}.{name}", (nv,), arr.shape)
             out[i : i + nv] = arr
@@ -226,7 +236,9 @@ def actuated_vector(system: UnderactuatedSystem, gains: Gains, what: str, positi
         try:
             out[:] = float(gains)
         except (TypeError, ValueError):
-            raise ConfigurationError(f"{what} must be a number or a table per joint, got {gains!r}", what, gains) from None
+            raise ConfigurationError(
+                f"{what} must be a number or a table per joint, got {gains!r}", what, gains
+            ) from None
     if not np.all(np.isfinite(out)):
         raise NonFiniteError(f"{what} must be finite", what, gains)
     if np.any(out <= 0) if positive else np.any(out < 0):

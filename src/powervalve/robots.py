@@ -1,8 +1,8 @@
 """example-robot-data's URDFs (version 6 ships data only, no Python loaders).
 
-    from powervalve import robots
-    robots.urdf_path("ur5")
-    system = robots.load("talos", unactuated=["root_joint"], free_flyer=True)
+from powervalve import robots
+robots.urdf_path("ur5")
+system = robots.load("talos", unactuated=["root_joint"], free_flyer=True)
 """
 
 from __future__ import annotations
@@ -67,9 +67,13 @@ def package_dirs(name: str) -> list[str]:
     return [str(robots_dir().parents[1]), str(robots_dir())]
 
 
-def load(name: str, unactuated: Sequence[str], *, free_flyer: bool = False, **kwargs: Any) -> UnderactuatedSystem:
+def load(
+    name: str, unactuated: Sequence[str], *, free_flyer: bool = False, **kwargs: Any
+) -> UnderactuatedSystem:
     """An :class:`UnderactuatedSystem` of a known robot. Robots with mimic joints (talos'
     grippers) are loaded with each mimic joint independent."""
     mimic = "independent" if name in ROBOTS and ROBOTS[name][1] else "reject"
     kwargs.setdefault("mimic", mimic)
-    return UnderactuatedSystem.from_urdf(urdf_path(name), unactuated, free_flyer=free_flyer, **kwargs)
+    return UnderactuatedSystem.from_urdf(
+        urdf_path(name), unactuated, free_flyer=free_flyer, **kwargs
+    )

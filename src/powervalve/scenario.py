@@ -85,7 +85,9 @@ class Scenario:
     def valve(self, system: UnderactuatedSystem, mode: str | None = None) -> PowerValve:
         """The valve; ``mode=None`` takes the scenario's mode (or the library default)."""
         return self._wrap(
-            lambda: PowerValve(system, self.energy_limit, self.dt, mode if mode is not None else self.mode)
+            lambda: PowerValve(
+                system, self.energy_limit, self.dt, mode if mode is not None else self.mode
+            )
         )
 
     def initial_configuration(self, system: UnderactuatedSystem) -> np.ndarray:
@@ -141,7 +143,9 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     return parse_scenario(data, base=p.parent, path=p)
 
 
-def parse_scenario(data: Mapping[str, Any], base: Path | None = None, path: Path | None = None) -> Scenario:
+def parse_scenario(
+    data: Mapping[str, Any], base: Path | None = None, path: Path | None = None
+) -> Scenario:
     """Validate a scenario given as a dict (the parsed TOML)."""
     where = str(path) if path else None
 
@@ -205,23 +209,32 @@ def parse_scenario(data: Mapping[str, Any], base: Path | None = None, path: Path
         time = tgt["time"]
         if not _is_number(time) or not math.isfinite(float(time)) or float(time) < 0:
             raise fail(f"{key}.time must be a finite number ≥ 0 [s], got {time!r}", key + ".time")
-        targets.append((float(time), _positions({k: v for k, v in tgt.items() if k != "time"}, key, fail)))
+        targets.append(
+            (float(time), _positions({k: v for k, v in tgt.items() if k != "time"}, key, fail))
+        )
 
     kind = ref.get("type", "pd")
     if kind not in _REFERENCE_TYPES:
-        raise fail(f"reference.type must be one of: {', '.join(_REFERENCE_TYPES)}; got {kind!r}", "reference.type")
+        raise fail(
+            f"reference.type must be one of: {', '.join(_REFERENCE_TYPES)}; got {kind!r}",
+            "reference.type",
+        )
     objective = ref.get("objective", "minimum_time")
     if objective not in _OBJECTIVES:
         raise fail(f"reference.objective must be one of: {', '.join(_OBJECTIVES)}; got {objective!r}",
                    "reference.objective")  # fmt: skip
     for key in ("objective", "horizon", "node_dt"):
         if key in ref and kind != "planned":
-            raise fail(f"reference.{key} goes with reference.type = \"planned\"", f"reference.{key}")
+            raise fail(f'reference.{key} goes with reference.type = "planned"', f"reference.{key}")
     horizon = _positive(ref, "horizon", fail, "reference.horizon") if "horizon" in ref else None
     if objective == "fixed_horizon" and horizon is None:
-        raise fail("reference.objective = \"fixed_horizon\" needs reference.horizon [s]", "reference.horizon")
+        raise fail(
+            'reference.objective = "fixed_horizon" needs reference.horizon [s]', "reference.horizon"
+        )
     if objective == "minimum_time" and horizon is not None:
-        raise fail("reference.horizon goes with reference.objective = \"fixed_horizon\"", "reference.horizon")
+        raise fail(
+            'reference.horizon goes with reference.objective = "fixed_horizon"', "reference.horizon"
+        )
     node_dt = _positive(ref, "node_dt", fail, "reference.node_dt") if "node_dt" in ref else None
 
     limits = data.get("limits", {})
@@ -291,7 +304,10 @@ def _positions(table: Any, key: str, fail: Any) -> Positions:
     for name, value in table.items():
         vals = value if isinstance(value, list) else [value]
         if not vals or not all(_is_number(x) for x in vals):
-            raise fail(f"{key}.{name} must be a number or a list of numbers, got {value!r}", f"{key}.{name}")
+            raise fail(
+                f"{key}.{name} must be a number or a list of numbers, got {value!r}",
+                f"{key}.{name}",
+            )
         if not all(math.isfinite(float(x)) for x in vals):
             raise fail(f"{key}.{name} must be finite, got {value!r}", f"{key}.{name}")
         out[name] = [float(x) for x in value] if isinstance(value, list) else float(value)

@@ -28,7 +28,6 @@ if TYPE_CHECKING:
     from .scenario import Scenario
 
 
-
 def simulate(
     scenario: Scenario,
     mode: str | None = None,
@@ -77,12 +76,18 @@ def rollout(
     try:
         substeps = int(substeps)
     except (TypeError, ValueError):
-        raise ConfigurationError(f"substeps must be an integer ≥ 1, got {substeps!r}", "substeps", substeps) from None
+        raise ConfigurationError(
+            f"substeps must be an integer ≥ 1, got {substeps!r}", "substeps", substeps
+        ) from None
     if substeps < 1:
-        raise ConfigurationError(f"substeps must be an integer ≥ 1, got {substeps}", "substeps", substeps)
+        raise ConfigurationError(
+            f"substeps must be an integer ≥ 1, got {substeps}", "substeps", substeps
+        )
     duration = float(duration)
     if not np.isfinite(duration) or duration <= 0:
-        raise ConfigurationError(f"duration must be positive and finite [s], got {duration}", "duration", duration)
+        raise ConfigurationError(
+            f"duration must be positive and finite [s], got {duration}", "duration", duration
+        )
     dt = valve.dt
     valve.reset()
     N = max(1, int(round(duration / dt)))
@@ -125,7 +130,9 @@ def rollout(
                     f"the reference returned shape {a_ref.shape}, expected ({na},)", "reference"
                 )
             if not math.isfinite(a_ref.dot(a_ref)):  # NaN or inf anywhere (a scalar test)
-                raise NonFiniteError(f"the reference returned a non-finite acceleration at t = {t:g} s", "reference")
+                raise NonFiniteError(
+                    f"the reference returned a non-finite acceleration at t = {t:g} s", "reference"
+                )
             bound = None if certify is None else certify(t, q, v)
             if bound is not None and bound <= valve.energy_limit:
                 out = valve.filter(q, v, a_ref, certified=True)
@@ -171,4 +178,3 @@ def rollout(
         energy_limit=valve.energy_limit, dt=dt, gravity=system.gravity, mode=valve.mode,
         substeps=substeps, prismatic=system.prismatic_joints(), urdf=system.urdf_path or "", **plan,
     )  # fmt: skip
-

@@ -194,7 +194,8 @@ class UnderactuatedSystem:
                 ``effort="0"`` (or, when the URDF has transmissions, those without one);
                 the pick is logged (logger ``powervalve``, level INFO) and is
                 ``system.unactuated``.
-            rest, gravity: As in the constructor.
+            rest: As in the constructor.
+            gravity: As in the constructor.
             free_flyer: Attach the root link with a free-flyer joint ``root_joint``.
             mimic: ``"reject"`` (default) refuses ``<mimic>`` joints, because Pinocchio's
                 Coriolis matrix is wrong for mimic models; ``"independent"`` makes each
@@ -236,7 +237,9 @@ class UnderactuatedSystem:
     @property
     def joint_names(self) -> tuple[str, ...]:
         """Every moving joint, in model order."""
-        return tuple(n for n in self.model.names[1:] if self.model.joints[self.model.getJointId(n)].nv > 0)
+        return tuple(
+            n for n in self.model.names[1:] if self.model.joints[self.model.getJointId(n)].nv > 0
+        )
 
     def prismatic_joints(self) -> list[str]:
         """Moving joints whose coordinate is a length [m] (prismatic)."""
@@ -263,7 +266,9 @@ class UnderactuatedSystem:
         q[self.squ] = self.q_rest_u
         return q
 
-    def configuration(self, positions: Mapping[str, float | Sequence[float]] | None = None) -> np.ndarray:
+    def configuration(
+        self, positions: Mapping[str, float | Sequence[float]] | None = None
+    ) -> np.ndarray:
         """A configuration vector from ``{joint: position}``; others at :meth:`neutral`.
 
         A continuous joint takes its angle [rad]; a joint with nq > 1 otherwise takes nq
@@ -280,7 +285,9 @@ class UnderactuatedSystem:
         j = self.model.joints[self.model.getJointId(name)]
         arr = np.atleast_1d(np.asarray(value, dtype=float))
         if not np.all(np.isfinite(arr)):
-            raise NonFiniteError(f"{what} position of joint '{name}' is not finite: {value}", name, value)
+            raise NonFiniteError(
+                f"{what} position of joint '{name}' is not finite: {value}", name, value
+            )
         if j.nq == 2 and j.nv == 1 and arr.size == 1:  # continuous joint: an angle
             q[j.idx_q : j.idx_q + 2] = [np.cos(arr[0]), np.sin(arr[0])]
             return

@@ -83,7 +83,11 @@ class Trajectory:
         UNRESOLVED)."""
         from .valve import ValveStatus
 
-        return int(np.count_nonzero((self.status == ValveStatus.CANNOT_HOLD) | (self.status == ValveStatus.UNRESOLVED)))
+        return int(
+            np.count_nonzero(
+                (self.status == ValveStatus.CANNOT_HOLD) | (self.status == ValveStatus.UNRESOLVED)
+            )
+        )
 
     def coordinate(self, name: str) -> np.ndarray:
         """The time series of one q coordinate, by name."""
@@ -167,7 +171,16 @@ class Trajectory:
                     + [repr(float(x)) for x in self.v[k]]
                     + [repr(float(x)) for x in self.a[k]]
                     + [repr(float(x)) for x in self.a_ref[k]]
-                    + [repr(float(x)) for x in (self.energy[k], self.energy_peak[k], self.power[k], self.power_limit[k], self.beta[k])]
+                    + [
+                        repr(float(x))
+                        for x in (
+                            self.energy[k],
+                            self.energy_peak[k],
+                            self.power[k],
+                            self.power_limit[k],
+                            self.beta[k],
+                        )
+                    ]
                     + [int(bool(self.active[k])), int(self.status[k])]
                 )
 

@@ -140,11 +140,7 @@ def suggest_unactuated(text: str, path: str | None = None) -> list[str]:
     ]
     transmissions = root.findall("transmission")
     if transmissions:
-        driven = {
-            j.get("name")
-            for t in transmissions
-            for j in t.iter("joint")
-        }
+        driven = {j.get("name") for t in transmissions for j in t.iter("joint")}
         picked = [n for n in moving if n not in driven]
         rule = "joints without a transmission"
     else:

@@ -48,15 +48,21 @@ class _Scene:
         if path:
             dirs = list(package_dirs or []) + [os.path.dirname(os.path.abspath(path))]
             try:
-                self.geom = pin.buildGeomFromUrdf(self.model, path, pin.GeometryType.VISUAL, package_dirs=dirs)
+                self.geom = pin.buildGeomFromUrdf(
+                    self.model, path, pin.GeometryType.VISUAL, package_dirs=dirs
+                )
             except (RuntimeError, ValueError) as exc:
-                raise PowerValveError(f"cannot load the visuals of '{path}': {str(exc).splitlines()[0]}") from None
+                raise PowerValveError(
+                    f"cannot load the visuals of '{path}': {str(exc).splitlines()[0]}"
+                ) from None
         if self.geom is not None and self.geom.ngeoms:
             from pinocchio.visualize import MeshcatVisualizer
 
             viz = MeshcatVisualizer(self.model, pin.GeometryModel(), self.geom)
             viz.initViewer(viewer=vis)
-            viz.loadViewerModel(rootNodeName=root, visual_color=None if opacity >= 1 else [0.6, 0.6, 0.65, opacity])
+            viz.loadViewerModel(
+                rootNodeName=root, visual_color=None if opacity >= 1 else [0.6, 0.6, 0.65, opacity]
+            )
             self.geom_data = self.geom.createData()
             for obj in self.geom.geometryObjects:
                 name = viz.getViewerNodeName(obj, pin.GeometryType.VISUAL)
@@ -139,7 +145,9 @@ def build_animation(
     ghost = _Scene(vis, system, "original", 0.3, package_dirs) if original is not None else None
     radius = 0.06
     for i, c in enumerate(ENERGY_COLORS):
-        vis[f"energy/{i}"].set_object(g.Sphere(radius), g.MeshLambertMaterial(color=c, opacity=0.9, transparent=True))
+        vis[f"energy/{i}"].set_object(
+            g.Sphere(radius), g.MeshLambertMaterial(color=c, opacity=0.9, transparent=True)
+        )
 
     step = max(1, int(round(1.0 / (FPS * planned.dt))))
     frames = range(0, planned.q.shape[0], step)
@@ -158,7 +166,9 @@ def build_animation(
     size = max(float(np.max(hi - lo)), 0.5)
     vis["/Cameras/default"].set_transform(_translation(center))
     # the camera's "rotated" frame is y-up: x, y (up), z
-    vis["/Cameras/default/rotated/<object>"].set_property("position", [1.3 * size, 0.8 * size, 1.3 * size])
+    vis["/Cameras/default/rotated/<object>"].set_property(
+        "position", [1.3 * size, 0.8 * size, 1.3 * size]
+    )
     vis.set_animation(anim, play=True, repetitions=1)  # play once; the controls replay it
     return vis
 

@@ -23,7 +23,9 @@ NEWTON_TOLERANCE = 1e-12
 STIFFNESS_TOLERANCE = 1e-9
 
 
-def rest_posture(system: UnderactuatedSystem, q_target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def rest_posture(
+    system: UnderactuatedSystem, q_target: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """q with the actuated part of ``q_target`` and the unactuated joints at a stable
     static equilibrium (see the module doc), and the directions in which gravity holds
     them there: the rows of P (r × n_u) are the eigenvectors of ∂g_u/∂q_u with a positive

@@ -94,20 +94,32 @@ class HeldAccelerationModel(crocoddyl.DifferentialActionModelAbstract):  # type:
         self._neg_solve = negated_solver(system.n_u)  # −M_uu⁻¹ r, closed form for n_u ≤ 2
 
     # ------------------------------------------------------------------ crocoddyl API
-    def calc(self, data: crocoddyl.DifferentialActionDataAbstract, x: np.ndarray, u: np.ndarray | None = None) -> None:
+    def calc(
+        self,
+        data: crocoddyl.DifferentialActionDataAbstract,
+        x: np.ndarray,
+        u: np.ndarray | None = None,
+    ) -> None:
         try:
             self._calc(data, x, u)
         except BaseException as exc:  # noqa: BLE001  (must not reach C++)
             self._fail(data, exc)
 
-    def calcDiff(self, data: crocoddyl.DifferentialActionDataAbstract, x: np.ndarray, u: np.ndarray | None = None) -> None:
+    def calcDiff(
+        self,
+        data: crocoddyl.DifferentialActionDataAbstract,
+        x: np.ndarray,
+        u: np.ndarray | None = None,
+    ) -> None:
         try:
             self._calc_diff(data, x, u)
         except BaseException as exc:  # noqa: BLE001
             self._fail(data, exc)
 
     # ------------------------------------------------------------------ the work
-    def _calc(self, data: crocoddyl.DifferentialActionDataAbstract, x: np.ndarray, u: np.ndarray | None) -> None:
+    def _calc(
+        self, data: crocoddyl.DifferentialActionDataAbstract, x: np.ndarray, u: np.ndarray | None
+    ) -> None:
         s, m, d = self.system, self.model, self.data_pin
         q, v = x[: s.nq], x[s.nq :]
         u = np.zeros(s.n_a) if u is None else u
@@ -127,7 +139,9 @@ class HeldAccelerationModel(crocoddyl.DifferentialActionModelAbstract):  # type:
             g[1 + self._rows_a :] = v[s.sa]
         data.g = g
 
-    def _calc_diff(self, data: crocoddyl.DifferentialActionDataAbstract, x: np.ndarray, u: np.ndarray | None) -> None:
+    def _calc_diff(
+        self, data: crocoddyl.DifferentialActionDataAbstract, x: np.ndarray, u: np.ndarray | None
+    ) -> None:
         s, m, d = self.system, self.model, self.data_pin
         nv = s.nv
         q, v = x[: s.nq], x[s.nq :]
@@ -191,7 +205,12 @@ class TargetAtRestModel(crocoddyl.DifferentialActionModelAbstract):  # type: ign
         self._Gx[k : 2 * k, nv:] = S
         self._v_tilde = np.zeros(nv)
 
-    def calc(self, data: crocoddyl.DifferentialActionDataAbstract, x: np.ndarray, u: np.ndarray | None = None) -> None:
+    def calc(
+        self,
+        data: crocoddyl.DifferentialActionDataAbstract,
+        x: np.ndarray,
+        u: np.ndarray | None = None,
+    ) -> None:
         try:
             s, k = self.system, self._S.shape[0]
             q, v = x[: s.nq], x[s.nq :]
@@ -207,7 +226,12 @@ class TargetAtRestModel(crocoddyl.DifferentialActionModelAbstract):  # type: ign
             self.error = self.error or exc
             data.cost = float("nan")
 
-    def calcDiff(self, data: crocoddyl.DifferentialActionDataAbstract, x: np.ndarray, u: np.ndarray | None = None) -> None:
+    def calcDiff(
+        self,
+        data: crocoddyl.DifferentialActionDataAbstract,
+        x: np.ndarray,
+        u: np.ndarray | None = None,
+    ) -> None:
         try:
             s, k = self.system, self._S.shape[0]
             q, v = x[: s.nq], x[s.nq :]

@@ -27,11 +27,13 @@ class PlannedReference:
         system: The mechanism (the planner's model; the plant may differ).
         targets: ``[(time, {actuated joint: position}), ...]``, as for the PD reference.
         energy_limit: E_umax [J].
-        acceleration_limit, velocity_limit: As for :func:`powervalve.plan_move`.
+        acceleration_limit: As for :func:`powervalve.plan_move`.
+        velocity_limit: As for :func:`powervalve.plan_move`.
         horizon: None for minimum time, else each move's duration [s].
         dt: The valve's sampling period [s].
         start: Configuration held before the first target.
-        kp, kd: Tracking gains [1/s²], [1/s].
+        kp: Tracking gain on position [1/s²].
+        kd: Tracking gain on velocity [1/s].
         replan: Plan the current move again from the measured state when the motion has
             left its plan (a plant that is not the model), at most every this many
             seconds; None (default): never.
@@ -64,7 +66,9 @@ class PlannedReference:
         self._options = dict(energy_limit=energy_limit, acceleration_limit=acceleration_limit,
                              velocity_limit=velocity_limit, horizon=horizon, sample_dt=dt, **options)  # fmt: skip
         if horizon is None and acceleration_limit is None:
-            raise PlanError("a minimum-time plan needs an acceleration limit ([limits] acceleration)")
+            raise PlanError(
+                "a minimum-time plan needs an acceleration limit ([limits] acceleration)"
+            )
         self.kp, self.kd = kp, kd
         self.plans: list[Plan] = []
         """The plans followed so far: one per move, and each replan."""
@@ -92,7 +96,9 @@ class PlannedReference:
                 and current.certified_limit(t, q, v) is None):  # fmt: skip
             self._plan(t, q, v, k - 1, replanning=True)
 
-    def _plan(self, t: float, q: np.ndarray, v: np.ndarray, k: int, replanning: bool = False) -> None:
+    def _plan(
+        self, t: float, q: np.ndarray, v: np.ndarray, k: int, replanning: bool = False
+    ) -> None:
         time, goal = self._moves[k]
         plan = plan_move(self.system, q, v, goal, **self._options)
         self._last_plan = t

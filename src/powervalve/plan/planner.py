@@ -44,7 +44,8 @@ def plan_move(
 
     Args:
         system: The mechanism.
-        q0, v0: The measured start state (v0 None: at rest).
+        q0: The measured start configuration, shape (nq,).
+        v0: The measured start velocity, shape (nv,) (None: at rest).
         target: ``{actuated joint: position}`` (others keep q0's), or a full q.
         energy_limit: E_umax [J].
         acceleration_limit: |a_j| bound [m/s², rad/s²]: a number, or one per actuated
@@ -75,7 +76,9 @@ def plan_move(
                           sample_dt=sample_dt, node_dt=node_dt, substeps=substeps, margin=margin)  # fmt: skip
     if horizon is None:
         if problem.acceleration_limit is None:
-            raise PlanError("a minimum-time plan needs an acceleration limit ([limits] acceleration)")
+            raise PlanError(
+                "a minimum-time plan needs an acceleration limit ([limits] acceleration)"
+            )
         result = minimum_time(problem, max_horizon)
     else:
         h = float(horizon)

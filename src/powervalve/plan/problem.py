@@ -78,12 +78,16 @@ class MoveProblem:
         self.energy_limit = _positive(energy_limit, "energy_limit", "J")
         self.sample_dt = _positive(sample_dt, "sample_dt", "s")
         if not (isinstance(substeps, int) and substeps >= 1):
-            raise ConfigurationError(f"substeps must be an integer ≥ 1, got {substeps!r}", "substeps", substeps)
+            raise ConfigurationError(
+                f"substeps must be an integer ≥ 1, got {substeps!r}", "substeps", substeps
+            )
         self.substeps = substeps
         if not (0.0 <= float(margin) < 1.0):
             raise ConfigurationError(f"margin must lie in [0, 1), got {margin!r}", "margin", margin)
         self.margin = float(margin)
-        self.acceleration_limit = _limits(system, acceleration_limit, "acceleration_limit", "m/s² or rad/s²")
+        self.acceleration_limit = _limits(
+            system, acceleration_limit, "acceleration_limit", "m/s² or rad/s²"
+        )
         self.velocity_limit = _limits(system, velocity_limit, "velocity_limit", "m/s or rad/s")
         if isinstance(target, np.ndarray):
             q_target = system.check_state(target, np.zeros(system.nv))[0]
@@ -101,10 +105,20 @@ class MoveProblem:
         self.travel = np.abs(pin.difference(system.model, q0, self.goal)[system.sa])
         self.node_dt = self._node_spacing(node_dt)
         self.state = crocoddyl.StateMultibody(system.model)
-        self.terminal = TargetAtRestModel(system, self.state, self.goal, held, self.goal_energy,
-                                          TERMINAL_SLACK * self.energy_limit)
-        self._terminal_rk = crocoddyl.IntegratedActionModelRK(self.terminal, crocoddyl.RKType.four, 0.0)
-        scale = self.acceleration_limit if self.acceleration_limit is not None else np.ones(system.n_a)
+        self.terminal = TargetAtRestModel(
+            system,
+            self.state,
+            self.goal,
+            held,
+            self.goal_energy,
+            TERMINAL_SLACK * self.energy_limit,
+        )
+        self._terminal_rk = crocoddyl.IntegratedActionModelRK(
+            self.terminal, crocoddyl.RKType.four, 0.0
+        )
+        scale = (
+            self.acceleration_limit if self.acceleration_limit is not None else np.ones(system.n_a)
+        )
         self._scale = scale
         self._running: dict[float, HeldAccelerationModel] = {}
         self.x0 = np.concatenate([self.q0, self.v0])
@@ -124,7 +138,9 @@ class MoveProblem:
         return self._running[bound]
 
     def build_problem(self, nodes: int, bound: float) -> crocoddyl.ShootingProblem:
-        run = crocoddyl.IntegratedActionModelRK(self.running_model(bound), crocoddyl.RKType.four, self.node_dt)
+        run = crocoddyl.IntegratedActionModelRK(
+            self.running_model(bound), crocoddyl.RKType.four, self.node_dt
+        )
         return crocoddyl.ShootingProblem(self.x0, [run] * nodes, self._terminal_rk)
 
     def initial_guess(self, nodes: int) -> list[np.ndarray]:
@@ -138,7 +154,11 @@ class MoveProblem:
         A = np.array([[1.0, 1.0, 1.0], [3.0, 4.0, 5.0], [6.0, 12.0, 20.0]])
         c = np.linalg.solve(A, np.vstack([delta - v0, -v0, np.zeros_like(v0)]))
         tau = (np.arange(nodes) + 0.5) / nodes
-        acc = (6.0 * np.outer(tau, c[0]) + 12.0 * np.outer(tau**2, c[1]) + 20.0 * np.outer(tau**3, c[2])) / T**2
+        acc = (
+            6.0 * np.outer(tau, c[0])
+            + 12.0 * np.outer(tau**2, c[1])
+            + 20.0 * np.outer(tau**3, c[2])
+        ) / T**2
         if self.acceleration_limit is not None:
             acc = np.clip(acc, -self.acceleration_limit, self.acceleration_limit)
         return [a.copy() for a in acc]
@@ -148,7 +168,10 @@ class MoveProblem:
         old = np.array(attempt.us)
         ratio = attempt.nodes / nodes
         src = (np.arange(nodes) + 0.5) * ratio - 0.5
-        out = np.stack([np.interp(src, np.arange(attempt.nodes), old[:, j]) for j in range(old.shape[1])], axis=1)
+        out = np.stack(
+            [np.interp(src, np.arange(attempt.nodes), old[:, j]) for j in range(old.shape[1])],
+            axis=1,
+        )
         out *= ratio**2
         if self.acceleration_limit is not None:
             out = np.clip(out, -self.acceleration_limit, self.acceleration_limit)
@@ -174,14 +197,19 @@ class MoveProblem:
             total += done
             error = self.running_model(bound).error or self.terminal.error
             if error is not None:
-                raise PlanError(f"the planner's model failed: {type(error).__name__}: {error}", PlanStatus.FAILED)
+                raise PlanError(
+                    f"the planner's model failed: {type(error).__name__}: {error}",
+                    PlanStatus.FAILED,
+                )
             us = [np.array(u, dtype=float) for u in solver.us]
             if not all(np.all(np.isfinite(u)) for u in us):
                 return Attempt(nodes, guess, PlanStatus.FAILED, total)
             if self.acceleration_limit is not None:
                 us = [np.clip(u, -self.acceleration_limit, self.acceleration_limit) for u in us]
             violation = float(solver.constraint_norm) + float(solver.gap_norm)
-            attempt = self.check(Attempt(nodes, us, PlanStatus.ITERATION_LIMIT, total), problem, bound)
+            attempt = self.check(
+                Attempt(nodes, us, PlanStatus.ITERATION_LIMIT, total), problem, bound
+            )
             _log.debug("N=%d bound=%.6g: %d iterations in %.3f s, violation %.3g, %s", nodes, bound, done,
                        time.perf_counter() - t0, violation, attempt.status.value)  # fmt: skip
             if attempt.status is PlanStatus.CONVERGED:
@@ -201,7 +229,9 @@ class MoveProblem:
         attempt.iterations = total
         return attempt
 
-    def _solver(self, nodes: int, bound: float) -> tuple[mim_solvers.SolverCSQP, crocoddyl.ShootingProblem]:
+    def _solver(
+        self, nodes: int, bound: float
+    ) -> tuple[mim_solvers.SolverCSQP, crocoddyl.ShootingProblem]:
         problem = self.build_problem(nodes, bound)
         solver = mim_solvers.SolverCSQP(problem)
         solver.use_filter_line_search = FILTER_LINE_SEARCH
@@ -241,7 +271,10 @@ class MoveProblem:
         s = self.system
         scale = POSITION_TOLERANCE * np.maximum(self.travel, 1e-3)
         err = np.abs(pin.difference(s.model, self.goal, q)[s.sa])
-        if not (np.all(err <= scale) and np.all(np.abs(v[s.sa]) <= scale / max(duration, self.sample_dt))):
+        if not (
+            np.all(err <= scale)
+            and np.all(np.abs(v[s.sa]) <= scale / max(duration, self.sample_dt))
+        ):
             return False
         return s.energy(q, v) - self.goal_energy <= RESIDUAL_FRACTION * self.energy_limit
 
@@ -262,7 +295,15 @@ class MoveProblem:
 
         watch = PowerValve(s, self.energy_limit, dt, mode="none")
         try:
-            return rollout(s, watch, CallableReference(held), self.q0, self.v0, duration=K * dt, substeps=self.substeps)
+            return rollout(
+                s,
+                watch,
+                CallableReference(held),
+                self.q0,
+                self.v0,
+                duration=K * dt,
+                substeps=self.substeps,
+            )
         except PowerValveError:  # diverged
             return None
 
@@ -286,8 +327,6 @@ class MoveProblem:
             residual_energy=attempt.residual, goal=self.goal.copy(), sample_dt=self.sample_dt,
             resimulated=tr, system=s,  # type: ignore[arg-type]
         )  # fmt: skip
-
-
 
 
 def _check_within_limits(system: UnderactuatedSystem, q: np.ndarray) -> None:
@@ -323,13 +362,19 @@ def _positive(value: float, name: str, unit: str) -> float:
     try:
         x = float(value)
     except (TypeError, ValueError):
-        raise ConfigurationError(f"{name} must be a number [{unit}], got {value!r}", name, value) from None
+        raise ConfigurationError(
+            f"{name} must be a number [{unit}], got {value!r}", name, value
+        ) from None
     if not math.isfinite(x) or x <= 0.0:
-        raise ConfigurationError(f"{name} must be positive and finite [{unit}], got {value!r}", name, value)
+        raise ConfigurationError(
+            f"{name} must be positive and finite [{unit}], got {value!r}", name, value
+        )
     return x
 
 
-def _limits(system: UnderactuatedSystem, value: Limit | None, name: str, unit: str) -> np.ndarray | None:
+def _limits(
+    system: UnderactuatedSystem, value: Limit | None, name: str, unit: str
+) -> np.ndarray | None:
     if value is None:
         return None
     if isinstance(value, (np.ndarray, list, tuple)):  # one per actuated velocity coordinate

@@ -30,7 +30,9 @@ class PlanReference:
         a_a(t) = a_plan(t) + kp (q_plan(t) − q_a) + kd (v_plan(t) − v_a)
     """
 
-    def __init__(self, plan: Plan, start_time: float = 0.0, kp: Gains = 2.0, kd: Gains = 2.5) -> None:
+    def __init__(
+        self, plan: Plan, start_time: float = 0.0, kp: Gains = 2.0, kd: Gains = 2.5
+    ) -> None:
         s = plan.system
         self.plan = plan
         self.system = s
@@ -67,7 +69,10 @@ class PlanReference:
         if not 0 <= k < self._a.shape[0]:
             return None
         dq = pin.difference(self.system.model, self._q[k], q)
-        if float(np.max(np.abs(dq))) > CERTIFY_TOLERANCE or float(np.max(np.abs(v - self._v[k]))) > CERTIFY_TOLERANCE:
+        if (
+            float(np.max(np.abs(dq))) > CERTIFY_TOLERANCE
+            or float(np.max(np.abs(v - self._v[k]))) > CERTIFY_TOLERANCE
+        ):
             return None
         return self.plan.energy_limit
 
@@ -83,5 +88,3 @@ def plan_summary(plans: Sequence[Plan]) -> dict[str, Any]:
         "plan_iterations": int(sum(p.iterations for p in plans)),
         "plan_status": [p.status.value for p in plans],
     }
-
-

@@ -31,10 +31,12 @@ def lower_bound(problem: MoveProblem) -> float:
         T = np.where(d > V**2 / A, d / V + V / A, T)
     return float(np.max(T, initial=0.0))
 
+
 def starts_at_rest(problem: MoveProblem, duration: float) -> bool:
     """The actuated joints start at rest, to the tolerance a plan ends with."""
     scale = POSITION_TOLERANCE * np.maximum(problem.travel, 1e-3) / max(duration, problem.sample_dt)
     return bool(np.all(np.abs(problem.v0[problem.system.sa]) <= scale))
+
 
 def minimum_time(problem: MoveProblem, max_horizon: float | None = None) -> Attempt:
     """The fewest nodes with a feasible plan: grow from the lower bound by GROWTH, then
@@ -42,7 +44,11 @@ def minimum_time(problem: MoveProblem, max_horizon: float | None = None) -> Atte
     times the lower bound, at most MAX_HORIZON) is."""
     h = problem.node_dt
     T_lb = lower_bound(problem)
-    cap = min(MAX_HORIZON, max(MAX_HORIZON_FACTOR * T_lb, 10.0 * h)) if max_horizon is None else max_horizon
+    cap = (
+        min(MAX_HORIZON, max(MAX_HORIZON_FACTOR * T_lb, 10.0 * h))
+        if max_horizon is None
+        else max_horizon
+    )
     # fewer nodes than the limits' bound: infeasible from rest (a moving start: unknown)
     lo = max(0, math.ceil(T_lb / h - 1e-9) - 1) if starts_at_rest(problem, T_lb) else 0
     nodes = max(lo + 1, math.ceil(1.15 * T_lb / h))
@@ -55,7 +61,11 @@ def minimum_time(problem: MoveProblem, max_horizon: float | None = None) -> Atte
             out = last or Attempt(nodes, [], status, 0)
             out.status, out.iterations = status, iterations
             return out
-        guess = problem.initial_guess(nodes) if last is None or last.trajectory is None else problem.rescaled(last, nodes)
+        guess = (
+            problem.initial_guess(nodes)
+            if last is None or last.trajectory is None
+            else problem.rescaled(last, nodes)
+        )
         attempt = problem.solve(nodes, guess, SEARCH_ITERATIONS)
         iterations += attempt.iterations
         if attempt.status is PlanStatus.CONVERGED:

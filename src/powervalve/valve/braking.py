@@ -29,7 +29,9 @@ from .tuning import (
 class BrakingGuard:
     """Checks a one-sample choice against the brake that would follow it."""
 
-    def __init__(self, system: UnderactuatedSystem, ev: Evaluator, energy_limit: float, dt: float) -> None:
+    def __init__(
+        self, system: UnderactuatedSystem, ev: Evaluator, energy_limit: float, dt: float
+    ) -> None:
         self.system, self._ev, self.energy_limit, self.dt = system, ev, energy_limit, dt
         self._lookahead = BrakingLookahead(system, dt)
         self._brake_radius: float | None = None
@@ -44,7 +46,9 @@ class BrakingGuard:
         """The brake no longer follows from an earlier check (a certified step)."""
         self._brake_radius = None
 
-    def check(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, out: ValveOutput, flow: float) -> ValveOutput:
+    def check(
+        self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, out: ValveOutput, flow: float
+    ) -> ValveOutput:
         """Where U couples q_a and q_u: keep the state after the sample one from which
         braking v_a to rest holds the bound (:mod:`powervalve.braking`), else blend the
         one-sample choice toward the brake. ``flow``: the energy flow of the prediction that
@@ -117,12 +121,22 @@ class BrakingGuard:
         if G_b > target:
             # even braking now cannot hold the bound: brake or go on, whichever peaks lower;
             # report it unless that peak is within the prediction's tolerance
-            status = out.status if min(G, G_b) <= target + PREDICTION_TOLERANCE * T else ValveStatus.CANNOT_HOLD
+            status = (
+                out.status
+                if min(G, G_b) <= target + PREDICTION_TOLERANCE * T
+                else ValveStatus.CANNOT_HOLD
+            )
             if G < G_b:
                 return out._replace(status=status)
             P = float(w @ a_b) + b
-            return out._replace(acceleration=a_b, beta=BRAKE_BETA, power=P, active=True,
-                                status=status, predicted_peak=max(E0, first_b))
+            return out._replace(
+                acceleration=a_b,
+                beta=BRAKE_BETA,
+                power=P,
+                active=True,
+                status=status,
+                predicted_peak=max(E0, first_b),
+            )
         # regula falsi on s in a_b + s (a − a_b): G(0) = G_b ≤ target < G(1) = G, nearly
         # affine in s (s moves only the first sample), aiming a little below the target:
         # the next sample's check then has room for what this one's rollout missed
@@ -141,7 +155,9 @@ class BrakingGuard:
         a = a_b + s_lo * d
         P = float(w @ a) + b
         beta = BRAKE_BETA + s_lo * (out.beta - BRAKE_BETA)
-        return out._replace(acceleration=a, beta=beta, power=P, active=True, predicted_peak=max(E0, first))
+        return out._replace(
+            acceleration=a, beta=beta, power=P, active=True, predicted_peak=max(E0, first)
+        )
 
 
 class _LookaheadGate:

@@ -78,7 +78,9 @@ class ValveOutput(NamedTuple):
     def holds(self) -> bool:
         """True unless the valve reported that it could not hold the bound, or could not
         predict whether it holds (CANNOT_HOLD, UNRESOLVED)."""
-        return self.status is not ValveStatus.CANNOT_HOLD and self.status is not ValveStatus.UNRESOLVED
+        return (
+            self.status is not ValveStatus.CANNOT_HOLD and self.status is not ValveStatus.UNRESOLVED
+        )
 
     @property
     def reason(self) -> str:

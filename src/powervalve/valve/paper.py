@@ -22,7 +22,9 @@ class PaperValve:
     def reset(self) -> None:
         pass
 
-    def step(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, certified: bool = False) -> ValveOutput:
+    def step(
+        self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, certified: bool = False
+    ) -> ValveOutput:
         ev = self._ev
         ev.energy_power(q, v, a_ref)
         E = ev.E
@@ -51,7 +53,9 @@ class PaperValve:
         return ValveOutput(a, beta, P, P_max, E, True, ev.P_ref, status)
 
 
-def solve_coupling(A: np.ndarray, rhs: np.ndarray, a_ref: np.ndarray, c: float) -> np.ndarray | None:
+def solve_coupling(
+    A: np.ndarray, rhs: np.ndarray, a_ref: np.ndarray, c: float
+) -> np.ndarray | None:
     """a_ref + c A⁻¹ rhs for the square M_ua (eq. 10), or None where A is singular (1-norm
     reciprocal condition number below PAPER_RCOND). Closed form in Python floats for
     n ≤ 2, where numpy's per-call overhead dominates."""

@@ -17,8 +17,12 @@ class PassThrough:
     def reset(self) -> None:
         pass
 
-    def step(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, certified: bool = False) -> ValveOutput:
+    def step(
+        self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, certified: bool = False
+    ) -> ValveOutput:
         ev = self._ev
         ev.energy_power(q, v, a_ref)
         P = ev.P_ref
-        return ValveOutput(a_ref.copy(), 1.0, P, (self.energy_limit - ev.E) / self.dt, ev.E, False, P)
+        return ValveOutput(
+            a_ref.copy(), 1.0, P, (self.energy_limit - ev.E) / self.dt, ev.E, False, P
+        )

@@ -56,7 +56,9 @@ class PowerValve:
         self.recovery_time = _positive("recovery_time", recovery_time, "s")
         self.shed_time = None if shed_time is None else _positive("shed_time", shed_time, "s")
         if shed_time is not None and mode not in (None, "predictive"):
-            raise ValveModeError("shed_time works with mode 'predictive' only", "shed_time", shed_time)
+            raise ValveModeError(
+                "shed_time works with mode 'predictive' only", "shed_time", shed_time
+            )
         mode = DEFAULT_MODE if mode is None else mode
         if mode not in MODES:
             from ..exceptions import did_you_mean
@@ -81,7 +83,11 @@ class PowerValve:
         if braking_lookahead is None:
             braking_lookahead = mode == "predictive" and not self._ev.gravity_separates
         elif braking_lookahead and mode != "predictive":
-            raise ValveModeError("braking_lookahead works with mode 'predictive' only", "braking_lookahead", braking_lookahead)
+            raise ValveModeError(
+                "braking_lookahead works with mode 'predictive' only",
+                "braking_lookahead",
+                braking_lookahead,
+            )
         self._strategy: PredictiveValve | PaperValve | PassThrough
         if mode == "predictive":
             self._strategy = PredictiveValve(system, self._ev, self.energy_limit, self.dt,
@@ -104,7 +110,9 @@ class PowerValve:
             f"system={self.system!r})"
         )
 
-    def filter(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, *, certified: bool = False) -> ValveOutput:
+    def filter(
+        self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, *, certified: bool = False
+    ) -> ValveOutput:
         """Filter the reference actuated acceleration at state (q, v).
 
         Args:
@@ -139,7 +147,10 @@ class PowerValve:
         if not math.isfinite(out.energy + out.reference_power + out.power):
             self.system.check_state(q, v)
             self.system.check_actuated(a_ref)
-            raise NonFiniteError("the valve produced a non-finite value at a finite state; please report it", "output")
+            raise NonFiniteError(
+                "the valve produced a non-finite value at a finite state; please report it",
+                "output",
+            )
         return out
 
     def reset(self) -> None:
@@ -152,7 +163,11 @@ def _positive(name: str, value: float, unit: str) -> float:
     try:
         x = float(value)
     except (TypeError, ValueError):
-        raise ConfigurationError(f"{name} must be a number [{unit}], got {value!r}", name, value) from None
+        raise ConfigurationError(
+            f"{name} must be a number [{unit}], got {value!r}", name, value
+        ) from None
     if not math.isfinite(x) or x <= 0.0:
-        raise ConfigurationError(f"{name} must be positive and finite [{unit}], got {value!r}", name, value)
+        raise ConfigurationError(
+            f"{name} must be positive and finite [{unit}], got {value!r}", name, value
+        )
     return x

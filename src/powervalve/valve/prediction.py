@@ -68,7 +68,9 @@ class Evaluator:
         self.K: np.ndarray | None = None
         self.a_ref: np.ndarray | None = None
 
-    def _coupling(self, q: np.ndarray, v: np.ndarray, acc_a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _coupling(
+        self, q: np.ndarray, v: np.ndarray, acc_a: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(½ z, M acc_a + C(q, v) y): two RNEA passes (see the class doc), the one at
         velocity ½ z last (:meth:`energy_power` reads the body velocities it leaves)."""
         m, d = self.model, self.data
@@ -175,9 +177,13 @@ class Evaluator:
     def isolating(self) -> np.ndarray:
         """a_iso: M_ua a = −C_ua v_a (F_u = 0), damped least squares."""
         M = self.M
-        return isolating_solution(self.M_ua, self.C_ua_va, coupling_scale(M[self.ix_uu], M[self.ix_aa]))
+        return isolating_solution(
+            self.M_ua, self.C_ua_va, coupling_scale(M[self.ix_uu], M[self.ix_aa])
+        )
 
-    def far_bound(self, a_a: np.ndarray, P0: float, dt: float, a_u: np.ndarray, brake: float = 0.0) -> tuple[float, float]:
+    def far_bound(
+        self, a_a: np.ndarray, P0: float, dt: float, a_u: np.ndarray, brake: float = 0.0
+    ) -> tuple[float, float]:
         """An upper bound on E_u over the coming sample under constant a_a, from the start
         state alone (no end state): |P_u| ≤ |v_u| |r_u| + |P_g| with r_u = M_ua a_a + C_ua v_a
         (Cauchy–Schwarz), v_u grown by dt |a_u| and P_g by dt |a_aᵀ Δg_a|; FAR_SAFETY times
@@ -196,7 +202,9 @@ class Evaluator:
             flow += Pg_bound
             if brake > 0.0:
                 va = self.v[self.sa] + a_a * dt
-                reserve = BRAKING_RESERVE * Pg_bound * min(math.sqrt(float(va.dot(va))) / brake, HORIZON)
+                reserve = (
+                    BRAKING_RESERVE * Pg_bound * min(math.sqrt(float(va.dot(va))) / brake, HORIZON)
+                )
         Pg = self.Pg
         reported = abs(P0 - Pg) + abs(Pg) + abs(P0) + (0.0 if self.gravity_separates else abs(Pg))
         return self.E + FAR_SAFETY * dt * flow + reserve, reported

@@ -52,7 +52,9 @@ class PredictiveValve:
         if self.guard is not None:
             self.guard.reset()
 
-    def step(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, certified: bool = False) -> ValveOutput:
+    def step(
+        self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, certified: bool = False
+    ) -> ValveOutput:
         """The one-sample choice, checked by the braking guard; a certified step (the
         reference certifies what follows) needs neither the guard nor its braking reserve."""
         if certified:
@@ -82,7 +84,9 @@ class PredictiveValve:
         def accept(status: ValveStatus, peak: float) -> ValveOutput:
             return ValveOutput(a_ref.copy(), 1.0, P_ref, P_max, E0, shed, P_user, status, peak)
 
-        brake = float(np.linalg.norm(a_ref)) if braking_reserve and not ev.gravity_separates else 0.0
+        brake = (
+            float(np.linalg.norm(a_ref)) if braking_reserve and not ev.gravity_separates else 0.0
+        )
         a_u = ev.unactuated(a_ref)
         # Far below the limit: a bound from the sample's start state instead of a prediction
         if E0 < FAR_FRACTION * T:
@@ -103,9 +107,13 @@ class PredictiveValve:
         holding = ValveStatus.UNRESOLVED if unresolved else _ok_or_recovering(E0, T)
         if ref.f <= T:
             return accept(holding, ref.peak), ref.flow
-        return self._searched(predict, a_user, a_ref, P_ref, ref, a_iso, E0, T, P_max, P_user, holding), ref.flow
+        return self._searched(
+            predict, a_user, a_ref, P_ref, ref, a_iso, E0, T, P_max, P_user, holding
+        ), ref.flow
 
-    def _damped(self, a_ref: np.ndarray, E0: float, T: float) -> tuple[np.ndarray, float, bool, np.ndarray | None]:
+    def _damped(
+        self, a_ref: np.ndarray, E0: float, T: float
+    ) -> tuple[np.ndarray, float, bool, np.ndarray | None]:
         """Damping injection a_ref − κ w lowers P_u by κ |w|², κ = 1 / (τ tr(M_uu⁻¹ M_ua M_uaᵀ)),
         so that the scale does not depend on the masses; no frequency is needed. Above the
         limit it is how the valve comes down (τ = recovery_time); below it, only with the
@@ -131,7 +139,10 @@ class PredictiveValve:
                     a_iso = ev.isolating()
                     R2 = max(float(a_ref @ a_ref), float(a_iso @ a_iso))
                     aw = float(a_ref @ w)
-                    kappa = min(kappa, (aw + math.sqrt(max(aw * aw - ww * (float(a_ref @ a_ref) - R2), 0.0))) / ww)
+                    kappa = min(
+                        kappa,
+                        (aw + math.sqrt(max(aw * aw - ww * (float(a_ref @ a_ref) - R2), 0.0))) / ww,
+                    )
                 a_ref = a_ref - w * kappa
                 P_ref = float(w @ a_ref) + b
                 shed = P_ref != P_user
@@ -147,7 +158,11 @@ class PredictiveValve:
         if a_iso is None:
             a_iso = ev.isolating()  # F_u = 0 (least squares, minimum norm)
         # the ball (with the shedding option: that of the shed reference)
-        R = max(float(np.linalg.norm(a_user)), float(np.linalg.norm(a_ref)), float(np.linalg.norm(a_iso)))
+        R = max(
+            float(np.linalg.norm(a_user)),
+            float(np.linalg.norm(a_ref)),
+            float(np.linalg.norm(a_iso)),
+        )
         P_iso = float(w @ a_iso) + b
         iso = predict(a_iso, P_iso, dt)
         cands = [Candidate(ref.f, 1.0, a_ref, P_ref, ref.peak, REFERENCE),
@@ -164,11 +179,31 @@ class PredictiveValve:
             cands.append(Candidate(ext.f, -1.0, a_ext, P_ext, ext.peak, EXTRACTING))
         found = _search(predict, ev, a_ref, cands, R, target, dt)
         if found is not None:
-            return ValveOutput(np.array(found.a, dtype=float), found.beta, found.P, P_max, E0, True, P_user, holding, found.peak)
+            return ValveOutput(
+                np.array(found.a, dtype=float),
+                found.beta,
+                found.P,
+                P_max,
+                E0,
+                True,
+                P_user,
+                holding,
+                found.peak,
+            )
         # Nothing fits: the lowest prediction found, and say so.
         best = min(cands, key=_first)
         status = holding if best.f <= T * (1.0 + PREDICTION_TOLERANCE) else ValveStatus.CANNOT_HOLD
-        return ValveOutput(np.array(best.a, dtype=float), best.beta, best.P, P_max, E0, True, P_user, status, best.peak)
+        return ValveOutput(
+            np.array(best.a, dtype=float),
+            best.beta,
+            best.P,
+            P_max,
+            E0,
+            True,
+            P_user,
+            status,
+            best.peak,
+        )
 
 
 def _ok_or_recovering(E0: float, T: float) -> ValveStatus:
