@@ -155,6 +155,11 @@ def test_prediction_matches_the_dynamics_at_the_predicted_state(tmp_path):
                 E1_ref += valve_mod.BRAKING_RESERVE * Pg1 * t_brake
             assert E1 == pytest.approx(E1_ref, rel=1e-10, abs=1e-12)
             assert prediction.flow == pytest.approx(flow, rel=1e-10, abs=1e-12)
+            # the start-state bound reports the same flow as a prediction whose end equals its
+            # start (the kinetic part |P_u − P_g| and |P_g| at both ends)
+            a_u = s.unactuated_acceleration(q, v, a_a)
+            _, far_flow = ev.far_bound(a_a, P0, dt, a_u, brake)
+            assert far_flow == pytest.approx(2 * abs(P0 - Pg0) + 2 * abs(Pg0), rel=1e-10, abs=1e-12)
 
 
 def test_closed_form_solves_match_lapack():

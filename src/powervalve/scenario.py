@@ -1,4 +1,4 @@
-"""Scenario files (TOML; DESIGN §5). Paths are relative to the file; SI units, radians.
+"""Scenario files (TOML; the README's "Scenario file"). Paths are relative to the file; SI units, radians.
 
 Required keys: ``urdf``, ``unactuated``, ``dt``, ``duration``, ``energy_limit``.
 Optional: ``gravity``, ``substeps``, ``free_flyer``, ``[initial]``, ``[rest]``,

@@ -2,7 +2,7 @@
 
 The system owns its ``pin.Data``, resolves joint names to velocity indices once (from
 ``idx_v``/``nv``, never ``idx_q``), and computes the partitioned quantities of the paper
-for any chain (DESIGN §2):
+for any chain (docs/design.md §2):
 
 - the blocks M_aa, M_au, M_ua, M_uu (CRBA), C_ua, C_uu (``computeCoriolisMatrix``),
   g_a, g_u (``computeGeneralizedGravity``) and nle = C v + g;
@@ -61,7 +61,7 @@ class PartitionedDynamics:
     nle_a: FloatArray
     nle_u: FloatArray
     energy: float
-    """E_u [J], eq. (3) generalised (DESIGN §2)."""
+    """E_u [J], eq. (3) generalised (docs/design.md §2)."""
     gravity_power: float
     """P_g = v_aᵀ (g_a(q) − g_a(q_a, q_u⁰)) [W]; zero when U separates."""
     w: FloatArray
@@ -343,7 +343,7 @@ class UnderactuatedSystem:
         return qr
 
     def energy(self, q: FloatArray, v: FloatArray, M: FloatArray | None = None) -> float:
-        """E_u [J] = ½ v_uᵀ M_uu v_u + U(q) − U(q_a, q_u⁰)  (eq. 3, DESIGN §2).
+        """E_u [J] = ½ v_uᵀ M_uu v_u + U(q) − U(q_a, q_u⁰)  (eq. 3, docs/design.md §2).
 
         Args:
             M: The mass matrix at q, if already computed (saves a CRBA).

@@ -1,4 +1,4 @@
-"""The result of a simulation, and its .npz / CSV files (DESIGN §5, "Result file")."""
+"""The result of a simulation, and its .npz / CSV files (the README's "Result file")."""
 
 from __future__ import annotations
 

@@ -21,8 +21,10 @@ from .tuning import (
     BRAKE_SLACK,
     ENGAGED_FRACTION,
     PREDICTION_TOLERANCE,
+    RADIUS_DRIFT,
     STATIC_SAFETY,
     TARGET_MARGIN,
+    WHOLE_BALL_GAIN,
 )
 
 
@@ -112,7 +114,7 @@ class BrakingGuard:
         if G_b > target:
             # the whole ball may still brake hard enough
             R_ball = max(R, float(np.linalg.norm(ev.isolating())))
-            if R_ball > radius * 1.01:
+            if R_ball > radius * WHOLE_BALL_GAIN:
                 a_hard = brake(v[self.system.sa], R_ball, self.dt)
                 G_hard, first_hard = look.peak(q, v, a_hard, R_ball)
                 if G_hard < G_b:
@@ -178,7 +180,7 @@ class _LookaheadGate:
 
     def skip(self, radius: float, busy: bool) -> bool:
         self.gap += 1
-        if busy or self.left <= 0 or not abs(radius - self.radius) <= 0.05 * self.radius:
+        if busy or self.left <= 0 or not abs(radius - self.radius) <= RADIUS_DRIFT * self.radius:
             return False
         self.left -= 1
         return True

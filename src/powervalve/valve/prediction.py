@@ -12,9 +12,16 @@ import pinocchio as pin
 from ..braking import HORIZON
 from ..linalg import negated_solver, solve
 from ..system import UnderactuatedSystem, coupling_scale, isolating_solution
-from .tuning import BRAKING_RESERVE, FAR_SAFETY, FLOW_MARGIN, PREDICTION_MARGIN
+from .tuning import BRAKING_RESERVE, FAR_SAFETY, FLOW_MARGIN, PREDICTION_MARGIN, SEPARABILITY_SEED
 
 _WORLD = pin.Convention.WORLD
+
+
+def energy_flow(kinetic0: float, potential0: float, kinetic1: float, potential1: float) -> float:
+    """The energy rates that flow over a sample [W]: |P_u − P_g| and |P_g| at its start and
+    at its end, the kinetic and the potential parts apart, since where they nearly cancel
+    P_u is small while the prediction's error scales with the parts."""
+    return abs(kinetic0) + abs(potential0) + abs(kinetic1) + abs(potential1)
 
 
 class Prediction(NamedTuple):
@@ -32,7 +39,7 @@ class Prediction(NamedTuple):
 class Evaluator:
     """Per-state work of the valve, on preallocated buffers (the hot path).
 
-    O(n) formulation (issue 5): besides one CRBA for the blocks M_ua and M_uu, it needs
+    O(n) formulation: besides one CRBA for the blocks M_ua and M_uu, it needs
     only RNEA passes, never the O(n²) Coriolis matrix. Write y = [v_a; 0], z = [0; v_u]
     (so v = y + z) and h(x) = rnea(q, x, 0) − g(q) = C(q, x) x. The Christoffel C(q, x) y
     is symmetric bilinear in x and y, so h(½ (v + y)) − h(½ (v − y)) = C(q, v) y, and
@@ -206,8 +213,7 @@ class Evaluator:
                     BRAKING_RESERVE * Pg_bound * min(math.sqrt(float(va.dot(va))) / brake, HORIZON)
                 )
         Pg = self.Pg
-        reported = abs(P0 - Pg) + abs(Pg) + abs(P0) + (0.0 if self.gravity_separates else abs(Pg))
-        return self.E + FAR_SAFETY * dt * flow + reserve, reported
+        return self.E + FAR_SAFETY * dt * flow + reserve, energy_flow(P0 - Pg, Pg, P0 - Pg, Pg)
 
     def predict(self, a_a: np.ndarray, P0: float, dt: float, a_u: np.ndarray | None = None, *,
                 heun: bool = False, brake: float = 0.0) -> Prediction:  # fmt: skip
@@ -243,16 +249,14 @@ class Evaluator:
         # eq. (9) at x1: P_u = −v_uᵀ (M_ua a_a + C_ua v_a) + P_g
         P1 = -2.0 * float(half_z.dot(r))
         reserve = 0.0
-        # the energy that flows over the sample, kinetic and potential parts apart: the
-        # scale of the prediction's error where they nearly cancel
-        flow = abs(P0 - self.Pg) + abs(self.Pg) + abs(P1)
+        Pg1 = 0.0
         if not self.gravity_separates:
             Pg1 = float(v1[sa].dot(self._gravity_difference(q1)))
-            flow += abs(Pg1)
-            P1 += Pg1
             if Pg1 > 0.0 and brake > 0.0:
                 t_brake = min(float(np.linalg.norm(v1[sa])) / brake, HORIZON)
                 reserve = BRAKING_RESERVE * Pg1 * t_brake
+        flow = energy_flow(P0 - self.Pg, self.Pg, P1, Pg1)  # P1: the kinetic part, so far
+        P1 += Pg1
         E0 = self.E
         E1 = E0 + 0.5 * dt * (P0 + P1)
         f = E1
@@ -272,7 +276,7 @@ def gravity_separates(system: UnderactuatedSystem, samples: int = 6) -> bool:
     Checked at random configurations, to 1e-12 of the gravity scale.
     """
     m, d = system.model, system.data
-    rng = np.random.default_rng(12345)
+    rng = np.random.default_rng(SEPARABILITY_SEED)
     for _ in range(samples):
         q = pin.randomConfiguration(m, -np.pi * np.ones(m.nq), np.pi * np.ones(m.nq))
         q = _finite_configuration(m, q, rng)

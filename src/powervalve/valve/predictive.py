@@ -15,7 +15,18 @@ from ..system import UnderactuatedSystem
 from .braking import BrakingGuard
 from .output import ValveOutput, ValveStatus
 from .prediction import Evaluator, Prediction
-from .tuning import FAR_FRACTION, HEUN_FRACTION, PREDICTION_TOLERANCE, TARGET_MARGIN, UNRESOLVED_GAP
+from .tuning import (
+    FAR_FRACTION,
+    HEUN_FRACTION,
+    INSIDE_FRACTION,
+    PREDICTION_TOLERANCE,
+    PROJECTION_MARGIN,
+    PROJECTION_STEP,
+    ROUNDOFF_COUPLING,
+    SPAN_TOLERANCE,
+    TARGET_MARGIN,
+    UNRESOLVED_GAP,
+)
 
 #: predict(a_a, P_u(0), dt) -> Prediction, with the step's settings bound.
 Predict = Callable[[np.ndarray, float, float], Prediction]
@@ -172,7 +183,7 @@ class PredictiveValve:
         wn = float(np.linalg.norm(w))
         # needed only where neither the reference nor a_iso fits, and only where a_a can
         # move P_u at all (w is not round-off: M_ua can vanish while C_ua v_a pumps)
-        if R * wn > 1e-9 * iso.flow and iso.f > target and ref.f > target:
+        if R * wn > ROUNDOFF_COUPLING * iso.flow and iso.f > target and ref.f > target:
             a_ext = w * (-R / wn)  # the point of the ball with the lowest P_u
             P_ext = float(w @ a_ext) + b
             ext = predict(a_ext, P_ext, dt)
@@ -263,7 +274,7 @@ def _largest_feasible(predict: Predict, E0: float, lo: Candidate, hi: Candidate,
     side = 0  # +1: the last point replaced the low end, −1: the high end (0: none yet)
     for _ in range(iterations):
         s = s_lo + (s_hi - s_lo) * (-g_lo) / (g_hi - g_lo)
-        s = s_lo + 0.9995 * (s - s_lo)  # a hair inside, so the accepted side is reached
+        s = s_lo + INSIDE_FRACTION * (s - s_lo)  # a hair inside, so the accepted side is reached
         if s <= s_lo:
             break
         f, pk, _ = predict(a_lo + s * d, P_lo + s * dP, dt)
@@ -271,7 +282,7 @@ def _largest_feasible(predict: Predict, E0: float, lo: Candidate, hi: Candidate,
         if g <= 0.0:
             best_s, best_pk = s, pk
             s_lo, g_lo = s, g
-            if g > -1e-4 * (hi.f - f_lo):  # within 0.01 % of the span: close enough
+            if g > -SPAN_TOLERANCE * (hi.f - f_lo):  # close enough
                 break
             if side == 1:
                 g_hi *= 0.5
@@ -297,7 +308,7 @@ def _project(predict: Predict, ev: Evaluator, a_ref: np.ndarray, R: float, targe
     a = np.array(best.a, dtype=float)
     f = best.f
     feasible: Candidate | None = None
-    h = 1e-4 * R
+    h = PROJECTION_STEP * R
     for _ in range(iterations):
         grad = np.empty(n)
         for i in range(n):
@@ -308,7 +319,7 @@ def _project(predict: Predict, ev: Evaluator, a_ref: np.ndarray, R: float, targe
         if not gn2 > 0.0:
             break
         # project a_ref onto {x : f + grad·(x − a) ≤ target − margin}
-        margin = 0.02 * max(f - target, 0.0)
+        margin = PROJECTION_MARGIN * max(f - target, 0.0)
         viol = f + float(grad @ (a_ref - a)) - (target - margin)
         x = a_ref - (max(viol, 0.0) / gn2) * grad
         norm = float(np.linalg.norm(x))

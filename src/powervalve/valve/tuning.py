@@ -58,3 +58,24 @@ MODES = ("predictive", "paper", "none")
 PAPER_BETA_CLIP = 1e6
 #: Mode "paper" treats M_ua as singular below this reciprocal condition number.
 PAPER_RCOND = 1e-10
+#: The braking guard tries the whole ball only where it is at least this factor larger
+#: than the radius the check used (else it is the same brake).
+WHOLE_BALL_GAIN = 1.01
+#: The lookahead's gate skips checks only while the brake's radius stays within this
+#: fraction of the last check's.
+RADIUS_DRIFT = 0.05
+#: The search: where |w| times the ball's radius is below this fraction of the energy flow,
+#: w is round-off and no acceleration moves P_u (no extracting candidate).
+ROUNDOFF_COUPLING = 1e-9
+#: The regula falsi of the segment search steps this fraction of the way to its estimate,
+#: a hair inside, so that the accepted side is reached; and stops within SPAN_TOLERANCE of
+#: the span of f.
+INSIDE_FRACTION = 0.9995
+SPAN_TOLERANCE = 1e-4
+#: The Gauss-Newton projection: finite-difference step relative to the ball's radius, and
+#: how far below the target it aims, as a fraction of the excess.
+PROJECTION_STEP = 1e-4
+PROJECTION_MARGIN = 0.02
+#: The random configurations at which separability of U is checked are drawn with this seed
+#: (the check is deterministic).
+SEPARABILITY_SEED = 12345
