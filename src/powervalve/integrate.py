@@ -12,8 +12,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from .linalg import negated_solver
-
 if TYPE_CHECKING:
     from .system import UnderactuatedSystem
 
@@ -27,15 +25,12 @@ Accel = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 def held_acceleration(system: UnderactuatedSystem, acc: np.ndarray) -> Accel:
     """accel(q, v) for the actuated acceleration held in ``acc[sa]`` (``acc[su]`` must be
     zero): [a_a; a_u] with eq. (7), a_u = −M_uu⁻¹ (M_ua a_a + nle_u), and M(q)."""
-    m, d = system.model, system.data
-    su, ix_uu = system.su, system.ix_uu
-    solve = negated_solver(system.n_u)
+    su, response = system.su, system.unactuated_response
 
     def accel(q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        rhs = pin.rnea(m, d, q, v, acc)[su]  # M_ua a_a + nle_u in one O(n) pass
-        M = pin.crba(m, d, q)
+        a_u, M = response(q, v, acc)  # eq. (7)
         out = acc.copy()
-        out[su] = solve(M[ix_uu], rhs)
+        out[su] = a_u
         return out, M
 
     return accel

@@ -172,6 +172,8 @@ class UnderactuatedSystem:
         self.q_rest_u: np.ndarray = q0[self.squ].copy()
         """Rest configuration q_u⁰ of the unactuated coordinates."""
         self._qr = q0.copy()  # scratch (q_a, q_u⁰): its u-part always holds q_u⁰
+        self._separates: bool | None = None
+        self._neg_solve = negated_solver(self.n_u)  # −M_uu⁻¹ r, closed form for n_u ≤ 2
         self._check_inertia(pin.neutral(m))
 
     # ------------------------------------------------------------------ construction
@@ -337,10 +339,52 @@ class UnderactuatedSystem:
 
     # ------------------------------------------------------------------ physics
     def rest_configuration(self, q: FloatArray) -> np.ndarray:
-        """(q_a, q_u⁰): q with the unactuated joints at rest. Returns a scratch buffer."""
+        """(q_a, q_u⁰): a copy of q with the unactuated joints at rest."""
+        return self._rest_scratch(q).copy()
+
+    def _rest_scratch(self, q: FloatArray) -> np.ndarray:
+        """(q_a, q_u⁰) in the system's scratch buffer, valid until the next call (the hot
+        paths' form of :meth:`rest_configuration`)."""
         qr = self._qr
         qr[self.sqa] = np.asarray(q, dtype=float)[self.sqa]
         return qr
+
+    @property
+    def gravity_separates(self) -> bool:
+        """True when g_a does not depend on q_u (U = U_a(q_a) + U_u(q_u)), so P_g ≡ 0.
+        Checked once, at random configurations, to 1e-12 of the gravity scale."""
+        if self._separates is None:
+            self._separates = self._check_separation()
+        return self._separates
+
+    def _check_separation(self, samples: int = 6) -> bool:
+        m, d = self.model, self.data
+        rng = np.random.default_rng(SEPARABILITY_SEED)
+        for _ in range(samples):
+            q = pin.randomConfiguration(m, -np.pi * np.ones(m.nq), np.pi * np.ones(m.nq))
+            if not np.all(np.isfinite(q)):  # infinite joint limits
+                q = pin.integrate(m, pin.neutral(m), rng.uniform(-1.0, 1.0, m.nv))
+            g = pin.computeGeneralizedGravity(m, d, q)
+            scale = 1e-12 * max(1.0, float(np.max(np.abs(g[self.sa]), initial=0.0)))
+            if np.max(np.abs(self.gravity_difference(q, g)), initial=0.0) > scale:
+                return False
+        return True
+
+    def unactuated_response(self, q: np.ndarray, v: np.ndarray, acc: np.ndarray, M: np.ndarray | None = None,
+                            data: pin.Data | None = None) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+        """Eq. (7), the one kernel: a_u = −M_uu⁻¹ (M_ua a_a + nle_u) for ``acc`` = [a_a; 0]
+        (zero in the unactuated coordinates), from one RNEA pass (its u-rows are
+        M_ua a_a + nle_u) and M(q) (computed after it when not given). Returns (a_u, M).
+
+        Args:
+            data: The ``pin.Data`` to use (default: the system's own).
+        """
+        m = self.model
+        d = self.data if data is None else data
+        rhs = pin.rnea(m, d, q, v, acc)[self.su]
+        if M is None:
+            M = pin.crba(m, d, q)
+        return self._neg_solve(M[self.ix_uu], rhs), M
 
     def energy(self, q: FloatArray, v: FloatArray, M: FloatArray | None = None) -> float:
         """E_u [J] = ½ v_uᵀ M_uu v_u + U(q) − U(q_a, q_u⁰)  (eq. 3, docs/design.md §2).
@@ -354,7 +398,7 @@ class UnderactuatedSystem:
         vu = v[self.su]
         kinetic = 0.5 * float(vu.dot(M[self.ix_uu].dot(vu)))
         U = pin.computePotentialEnergy(m, d, q)
-        U0 = pin.computePotentialEnergy(m, d, self.rest_configuration(q))
+        U0 = pin.computePotentialEnergy(m, d, self._rest_scratch(q))
         return kinetic + U - U0
 
     def gravity_difference(self, q: FloatArray, g: FloatArray | None = None) -> np.ndarray:
@@ -363,7 +407,7 @@ class UnderactuatedSystem:
         if g is None:
             g = pin.computeGeneralizedGravity(m, d, q)  # a new array (not a view of data)
         ga = np.array(g[self.sa], dtype=float)
-        ga -= pin.computeGeneralizedGravity(m, d, self.rest_configuration(q))[self.sa]
+        ga -= pin.computeGeneralizedGravity(m, d, self._rest_scratch(q))[self.sa]
         return ga
 
     def gravity_power(self, q: FloatArray, v: FloatArray, g: FloatArray | None = None) -> float:
@@ -410,12 +454,9 @@ class UnderactuatedSystem:
         return self._unactuated_acceleration(q, v, a_a)
 
     def _unactuated_acceleration(self, q: np.ndarray, v: np.ndarray, a_a: np.ndarray) -> np.ndarray:
-        m, d = self.model, self.data
-        a = np.zeros(m.nv)
+        a = np.zeros(self.nv)
         a[self.sa] = a_a
-        rhs = pin.rnea(m, d, q, v, a)[self.su]  # M_ua a_a + nle_u in one O(n) pass
-        M = pin.crba(m, d, q)
-        return -np.linalg.solve(M[self.ix_uu], rhs)
+        return self.unactuated_response(q, v, a)[0]
 
     def acceleration(self, q: FloatArray, v: FloatArray, a_a: FloatArray) -> np.ndarray:
         """The full acceleration [a_a, a_u] (in v order) for actuated acceleration a_a."""
@@ -443,6 +484,10 @@ class UnderactuatedSystem:
             f"unactuated={list(self.unactuated)})"
         )
 
+
+#: The random configurations at which separability of U is checked are drawn with this seed
+#: (the check is deterministic).
+SEPARABILITY_SEED = 12345
 
 #: Damping of the isolating acceleration, relative to the largest coupling the inertia
 #: allows (see isolating_solution).

@@ -37,7 +37,7 @@ def rest_posture(
     """
     m, d = system.model, system.data
     su = system.su
-    q = system.rest_configuration(q_target).copy()
+    q = system.rest_configuration(q_target)
     scale = 1.0 + float(np.max(np.abs(pin.computeGeneralizedGravity(m, d, q)), initial=0.0))
     for _ in range(NEWTON_STEPS):
         g_u = pin.computeGeneralizedGravity(m, d, q)[su]

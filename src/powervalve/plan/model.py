@@ -30,7 +30,7 @@ import crocoddyl
 import numpy as np
 import pinocchio as pin
 
-from ..linalg import negated_solver, solve
+from ..linalg import solve
 from ..system import UnderactuatedSystem
 
 
@@ -91,7 +91,6 @@ class HeldAccelerationModel(crocoddyl.DifferentialActionModelAbstract):  # type:
             for i, j in enumerate(system.idx_a):
                 self._Gx[1 + rows_a + i, nv + j] = 1.0
         self._Luu = np.diag(self._cost_w)
-        self._neg_solve = negated_solver(system.n_u)  # −M_uu⁻¹ r, closed form for n_u ≤ 2
 
     # ------------------------------------------------------------------ crocoddyl API
     def calc(
@@ -120,15 +119,13 @@ class HeldAccelerationModel(crocoddyl.DifferentialActionModelAbstract):  # type:
     def _calc(
         self, data: crocoddyl.DifferentialActionDataAbstract, x: np.ndarray, u: np.ndarray | None
     ) -> None:
-        s, m, d = self.system, self.model, self.data_pin
+        s, d = self.system, self.data_pin
         q, v = x[: s.nq], x[s.nq :]
         u = np.zeros(s.n_a) if u is None else u
         acc = self._acc
         acc[s.sa] = u
         acc[s.su] = 0.0
-        tau = pin.rnea(m, d, q, v, acc)  # u-rows: M_ua a_a + nle_u
-        M = pin.crba(m, d, q)
-        acc[s.su] = self._neg_solve(M[s.ix_uu], tau[s.su])  # eq. (7)
+        acc[s.su], M = s.unactuated_response(q, v, acc, data=d)  # eq. (7)
         data.xout = acc
         data.cost = 0.5 * float(self._cost_w.dot(u * u))
         g = data.g
@@ -255,7 +252,7 @@ def energy_gradient(system: UnderactuatedSystem, q: np.ndarray, v: np.ndarray, v
     dq = out[: s.nv]
     dq += pin.computeCoriolisMatrix(m, d, q, v_tilde).T.dot(v_tilde)
     dq += pin.computeGeneralizedGravity(m, d, q)
-    dq[s.sa] -= pin.computeGeneralizedGravity(m, d, s.rest_configuration(q))[s.sa]
+    dq[s.sa] -= pin.computeGeneralizedGravity(m, d, s._rest_scratch(q))[s.sa]
     if M_uu is None:
         M_uu = pin.crba(m, d, q)[s.ix_uu]
     out[s.nv :][s.su] = M_uu.dot(v[s.su])

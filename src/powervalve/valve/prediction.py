@@ -10,9 +10,9 @@ import numpy as np
 import pinocchio as pin
 
 from ..braking import HORIZON
-from ..linalg import negated_solver, solve
+from ..linalg import solve
 from ..system import UnderactuatedSystem, coupling_scale, isolating_solution
-from .tuning import BRAKING_RESERVE, FAR_SAFETY, FLOW_MARGIN, PREDICTION_MARGIN, SEPARABILITY_SEED
+from .tuning import BRAKING_RESERVE, FAR_SAFETY, FLOW_MARGIN, PREDICTION_MARGIN
 
 _WORLD = pin.Convention.WORLD
 
@@ -63,15 +63,15 @@ class Evaluator:
         self._zeros = np.zeros(nv)
         self._acc = np.zeros(nv)  # [a_a; a_u]
         self._acc_a = np.zeros(nv)  # [a_a; 0]
-        self._rest = s.rest_configuration  # (q_a, q_u⁰) in the system's scratch buffer
+        self._rest = s._rest_scratch  # (q_a, q_u⁰) in the system's scratch buffer
         # Where U separates, U(q) − U(q_a, q_u⁰) = U(q_a*, q_u) − U(q_a*, q_u⁰) for one fixed
         # q_a* (the neutral one): one potential-energy pass instead of two.
         self._squ = s.squ
-        self._q_fixed_a = s.rest_configuration(pin.neutral(s.model)).copy()  # (q_a*, ·)
+        self._q_fixed_a = s.rest_configuration(pin.neutral(s.model))  # (q_a*, ·)
         self._U_fixed_rest = float(pin.computePotentialEnergy(s.model, s.data, self._q_fixed_a))
         self._gravity_difference = s.gravity_difference  # Δg_a(q); used only where U couples
-        self.gravity_separates = gravity_separates(s)
-        self._neg_solve = negated_solver(s.n_u)  # −M_uu⁻¹ r, closed form for n_u ≤ 2
+        self.gravity_separates = s.gravity_separates
+        self._response = s.unactuated_response  # eq. (7)
         self.K: np.ndarray | None = None
         self.a_ref: np.ndarray | None = None
 
@@ -168,8 +168,7 @@ class Evaluator:
         """a_u = −M_uu⁻¹ (M_ua a_a + nle_u) (eq. 7) for one a_a: one RNEA pass."""
         acc = self._acc_a
         acc[self.sa] = a_a
-        r = pin.rnea(self.model, self.data, self.q, self.v, acc)[self.su]
-        return self._neg_solve(self.M[self.ix_uu], r)
+        return self._response(self.q, self.v, acc, self.M)[0]
 
     def prepare_prediction(self) -> None:
         """For many a_a: a_u(a_a) = −(K a_a + k), K = M_uu⁻¹ M_ua, k = M_uu⁻¹ nle_u (eq. 7);
@@ -241,8 +240,7 @@ class Evaluator:
         if heun:
             # Heun: a_u again at the Taylor end state, then the end state under a constant jerk
             acc1 = acc.copy()
-            rhs = pin.rnea(m, self.data, q1, v1, acc_a)[su]
-            acc1[su] = self._neg_solve(pin.crba(m, self.data, q1)[self.ix_uu], rhs)
+            acc1[su] = self._response(q1, v1, acc_a)[0]
             q1 = pin.integrate(m, self.q, (v + acc * (dt / 3.0) + acc1 * (dt / 6.0)) * dt)
             v1 = v + (acc + acc1) * (0.5 * dt)
         half_z, r = self._coupling(q1, v1, acc_a)
@@ -268,28 +266,3 @@ class Evaluator:
         # energy that flows (where a sample moves E_u by several times the limit).
         f += PREDICTION_MARGIN * dt * abs(P1 - P0) + FLOW_MARGIN * dt * flow + reserve
         return Prediction(f, max(f, E0), flow)
-
-
-def gravity_separates(system: UnderactuatedSystem, samples: int = 6) -> bool:
-    """True when g_a does not depend on q_u (U = U_a + U_u), so P_g ≡ 0.
-
-    Checked at random configurations, to 1e-12 of the gravity scale.
-    """
-    m, d = system.model, system.data
-    rng = np.random.default_rng(SEPARABILITY_SEED)
-    for _ in range(samples):
-        q = pin.randomConfiguration(m, -np.pi * np.ones(m.nq), np.pi * np.ones(m.nq))
-        q = _finite_configuration(m, q, rng)
-        g = pin.computeGeneralizedGravity(m, d, q)
-        scale = 1e-12 * max(1.0, float(np.max(np.abs(g[system.sa]), initial=0.0)))
-        if np.max(np.abs(system.gravity_difference(q, g)), initial=0.0) > scale:
-            return False
-    return True
-
-
-def _finite_configuration(m: pin.Model, q: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """A random configuration, robust to infinite joint limits."""
-    if np.all(np.isfinite(q)):
-        return q
-    v = rng.uniform(-1.0, 1.0, m.nv)
-    return pin.integrate(m, pin.neutral(m), v)

@@ -76,6 +76,3 @@ SPAN_TOLERANCE = 1e-4
 #: how far below the target it aims, as a fraction of the excess.
 PROJECTION_STEP = 1e-4
 PROJECTION_MARGIN = 0.02
-#: The random configurations at which separability of U is checked are drawn with this seed
-#: (the check is deterministic).
-SEPARABILITY_SEED = 12345
