@@ -27,7 +27,7 @@ def leak_check(system, valve, ref, q0, runs: int = 8) -> None:
 
     out = []
     for _ in range(runs):
-        tr = pv.rollout(system, valve, ref, q0, duration=360.0)
+        tr = pv.rollout(valve, ref, q0, duration=360.0)
         del tr
         gc.collect()
         with open("/proc/self/statm") as fh:
@@ -62,7 +62,7 @@ def main() -> None:
                 rss.append(int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE"))
 
     t0 = time.perf_counter()
-    tr = pv.rollout(system, valve, ref, q0, duration=duration, progress=progress)
+    tr = pv.rollout(valve, ref, q0, duration=duration, progress=progress)
     wall = time.perf_counter() - t0
     finite = all(
         np.all(np.isfinite(x))

@@ -189,7 +189,7 @@ def run_variant(name: str, scenario: pv.Scenario, urdf: Path | None, design_syst
             )
             continue
         try:
-            tr = pv.rollout(system, valve, base, q0, duration=T)
+            tr = pv.rollout(valve, base, q0, duration=T)
         except pv.NonFiniteError:
             rows.append(
                 {
@@ -212,7 +212,7 @@ def run_variant(name: str, scenario: pv.Scenario, urdf: Path | None, design_syst
     planner = pv.PlannedReference(design, scenario.targets, energy_limit=L, acceleration_limit=limits, dt=dt,
                                   start=q0, kp=scenario.kp, kd=scenario.kd)  # fmt: skip
     valve = TimedValve(system, L, dt)
-    tr = pv.rollout(system, valve, planner, q0, duration=T)
+    tr = pv.rollout(valve, planner, q0, duration=T)
     trajectories["planner"] = record("planner, minimum time, + default valve", tr, valve.times)
     rows[-1]["plan_s"] = tr.plan_time
     rows[-1]["plan_status"] = tr.plan_status
@@ -221,7 +221,7 @@ def run_variant(name: str, scenario: pv.Scenario, urdf: Path | None, design_syst
     planner = pv.PlannedReference(design, scenario.targets, energy_limit=L, acceleration_limit=limits, dt=dt,
                                   start=q0, kp=scenario.kp, kd=scenario.kd, replan=0.5)  # fmt: skip
     valve = TimedValve(system, L, dt)
-    tr = pv.rollout(system, valve, planner, q0, duration=T)
+    tr = pv.rollout(valve, planner, q0, duration=T)
     trajectories["planner, replan"] = record(
         "planner, replan ≤ 2 Hz, + default valve", tr, valve.times
     )
@@ -240,13 +240,13 @@ def run_variant(name: str, scenario: pv.Scenario, urdf: Path | None, design_syst
                 start=q0,
             )
         )
-        tr = pv.rollout(system, pv.PowerValve(system, L, dt, mode="none"), ref, q0, duration=T)
+        tr = pv.rollout(pv.PowerValve(system, L, dt, mode="none"), ref, q0, duration=T)
         trajectories[label] = record(f"{label} (ω = {omega:.2f} rad/s)", tr, ref.times)
     # PD with |a| <= A, A by bisection to the largest value that meets the bound
     lo, hi = 1e-3, 1.0
     while (
         pv.rollout(
-            system, pv.PowerValve(system, L, dt, mode="none"), LimitedPD(base, hi), q0, duration=T
+            pv.PowerValve(system, L, dt, mode="none"), LimitedPD(base, hi), q0, duration=T
         ).peak_ratio
         <= 1.0
     ):
@@ -255,7 +255,6 @@ def run_variant(name: str, scenario: pv.Scenario, urdf: Path | None, design_syst
         mid = 0.5 * (lo + hi)
         ok = (
             pv.rollout(
-                system,
                 pv.PowerValve(system, L, dt, mode="none"),
                 LimitedPD(base, mid),
                 q0,
@@ -265,11 +264,11 @@ def run_variant(name: str, scenario: pv.Scenario, urdf: Path | None, design_syst
         )
         lo, hi = (mid, hi) if ok else (lo, mid)
     ref = TimedReference(LimitedPD(base, lo))
-    tr = pv.rollout(system, pv.PowerValve(system, L, dt, mode="none"), ref, q0, duration=T)
+    tr = pv.rollout(pv.PowerValve(system, L, dt, mode="none"), ref, q0, duration=T)
     trajectories["limited PD"] = record(f"PD with |a| ≤ {lo:.3f} (bisection)", tr, ref.times)
     try:
         valve = CBFQPValve(system, L, dt)
-        tr = pv.rollout(system, valve, base, q0, duration=T)
+        tr = pv.rollout(valve, base, q0, duration=T)
         trajectories["CBF-QP"] = record("CBF-QP (qpsolvers/DAQP)", tr, valve.times)
     except ImportError:
         rows.append({"method": "CBF-QP", "note": "pip install -e '.[bench]'"})

@@ -73,7 +73,6 @@ def chain(name: str) -> dict:
         def run(mode=mode, shed=shed):  # type: ignore[no-untyped-def]
             valve = pv.PowerValve(system, pd.energy_limit, pd.dt, mode=mode, shed_time=shed)
             return pv.rollout(
-                system,
                 valve,
                 pd.reference(system),
                 pd.initial_configuration(system),

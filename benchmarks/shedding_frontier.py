@@ -161,7 +161,7 @@ def tangential_work(system, tr, t0: float, t1: float) -> dict[str, float]:
 
 def measure(system, scenario, start, valve, reference, q0, label):
     t0 = time.perf_counter()
-    tr = pv.rollout(system, valve, reference, q0, duration=scenario.duration)
+    tr = pv.rollout(valve, reference, q0, duration=scenario.duration)
     s = settle_times(tr, system, scenario.targets, start)
     row = {"method": label, "peak_ratio": float(tr.peak_energy / scenario.energy_limit), "settle_s": s,
            "residual_J": float(tr.energy[-1]), "cannot_hold": tr.cannot_hold_steps,
@@ -283,7 +283,7 @@ def main() -> None:
         )
         rows.append(measure(system, sc, start, pv.PowerValve(system, L, dt, mode="none"), ref, q0,
                             f"ZV (ω = {omega:.2f} rad/s), PD ×{speed} speed")[0])  # fmt: skip
-    plain = pv.rollout(system, pv.PowerValve(system, L, dt), base, q0, duration=sc.duration)
+    plain = pv.rollout(pv.PowerValve(system, L, dt), base, q0, duration=sc.duration)
     work = {
         label: tangential_work(system, tr, 7.0, 11.0)
         for label, tr in (("default valve", plain), ("default valve, shed_time = 0.5 s", shedding[0.5]),

@@ -32,7 +32,7 @@ def main() -> None:
     runs = {}
     for mode in ("none", None):
         valve = pv.PowerValve(system, energy_limit=args.limit, dt=0.005, mode=mode)
-        runs[mode or pv.DEFAULT_MODE] = pv.rollout(system, valve, ref, q0, duration=args.duration)
+        runs[mode or pv.DEFAULT_MODE] = pv.rollout(valve, ref, q0, duration=args.duration)
     for name, tr in runs.items():
         print(
             f"{name:>11}: peak E_u = {tr.peak_energy:.4f} J ({tr.peak_ratio:.2f} x limit), "

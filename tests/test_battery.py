@@ -125,7 +125,7 @@ def test_started_above_the_limit_it_comes_down_and_never_rises(path, swing):
     system = sc.system()
     valve = sc.valve(system, pv.DEFAULT_MODE)
     q0 = system.configuration({**sc.initial, **swing})
-    tr = pv.rollout(system, valve, sc.reference(system), q0, duration=sc.duration)
+    tr = pv.rollout(valve, sc.reference(system), q0, duration=sc.duration)
     L = sc.energy_limit
     assert tr.energy[0] > 5 * L
     above = np.nonzero(tr.energy[:-1] <= L)[0]
@@ -153,7 +153,7 @@ def test_recovery_on_the_overhead_crane_never_rises_and_does_not_run_away():
     sc = pv.load_scenario(BATTERY / "overhead_crane_3d.toml")
     system = sc.system()
     q0 = system.configuration({**sc.initial, "swing_x": 0.2, "swing_y": 0.15})
-    tr = pv.rollout(system, sc.valve(system), sc.reference(system), q0, duration=sc.duration)
+    tr = pv.rollout(sc.valve(system), sc.reference(system), q0, duration=sc.duration)
     L = sc.energy_limit
     assert tr.energy[0] > 15 * L
     assert np.all(tr.energy_peak - tr.energy[:-1] <= 1e-5 * L)
@@ -166,11 +166,8 @@ def test_shedding_option_lowers_residual_energy_and_keeps_the_bound():
     sc = pv.load_scenario(ROOT / "examples" / "tower_crane_paper.toml")
     system = sc.system()
     q0 = sc.initial_configuration(system)
-    plain = pv.rollout(
-        system, pv.PowerValve(system, 0.025, 0.005), sc.reference(system), q0, duration=20.0
-    )
+    plain = pv.rollout(pv.PowerValve(system, 0.025, 0.005), sc.reference(system), q0, duration=20.0)
     shed = pv.rollout(
-        system,
         pv.PowerValve(system, 0.025, 0.005, shed_time=0.5),
         sc.reference(system),
         q0,

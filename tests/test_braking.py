@@ -47,14 +47,12 @@ def test_energy_is_conserved_once_the_actuated_joints_rest():
     q = system.configuration({"shoulder": 0.7, "elbow": 0.4})
     v = np.zeros(system.nv)
     v[system.idx_u] = 1.5
-    tr = pv.rollout(system, valve, lambda t, qa, va: np.zeros(1), q, v, duration=2.0, substeps=4)
+    tr = pv.rollout(valve, lambda t, qa, va: np.zeros(1), q, v, duration=2.0, substeps=4)
     assert valve._ev.gravity_separates is False
     swing = np.ptp(tr.energy) / (np.abs(tr.energy).max())
     assert swing < 1e-6
     # and it is not conserved when the shoulder moves (the test can fail)
-    moved = pv.rollout(
-        system, valve, lambda t, qa, va: np.array([2.0]), q, v, duration=2.0, substeps=4
-    )
+    moved = pv.rollout(valve, lambda t, qa, va: np.array([2.0]), q, v, duration=2.0, substeps=4)
     assert np.ptp(moved.energy) / np.abs(moved.energy).max() > 1e-2
 
 
@@ -78,7 +76,6 @@ def test_lookahead_matches_an_independent_rollout(radius):
     speed = abs(v[0] + a_first[0] * dt)
     duration = dt + (dt * brake_samples(speed, radius, dt) if radius > 0 else braking.HORIZON)
     ref = pv.rollout(
-        system,
         pv.PowerValve(system, 1.0, dt, mode="none"),
         policy,
         q,
@@ -112,7 +109,6 @@ def test_pendubot_holds_with_the_lookahead_and_not_without(elbow):
     def run(**kw):
         valve = pv.PowerValve(system, limit, sc.dt, **kw)
         return pv.rollout(
-            system,
             valve,
             sc.reference(system),
             sc.initial_configuration(system),
@@ -135,7 +131,6 @@ def test_random_coupled_chains_that_ran_away_now_hold(seed):
     def run(**kw):
         valve = pv.PowerValve(system, sc.energy_limit, sc.dt, **kw)
         return pv.rollout(
-            system,
             valve,
             sc.reference(system),
             sc.initial_configuration(system),
@@ -191,7 +186,6 @@ def test_isolating_acceleration_stays_bounded_where_the_coupling_vanishes():
     sc = pv.load_scenario(DATA / "centrifugal_chain_202.toml")
     system = sc.system()
     tr = pv.rollout(
-        system,
         pv.PowerValve(system, sc.energy_limit, sc.dt),
         sc.reference(system),
         sc.initial_configuration(system),

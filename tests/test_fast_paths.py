@@ -189,7 +189,6 @@ def test_default_substeps_agree_with_a_fine_integration():
     q0 = sc.initial_configuration(s)
     runs = [
         pv.rollout(
-            s,
             pv.PowerValve(s, 0.025, 0.005, mode="paper"),
             sc.reference(s),
             q0,

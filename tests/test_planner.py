@@ -137,7 +137,7 @@ def test_swing_stays_at_rest_after_the_plan(crane_move, crane):
     constraint the solver silently ignored would leave it swinging."""
     q0, plan = crane_move
     valve = pv.PowerValve(crane, 0.025, 0.005)
-    tr = pv.rollout(crane, valve, plan.reference(), q0, duration=plan.duration + 3.0)
+    tr = pv.rollout(valve, plan.reference(), q0, duration=plan.duration + 3.0)
     assert tr.energy[-1] <= 1e-4 * 0.025
     assert tr.peak_ratio <= 1.0
     assert not tr.active.any()  # the valve had nothing to do on the model
@@ -193,9 +193,9 @@ def test_planned_reference_under_the_valve_on_a_longer_rope(tmp_path):
     plant = pv.UnderactuatedSystem.from_urdf(longer, CRANE_UNACTUATED)
     q0 = model.configuration({"trolley": 0.1})
     ref = pv.PlannedReference(model, [(0.0, MOVE_1)], energy_limit=0.025, acceleration_limit=LIMITS)
-    bare = pv.rollout(plant, pv.PowerValve(plant, 0.025, 0.005, mode="none"), ref, q0, duration=4.0)
+    bare = pv.rollout(pv.PowerValve(plant, 0.025, 0.005, mode="none"), ref, q0, duration=4.0)
     ref = pv.PlannedReference(model, [(0.0, MOVE_1)], energy_limit=0.025, acceleration_limit=LIMITS)
-    guarded = pv.rollout(plant, pv.PowerValve(plant, 0.025, 0.005), ref, q0, duration=4.0)
+    guarded = pv.rollout(pv.PowerValve(plant, 0.025, 0.005), ref, q0, duration=4.0)
     assert bare.peak_ratio > 1.0
     assert guarded.peak_ratio <= 1.0
     assert guarded.plan_status == ["converged"]
@@ -203,7 +203,7 @@ def test_planned_reference_under_the_valve_on_a_longer_rope(tmp_path):
     ref = pv.PlannedReference(
         model, [(0.0, MOVE_1)], energy_limit=0.025, acceleration_limit=LIMITS, replan=0.5
     )
-    replanned = pv.rollout(plant, pv.PowerValve(plant, 0.025, 0.005), ref, q0, duration=4.0)
+    replanned = pv.rollout(pv.PowerValve(plant, 0.025, 0.005), ref, q0, duration=4.0)
     assert replanned.peak_ratio <= 1.0 and replanned.cannot_hold_steps == 0
     assert len(ref.plans) > 1 and replanned.plan_status.count("converged") == len(ref.plans)
     assert replanned.energy[-1] < 0.1 * guarded.energy[-1]
@@ -272,7 +272,7 @@ def test_an_energy_limit_too_tight_to_move_is_reported(crane):
     with pytest.raises(
         pv.PlanError, match=r"move 1 \(at t = 0 s\) could not be planned: infeasible"
     ):
-        pv.rollout(crane, pv.PowerValve(crane, 1e-9, 0.005), ref, q0, duration=1.0)
+        pv.rollout(pv.PowerValve(crane, 1e-9, 0.005), ref, q0, duration=1.0)
 
 
 @pytest.mark.parametrize(
@@ -338,3 +338,18 @@ def test_certified_plan_on_a_coupled_chain():
     q0 = scenario.initial_configuration(system)
     settle = metrics.settle_times(tr, scenario.targets, {"shoulder": float(q0[0])})
     assert max(settle) < 1.77  # the default valve alone: 1.77 s and 11.30 s
+
+
+def test_rollout_takes_the_system_from_the_valve_and_the_old_form_warns(crane):
+    q0 = crane.configuration({"trolley": 0.1})
+    valve = pv.PowerValve(crane, 0.025, 0.005)
+    new = pv.rollout(valve, lambda t, qa, va: np.array([0.1, 0.2]), q0, duration=0.2)
+    with pytest.warns(DeprecationWarning, match="takes the system from the valve"):
+        old = pv.rollout(crane, valve, lambda t, qa, va: np.array([0.1, 0.2]), q0, duration=0.2)
+    np.testing.assert_array_equal(new.q, old.q)
+    other = pv.UnderactuatedSystem.from_urdf(CRANE_URDF, CRANE_UNACTUATED)
+    with (
+        pytest.warns(DeprecationWarning),
+        pytest.raises(pv.ConfigurationError, match="another system"),
+    ):
+        pv.rollout(other, valve, lambda t, qa, va: np.zeros(2), q0, duration=0.2)

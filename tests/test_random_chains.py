@@ -85,7 +85,7 @@ def test_default_valve_holds_or_reports_on_random_chains(chain):
         system, energy_limit=limit, dt=dt, mode=os.environ.get("POWERVALVE_HYPOTHESIS_MODE")
     )
     ref = pv.PDReference(system, [(0.0, targets)], kp=kp, kd=kd)
-    tr = pv.rollout(system, valve, ref, system.neutral(), duration=2.5, substeps=4)
+    tr = pv.rollout(valve, ref, system.neutral(), duration=2.5, substeps=4)
     for arr in (tr.q, tr.v, tr.a, tr.energy, tr.energy_peak, tr.power, tr.beta):
         assert np.all(np.isfinite(arr))
     separable = valve._ev.gravity_separates

@@ -26,7 +26,7 @@ def short_runs():
     out = {}
     for mode in ("none", None):
         valve = pv.PowerValve(system, 0.025, 0.005, mode=mode)
-        out[mode or "valve"] = pv.rollout(system, valve, sc.reference(system), q0, duration=1.5)
+        out[mode or "valve"] = pv.rollout(valve, sc.reference(system), q0, duration=1.5)
     return system, out
 
 
@@ -47,7 +47,7 @@ def test_urdf_without_visuals_still_animates(tmp_path):
     system = pv.UnderactuatedSystem.from_urdf(write(tmp_path, cart_pendulum_urdf()), ["pendulum"])
     valve = pv.PowerValve(system, 0.01, 0.01)
     ref = pv.PDReference(system, [(0.0, {"cart": 0.5})])
-    tr = pv.rollout(system, valve, ref, system.neutral(), duration=0.5)
+    tr = pv.rollout(valve, ref, system.neutral(), duration=0.5)
     viz.animation_html(system, tr, tmp_path / "m.html")
     assert (tmp_path / "m.html").stat().st_size > 50_000
     import contextlib

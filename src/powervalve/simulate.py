@@ -11,8 +11,9 @@ largest value inside each sample.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
@@ -22,7 +23,7 @@ from .integrate import DEFAULT_SUBSTEPS, held_acceleration, rk4_step
 from .references import Reference, as_reference
 from .system import UnderactuatedSystem
 from .trajectory import Trajectory
-from .valve import PowerValve
+from .valve import PowerValve, ValveOutput
 
 if TYPE_CHECKING:
     from .scenario import Scenario
@@ -44,7 +45,6 @@ def simulate(
     system = scenario.system()
     valve = scenario.valve(system, mode)
     return rollout(
-        system,
         valve,
         scenario.reference(system),
         scenario.initial_configuration(system),
@@ -55,24 +55,57 @@ def simulate(
 
 
 def rollout(
-    system: UnderactuatedSystem,
     valve: PowerValve,
     reference: Reference | Callable[[float, np.ndarray, np.ndarray], np.ndarray],
     q0: np.ndarray,
     v0: np.ndarray | None = None,
-    *,
+    *old: Any,
     duration: float,
     substeps: int = DEFAULT_SUBSTEPS,
     progress: Callable[[int, int], None] | None = None,
 ) -> Trajectory:
-    """Simulate ``system`` from (q0, v0) for ``duration`` [s] with the valve's T_s.
+    """Simulate the valve's system from (q0, v0) for ``duration`` [s] with the valve's T_s.
+
+    ``rollout(system, valve, reference, q0, v0)``, the form before the valve carried the
+    system, still works and warns (DeprecationWarning).
 
     Returns:
         The :class:`Trajectory`, with N = round(duration / dt) samples.
     """
-    if valve.system is not system:
-        raise ConfigurationError("the valve was built for another system", "valve")
+    first: Any = valve
+    if isinstance(first, UnderactuatedSystem):  # the old form: rollout(system, valve, ...)
+        given: UnderactuatedSystem = first
+        valve, reference, q0, v0 = reference, q0, v0, (old[0] if old else None)  # type: ignore[assignment]
+        warnings.warn(
+            "rollout(system, valve, reference, q0, ...) is deprecated: call "
+            "rollout(valve, reference, q0, ...), which takes the system from the valve",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        if valve.system is not given:
+            raise ConfigurationError("the valve was built for another system", "valve")
+    elif old:
+        raise ConfigurationError("rollout takes (valve, reference, q0, v0=None)", "rollout")
     ref = as_reference(reference)
+    substeps, duration = _checked(substeps, duration)
+    system = valve.system
+    valve.reset()
+    N = max(1, int(round(duration / valve.dt)))
+    q, v = system.check_state(q0, np.zeros(system.nv) if v0 is None else v0)
+    record = _Record(system, N, q, v)
+    step = _Sampler(valve, ref, substeps)
+    # Divergence is detected and reported below; numpy need not warn on the way there.
+    with np.errstate(over="ignore", invalid="ignore"):
+        q, v = q.copy(), v.copy()
+        for k in range(N):
+            q, v = step(k, q, v, record)
+            if progress is not None:
+                progress(k + 1, N)
+    summary = getattr(ref, "plan_summary", None)  # a planned reference reports its planning
+    return record.trajectory(valve, substeps, summary() if summary is not None else {})
+
+
+def _checked(substeps: Any, duration: Any) -> tuple[int, float]:
     try:
         substeps = int(substeps)
     except (TypeError, ValueError):
@@ -88,93 +121,106 @@ def rollout(
         raise ConfigurationError(
             f"duration must be positive and finite [s], got {duration}", "duration", duration
         )
-    dt = valve.dt
-    valve.reset()
-    N = max(1, int(round(duration / dt)))
-    m, d = system.model, system.data
-    q, v = system.check_state(q0, np.zeros(system.nv) if v0 is None else v0)
-    q, v = q.copy(), v.copy()
-    nq, nv, na = system.nq, system.nv, system.n_a
-    sa, sqa = system.sa, system.sqa
+    return substeps, duration
 
-    T = np.arange(N + 1) * dt
-    Q = np.empty((N + 1, nq))
-    V = np.empty((N + 1, nv))
-    A = np.empty((N, nv))
-    A_ref = np.empty((N, na))
-    energy = np.empty(N + 1)
-    peak = np.empty(N)
-    power = np.empty(N)
-    power_limit = np.empty(N)
-    beta = np.empty(N)
-    active = np.zeros(N, dtype=bool)
-    status = np.zeros(N, dtype=np.int8)
-    Q[0], V[0] = q, v
-    h = dt / substeps
-    acc = np.zeros(nv)
 
-    energy_at = system.energy  # E_u(q, v, M): reuses the M that the stage computed
-    observe = getattr(ref, "observe", None)  # a reference that reads the full state
-    certify = getattr(ref, "certified_limit", None)  # ... and may certify its continuation
-    accel = held_acceleration(system, acc)  # [a_a, a_u] with a_a = acc[sa], and M
+class _Record:
+    """The arrays of a run, filled sample by sample."""
 
-    # Divergence is detected and reported below; numpy need not warn on the way there.
-    with np.errstate(over="ignore", invalid="ignore"):
-        for k in range(N):
-            t = k * dt
-            if observe is not None:
-                observe(t, q, v)
-            a_ref = np.asarray(ref.acceleration(t, q[sqa], v[sa]), dtype=float)
-            if a_ref.shape != (na,):
-                raise ConfigurationError(
-                    f"the reference returned shape {a_ref.shape}, expected ({na},)", "reference"
-                )
-            if not math.isfinite(a_ref.dot(a_ref)):  # NaN or inf anywhere (a scalar test)
-                raise NonFiniteError(
-                    f"the reference returned a non-finite acceleration at t = {t:g} s", "reference"
-                )
-            bound = None if certify is None else certify(t, q, v)
-            if bound is not None and bound <= valve.energy_limit:
-                out = valve.filter(q, v, a_ref, certified=True)
-            else:
-                out = valve.filter(q, v, a_ref)
-            if k == 0:
-                energy[0] = out.energy
-            a_a = out.acceleration
-            A_ref[k] = a_ref
-            power[k], power_limit[k], beta[k] = out.power, out.power_limit, out.beta
-            active[k] = out.active
-            status[k] = int(out.status)
-            e_peak = out.energy
-            acc[:] = 0.0
-            acc[sa] = a_a
-            for j in range(substeps):
-                k1, M1 = accel(q, v)
-                if j == 0:
-                    A[k] = k1
-                else:  # E_u on the fine grid, from the M that k1 needed anyway
-                    e = energy_at(q, v, M1)
-                    if e > e_peak:
-                        e_peak = e
-                q, v = rk4_step(m, q, v, h, accel, k1)
-            e = energy_at(q, v, pin.crba(m, d, q))
-            if e > e_peak:
-                e_peak = e
-            if not math.isfinite(q.dot(q) + v.dot(v)):
-                raise NonFiniteError(f"the simulation diverged at t = {t + dt:g} s", "state")
-            Q[k + 1], V[k + 1] = q, v
-            energy[k + 1] = e
-            peak[k] = e_peak
-            if progress is not None:
-                progress(k + 1, N)
+    def __init__(self, system: UnderactuatedSystem, N: int, q: np.ndarray, v: np.ndarray) -> None:
+        self.system = system
+        nq, nv, na = system.nq, system.nv, system.n_a
+        self.Q = np.empty((N + 1, nq))
+        self.V = np.empty((N + 1, nv))
+        self.A = np.empty((N, nv))
+        self.A_ref = np.empty((N, na))
+        self.energy = np.empty(N + 1)
+        self.peak = np.empty(N)
+        self.power = np.empty(N)
+        self.power_limit = np.empty(N)
+        self.beta = np.empty(N)
+        self.active = np.zeros(N, dtype=bool)
+        self.status = np.zeros(N, dtype=np.int8)
+        self.Q[0], self.V[0] = q, v
 
-    summary = getattr(ref, "plan_summary", None)  # a planned reference reports its planning
-    plan = summary() if summary is not None else {}
-    return Trajectory(
-        t=T, q=Q, v=V, a=A, a_ref=A_ref, energy=energy, energy_peak=peak, power=power,
-        power_limit=power_limit, beta=beta, active=active, status=status,
-        q_names=system.coordinate_names("q"), v_names=system.coordinate_names("v"),
-        actuated=list(system.actuated), unactuated=list(system.unactuated),
-        energy_limit=valve.energy_limit, dt=dt, gravity=system.gravity, mode=valve.mode,
-        substeps=substeps, prismatic=system.prismatic_joints(), urdf=system.urdf_path or "", **plan,
-    )  # fmt: skip
+    def valve_step(self, k: int, a_ref: np.ndarray, out: ValveOutput) -> None:
+        if k == 0:
+            self.energy[0] = out.energy
+        self.A_ref[k] = a_ref
+        self.power[k], self.power_limit[k], self.beta[k] = out.power, out.power_limit, out.beta
+        self.active[k] = out.active
+        self.status[k] = int(out.status)
+
+    def trajectory(self, valve: PowerValve, substeps: int, plan: dict[str, Any]) -> Trajectory:
+        s, N = self.system, self.A.shape[0]
+        return Trajectory(
+            t=np.arange(N + 1) * valve.dt, q=self.Q, v=self.V, a=self.A, a_ref=self.A_ref,
+            energy=self.energy, energy_peak=self.peak, power=self.power,
+            power_limit=self.power_limit, beta=self.beta, active=self.active, status=self.status,
+            q_names=s.coordinate_names("q"), v_names=s.coordinate_names("v"),
+            actuated=list(s.actuated), unactuated=list(s.unactuated),
+            energy_limit=valve.energy_limit, dt=valve.dt, gravity=s.gravity, mode=valve.mode,
+            substeps=substeps, prismatic=s.prismatic_joints(), urdf=s.urdf_path or "", **plan,
+        )  # fmt: skip
+
+
+class _Sampler:
+    """One sample: the reference, the valve, then a_a held over the sample's RK4 substeps
+    with E_u on each (the fine grid)."""
+
+    def __init__(self, valve: PowerValve, ref: Reference, substeps: int) -> None:
+        system = valve.system
+        self.valve, self.ref, self.substeps = valve, ref, substeps
+        self.system, self.h = system, valve.dt / substeps
+        self.acc = np.zeros(system.nv)
+        self.accel = held_acceleration(system, self.acc)  # [a_a, a_u] with a_a = acc[sa], and M
+        self.observe = getattr(ref, "observe", None)  # a reference that reads the full state
+        self.certify = getattr(ref, "certified_limit", None)  # ... and may certify what follows
+
+    def __call__(
+        self, k: int, q: np.ndarray, v: np.ndarray, record: _Record
+    ) -> tuple[np.ndarray, np.ndarray]:
+        s, valve = self.system, self.valve
+        t = k * valve.dt
+        a_ref, out = self._filtered(t, q, v)
+        record.valve_step(k, a_ref, out)
+        e_peak = out.energy
+        acc, m, energy_at = self.acc, s.model, s.energy  # E_u(q, v, M): reuses the stage's M
+        acc[:] = 0.0
+        acc[s.sa] = out.acceleration
+        for j in range(self.substeps):
+            k1, M1 = self.accel(q, v)
+            if j == 0:
+                record.A[k] = k1
+            else:  # E_u on the fine grid, from the M that k1 needed anyway
+                e = energy_at(q, v, M1)
+                if e > e_peak:
+                    e_peak = e
+            q, v = rk4_step(m, q, v, self.h, self.accel, k1)
+        e = energy_at(q, v, pin.crba(m, s.data, q))
+        if e > e_peak:
+            e_peak = e
+        if not math.isfinite(q.dot(q) + v.dot(v)):
+            raise NonFiniteError(f"the simulation diverged at t = {t + valve.dt:g} s", "state")
+        record.Q[k + 1], record.V[k + 1] = q, v
+        record.energy[k + 1] = e
+        record.peak[k] = e_peak
+        return q, v
+
+    def _filtered(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, ValveOutput]:
+        s, na = self.system, self.system.n_a
+        if self.observe is not None:
+            self.observe(t, q, v)
+        a_ref = np.asarray(self.ref.acceleration(t, q[s.sqa], v[s.sa]), dtype=float)
+        if a_ref.shape != (na,):
+            raise ConfigurationError(
+                f"the reference returned shape {a_ref.shape}, expected ({na},)", "reference"
+            )
+        if not math.isfinite(a_ref.dot(a_ref)):  # NaN or inf anywhere (a scalar test)
+            raise NonFiniteError(
+                f"the reference returned a non-finite acceleration at t = {t:g} s", "reference"
+            )
+        bound = None if self.certify is None else self.certify(t, q, v)
+        if bound is not None and bound <= self.valve.energy_limit:
+            return a_ref, self.valve.filter(q, v, a_ref, certified=True)
+        return a_ref, self.valve.filter(q, v, a_ref)

@@ -3,7 +3,7 @@ energy bound and the actuators' limits (crocoddyl + mim-solvers' constrained SQP
 
     plan = pv.plan_move(system, q0, v0, {"slew": 0.44, "trolley": 0.5},
                         energy_limit=0.025, acceleration_limit={"slew": 0.873, "trolley": 0.8})
-    trajectory = pv.rollout(system, valve, plan.reference(), q0)
+    trajectory = pv.rollout(valve, plan.reference(), q0)
 
 Modules: :mod:`~powervalve.plan.model` (the crocoddyl action models and their
 derivatives), :mod:`~powervalve.plan.equilibrium` (the rest posture a move ends in),

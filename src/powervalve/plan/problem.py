@@ -296,7 +296,6 @@ class MoveProblem:
         watch = PowerValve(s, self.energy_limit, dt, mode="none")
         try:
             return rollout(
-                s,
                 watch,
                 CallableReference(held),
                 self.q0,
