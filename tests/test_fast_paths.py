@@ -216,7 +216,7 @@ def test_gufunc_solve_matches_numpy_and_raises_on_singular():
 def test_isolating_solution_uses_the_smaller_system_and_agrees():
     """Wide M_ua (n_a > n_u, e.g. a free-flyer base): the n_u × n_u form equals the
     n_a × n_a damped least squares."""
-    from powervalve.system import ISOLATION_DAMPING, isolating_solution
+    from powervalve.isolation import ISOLATION_DAMPING, isolating_solution
 
     rng = np.random.default_rng(11)
     for n_u, n_a in ((1, 3), (2, 5), (6, 32), (3, 3), (4, 2)):

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import logging
 import os
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -24,20 +24,24 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import (
-    FixedJointError,
     NonFiniteError,
-    PartitionError,
     ShapeError,
     SingularInertiaError,
     UnknownJointError,
 )
-from .linalg import negated_solver, solve
+from .isolation import coupling_scale, isolating_solution
+from .linalg import negated_solver
+from .partition import (
+    Index,
+    as_index,
+    block_index,
+    configuration_indices,
+    split_joints,
+    velocity_indices,
+)
 from .urdf import build_model, read_urdf
 
 FloatArray = np.ndarray
-
-#: Index into a v-vector: a slice when the joints are contiguous (a view), else an array.
-Index = slice | np.ndarray
 
 
 @dataclass(frozen=True)
@@ -103,66 +107,29 @@ class UnderactuatedSystem:
             self.model.gravity = pin.Motion(np.concatenate([g, np.zeros(3)]))
         self.data: pin.Data = self.model.createData()
         m = self.model
-        moving = [m.names[j] for j in range(1, m.njoints) if m.joints[j].nv > 0]
-        if isinstance(unactuated, str):
-            unactuated = [unactuated]
-        names = list(unactuated)
-        for name in names:
-            if not isinstance(name, str) or not m.existJointName(name):
-                if isinstance(name, str) and m.existFrame(name):
-                    frame = m.frames[m.getFrameId(name)]
-                    if frame.type == pin.FrameType.FIXED_JOINT:
-                        raise FixedJointError(name, moving)
-                raise UnknownJointError(str(name), moving, "unactuated")
-        if len(set(names)) != len(names):
-            dup = sorted({n for n in names if names.count(n) > 1})
-            raise PartitionError(f"joint(s) named twice in unactuated: {', '.join(dup)}")
-        if not names:
-            raise PartitionError(
-                "no joint is unactuated; name at least one of: " + ", ".join(moving)
-            )
-        if set(names) >= set(moving):
-            raise PartitionError(
-                "every joint is unactuated, so nothing can be planned; leave at least one "
-                "of these actuated: " + ", ".join(moving)
-            )
-        wanted = set(names)
-        self.unactuated: tuple[str, ...] = tuple(n for n in moving if n in wanted)
-        self.actuated: tuple[str, ...] = tuple(n for n in moving if n not in wanted)
-
-        def vidx(joints: Iterable[str]) -> np.ndarray:
-            out: list[int] = []
-            for n in joints:
-                j = m.joints[m.getJointId(n)]
-                out.extend(range(j.idx_v, j.idx_v + j.nv))
-            return np.asarray(out, dtype=np.intp)
-
-        def qidx(joints: Iterable[str]) -> np.ndarray:
-            out: list[int] = []
-            for n in joints:
-                j = m.joints[m.getJointId(n)]
-                out.extend(range(j.idx_q, j.idx_q + j.nq))
-            return np.asarray(out, dtype=np.intp)
-
-        self.idx_a: np.ndarray = vidx(self.actuated)
+        self.unactuated: tuple[str, ...]
+        self.actuated: tuple[str, ...]
+        self.actuated, self.unactuated = split_joints(m, unactuated)
+        self.idx_a: np.ndarray = velocity_indices(m, self.actuated)
         """Velocity indices of the actuated joints, in model order."""
-        self.idx_u: np.ndarray = vidx(self.unactuated)
+        self.idx_u: np.ndarray = velocity_indices(m, self.unactuated)
         """Velocity indices of the unactuated joints, in model order."""
-        self.iq_a: np.ndarray = qidx(self.actuated)
+        self.iq_a: np.ndarray = configuration_indices(m, self.actuated)
         """Configuration indices of the actuated joints."""
-        self.iq_u: np.ndarray = qidx(self.unactuated)
+        self.iq_u: np.ndarray = configuration_indices(m, self.unactuated)
         """Configuration indices of the unactuated joints."""
         self.n_a: int = int(self.idx_a.size)
         self.n_u: int = int(self.idx_u.size)
-        self.sa: Index = _as_index(self.idx_a)
-        self.su: Index = _as_index(self.idx_u)
-        self.sqa: Index = _as_index(self.iq_a)
-        self.squ: Index = _as_index(self.iq_u)
+        self.sa: Index = as_index(self.idx_a)
+        self.su: Index = as_index(self.idx_u)
+        self.sqa: Index = as_index(self.iq_a)
+        self.squ: Index = as_index(self.iq_u)
         # Block indexers, built once: M[self.ix_ua] is M_ua (a view when contiguous).
-        self.ix_aa = _block_index(self.idx_a, self.idx_a)
-        self.ix_au = _block_index(self.idx_a, self.idx_u)
-        self.ix_ua = _block_index(self.idx_u, self.idx_a)
-        self.ix_uu = _block_index(self.idx_u, self.idx_u)
+        self.ix_aa = block_index(self.idx_a, self.idx_a)
+        self.ix_au = block_index(self.idx_a, self.idx_u)
+        self.ix_ua = block_index(self.idx_u, self.idx_a)
+        self.ix_uu = block_index(self.idx_u, self.idx_u)
+        wanted = set(self.unactuated)
 
         q0 = pin.neutral(m)
         for name, value in (rest or {}).items():
@@ -488,62 +455,6 @@ class UnderactuatedSystem:
 #: The random configurations at which separability of U is checked are drawn with this seed
 #: (the check is deterministic).
 SEPARABILITY_SEED = 12345
-
-#: Damping of the isolating acceleration, relative to the largest coupling the inertia
-#: allows (see isolating_solution).
-ISOLATION_DAMPING = 1e-3
-
-
-_NEGATED_SOLVERS = {1: negated_solver(1), 2: negated_solver(2)}  # −A⁻¹ r for the SPD A below
-
-
-def coupling_scale(M_uu: np.ndarray, M_aa: np.ndarray) -> float:
-    """tr(M_uu) tr(M_aa): it bounds |M_ua|_F² (|M_ij|² ≤ M_ii M_jj for an SPD M), the
-    scale of a full coupling (see :func:`isolating_solution`)."""
-    return float(np.trace(M_uu)) * float(np.trace(M_aa))
-
-
-def isolating_solution(M_ua: np.ndarray, C_ua_va: np.ndarray, coupling2: float) -> np.ndarray:
-    """Damped least squares for M_ua a = −C_ua v_a:
-
-        a_iso = argmin |M_ua a + C_ua v_a|² + λ² |a|²,   λ² = ISOLATION_DAMPING² · coupling2
-
-    ``coupling2`` = tr(M_uu) tr(M_aa) bounds |M_ua|_F² (|M_ij|² ≤ M_ii M_jj for an SPD
-    M): the scale of a full coupling. It is the exact isolating acceleration where M_ua is
-    well conditioned on that scale, the minimum-norm compromise where M_ua is not square,
-    and stays bounded (|a_iso| ≤ |C_ua v_a| / 2λ) where M_ua is singular, as on the crane
-    with the payload above the slew axis, or vanishes while C_ua v_a does not, as on a
-    chain whose unactuated joint the actuated one drives only centrifugally: there,
-    isolating exactly would take an unbounded acceleration (damping relative to |M_ua|_F
-    itself gives no bound there).
-    """
-    n_u, n = M_ua.shape
-    lam2 = ISOLATION_DAMPING**2 * coupling2
-    if not lam2 > 0.0:
-        return np.zeros(n)
-    if n <= n_u:
-        A = M_ua.T @ M_ua
-        A[np.diag_indices(n)] += lam2
-        return _NEGATED_SOLVERS[n](A, M_ua.T @ C_ua_va) if n <= 2 else -solve(A, M_ua.T @ C_ua_va)
-    # the same solution from the smaller system: (AᵀA + λ²I)⁻¹ Aᵀ = Aᵀ (AAᵀ + λ²I)⁻¹
-    B = M_ua @ M_ua.T
-    B[np.diag_indices(n_u)] += lam2
-    return -(M_ua.T @ solve(B, C_ua_va))
-
-
-def _as_index(idx: np.ndarray) -> Index:
-    """A slice when idx is a contiguous ascending range (so blocks are views)."""
-    if idx.size and np.all(np.diff(idx) == 1):
-        return slice(int(idx[0]), int(idx[-1]) + 1)
-    return idx
-
-
-def _block_index(rows: np.ndarray, cols: np.ndarray) -> Any:
-    """An index for X[rows, cols] as a block: two slices (a view) when both are ranges."""
-    r, c = _as_index(rows), _as_index(cols)
-    if isinstance(r, slice) and isinstance(c, slice):
-        return (r, c)
-    return np.ix_(rows, cols)
 
 
 def _finite_vector(name: str, value: Any, n: int) -> np.ndarray:

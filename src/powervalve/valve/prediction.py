@@ -10,8 +10,9 @@ import numpy as np
 import pinocchio as pin
 
 from ..braking import HORIZON
+from ..isolation import coupling_scale, isolating_solution
 from ..linalg import solve
-from ..system import UnderactuatedSystem, coupling_scale, isolating_solution
+from ..system import UnderactuatedSystem
 from .tuning import BRAKING_RESERVE, FAR_SAFETY, FLOW_MARGIN, PREDICTION_MARGIN
 
 _WORLD = pin.Convention.WORLD
