@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import powervalve as pv
-from powervalve import braking
+from powervalve import braking, isolation
 from powervalve.braking import BrakingLookahead, brake, brake_samples
 
 from .conftest import ROOT
@@ -202,7 +202,7 @@ def test_isolating_acceleration_stays_bounded_where_the_coupling_vanishes():
     dyn = system.dynamics(q, v)
     assert np.abs(dyn.M_ua).max() < 1e-12 < np.abs(dyn.C_ua @ v[system.idx_a]).max()
     a_iso = system.isolating_acceleration(q, v)
-    lam = pv.system.ISOLATION_DAMPING * np.sqrt(np.trace(dyn.M_uu) * np.trace(dyn.M_aa))
+    lam = isolation.ISOLATION_DAMPING * np.sqrt(np.trace(dyn.M_uu) * np.trace(dyn.M_aa))
     assert np.linalg.norm(a_iso) <= np.linalg.norm(dyn.C_ua @ v[system.idx_a]) / (2 * lam) * (
         1 + 1e-9
     )
