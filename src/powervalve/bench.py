@@ -13,6 +13,7 @@ import statistics
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -67,34 +68,15 @@ def bench_system(
         pin.computeGeneralizedGravity(m, d, q)
 
     floor_us = median_us(floor, number, repeats)
-    dyn = system.dynamics(q, v)
-    if dyn.energy <= 1e-6:
-        # E_u can be negative (U below its rest value): speed the unactuated joints up until
-        # E_u > 0, so that a limit just above it is positive
-        kinetic = 0.5 * float(v[system.idx_u] @ dyn.M_uu @ v[system.idx_u])
-        scale = np.sqrt((abs(dyn.energy) + kinetic + 1e-3) / max(kinetic, 1e-12))
-        v = v.copy()
-        v[system.idx_u] *= scale
-        dyn = system.dynamics(q, v)
-    E = dyn.energy
-    dt = 0.005
-    w = dyn.w
-    wn = float(np.linalg.norm(w)) or 1.0
+    v, dyn = _with_positive_energy(system, q, v)
     rows = []
     for mode in MODES:
         if mode == "paper" and system.n_u != system.n_a:
             continue
         for step in ("inactive", "active"):
-            if step == "inactive":
-                limit = 1e3 * (abs(E) + 1.0)
-                a_ref = 0.1 * w / wn
-            else:
-                # just above the current energy, with a reference that pumps energy in
-                headroom = 1e-3 * (abs(E) + 1e-3)
-                limit = E + headroom if E + headroom > 0 else headroom
-                a_ref = w / wn * max(1.0, 10 * (headroom / dt + abs(dyn.b)) / wn)
+            limit, a_ref = _step_setup(dyn, step, dt=0.005)
             try:
-                valve = PowerValve(system, energy_limit=limit, dt=dt, mode=mode)
+                valve = PowerValve(system, energy_limit=limit, dt=0.005, mode=mode)
             except PowerValveError:
                 continue
             out = valve.filter(q, v, a_ref)
@@ -117,6 +99,33 @@ def bench_system(
                 )
             )
     return rows
+
+
+def _with_positive_energy(
+    system: UnderactuatedSystem, q: np.ndarray, v: np.ndarray
+) -> tuple[np.ndarray, Any]:
+    """E_u can be negative (U below its rest value): speed the unactuated joints up until
+    E_u > 0, so that a limit just above it is positive."""
+    dyn = system.dynamics(q, v)
+    if dyn.energy <= 1e-6:
+        kinetic = 0.5 * float(v[system.idx_u] @ dyn.M_uu @ v[system.idx_u])
+        scale = np.sqrt((abs(dyn.energy) + kinetic + 1e-3) / max(kinetic, 1e-12))
+        v = v.copy()
+        v[system.idx_u] *= scale
+        dyn = system.dynamics(q, v)
+    return v, dyn
+
+
+def _step_setup(dyn: Any, step: str, dt: float) -> tuple[float, np.ndarray]:
+    """(E_umax, a_ref): far above E_u for an inactive step; just above it, with a reference
+    that pumps energy in, for an active one."""
+    E, w = dyn.energy, dyn.w
+    wn = float(np.linalg.norm(w)) or 1.0
+    if step == "inactive":
+        return 1e3 * (abs(E) + 1.0), 0.1 * w / wn
+    headroom = 1e-3 * (abs(E) + 1e-3)
+    limit = E + headroom if E + headroom > 0 else headroom
+    return limit, w / wn * max(1.0, 10 * (headroom / dt + abs(dyn.b)) / wn)
 
 
 def default_systems() -> list[tuple[str, UnderactuatedSystem]]:

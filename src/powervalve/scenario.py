@@ -156,7 +156,46 @@ def parse_scenario(
     for key, required in _TOP.items():
         if required and key not in data:
             raise fail(f"missing required key '{key}'", key)
+    ref = _table(data, "reference", _REFERENCE, fail)
+    limits = _table(data, "limits", _LIMITS, fail)
+    valve = _table(data, "valve", _VALVE, fail)
+    planning = _planning(ref, fail)
+    acceleration_limit = _limit(limits.get("acceleration"), "limits.acceleration", fail)
+    if (
+        planning["reference_type"] == "planned"
+        and planning["objective"] == "minimum_time"
+        and acceleration_limit is None
+    ):
+        raise fail("a minimum-time plan needs [limits] acceleration (a number, or one per actuated joint)",
+                   "limits.acceleration")  # fmt: skip
+    mode = valve.get("mode")
+    if mode is not None and mode not in MODES:
+        raise fail(
+            f"unknown valve mode '{mode}'{did_you_mean(str(mode), MODES)}; modes are: {', '.join(MODES)}",
+            "valve.mode",
+        )
+    return Scenario(
+        **_model_keys(data, base, fail), dt=_positive(data, "dt", fail),
+        duration=_positive(data, "duration", fail), energy_limit=_positive(data, "energy_limit", fail),
+        initial=_positions(data.get("initial", {}), "initial", fail),
+        rest=_positions(data.get("rest", {}), "rest", fail),
+        kp=_gain(ref.get("kp", 2.0), "reference.kp", fail), kd=_gain(ref.get("kd", 2.5), "reference.kd", fail),
+        targets=_targets(ref, fail), mode=mode, path=path, **planning,
+        acceleration_limit=acceleration_limit,
+        velocity_limit=_limit(limits.get("velocity"), "limits.velocity", fail),
+    )  # fmt: skip
 
+
+def _table(data: Mapping[str, Any], key: str, known: set[str], fail: Any) -> Mapping[str, Any]:
+    table = data.get(key, {})
+    if not isinstance(table, Mapping):
+        raise fail(f"[{key}] must be a table", key)
+    _known_keys(table, known, key + ".", fail)
+    return table
+
+
+def _model_keys(data: Mapping[str, Any], base: Path | None, fail: Any) -> dict[str, Any]:
+    """urdf, unactuated, gravity, substeps, free_flyer."""
     urdf = data["urdf"]
     if not isinstance(urdf, str) or not urdf:
         raise fail("'urdf' must be a path string", "urdf")
@@ -168,10 +207,6 @@ def parse_scenario(
         unactuated = [unactuated]
     if not isinstance(unactuated, list) or not all(isinstance(n, str) for n in unactuated):
         raise fail("'unactuated' must be a list of joint names", "unactuated")
-
-    dt = _positive(data, "dt", fail)
-    duration = _positive(data, "duration", fail)
-    energy_limit = _positive(data, "energy_limit", fail)
     gravity = None
     if "gravity" in data:
         g = data["gravity"]
@@ -186,16 +221,11 @@ def parse_scenario(
     free_flyer = data.get("free_flyer", False)
     if not isinstance(free_flyer, bool):
         raise fail("'free_flyer' must be true or false", "free_flyer")
+    return {"urdf": urdf_path, "unactuated": list(unactuated), "gravity": gravity,
+            "substeps": substeps, "free_flyer": free_flyer}  # fmt: skip
 
-    initial = _positions(data.get("initial", {}), "initial", fail)
-    rest = _positions(data.get("rest", {}), "rest", fail)
 
-    ref = data.get("reference", {})
-    if not isinstance(ref, Mapping):
-        raise fail("[reference] must be a table", "reference")
-    _known_keys(ref, _REFERENCE, "reference.", fail)
-    kp = _gain(ref.get("kp", 2.0), "reference.kp", fail)
-    kd = _gain(ref.get("kd", 2.5), "reference.kd", fail)
+def _targets(ref: Mapping[str, Any], fail: Any) -> list[tuple[float, Positions]]:
     targets: list[tuple[float, Positions]] = []
     raw_targets = ref.get("targets", [])
     if not isinstance(raw_targets, list):
@@ -212,7 +242,11 @@ def parse_scenario(
         targets.append(
             (float(time), _positions({k: v for k, v in tgt.items() if k != "time"}, key, fail))
         )
+    return targets
 
+
+def _planning(ref: Mapping[str, Any], fail: Any) -> dict[str, Any]:
+    """reference.type, objective, horizon, node_dt."""
     kind = ref.get("type", "pd")
     if kind not in _REFERENCE_TYPES:
         raise fail(
@@ -236,34 +270,7 @@ def parse_scenario(
             'reference.horizon goes with reference.objective = "fixed_horizon"', "reference.horizon"
         )
     node_dt = _positive(ref, "node_dt", fail, "reference.node_dt") if "node_dt" in ref else None
-
-    limits = data.get("limits", {})
-    if not isinstance(limits, Mapping):
-        raise fail("[limits] must be a table", "limits")
-    _known_keys(limits, _LIMITS, "limits.", fail)
-    acceleration_limit = _limit(limits.get("acceleration"), "limits.acceleration", fail)
-    velocity_limit = _limit(limits.get("velocity"), "limits.velocity", fail)
-    if kind == "planned" and objective == "minimum_time" and acceleration_limit is None:
-        raise fail("a minimum-time plan needs [limits] acceleration (a number, or one per actuated joint)",
-                   "limits.acceleration")  # fmt: skip
-
-    valve = data.get("valve", {})
-    if not isinstance(valve, Mapping):
-        raise fail("[valve] must be a table", "valve")
-    _known_keys(valve, _VALVE, "valve.", fail)
-    mode = valve.get("mode")
-    if mode is not None and mode not in MODES:
-        raise fail(
-            f"unknown valve mode '{mode}'{did_you_mean(str(mode), MODES)}; modes are: {', '.join(MODES)}",
-            "valve.mode",
-        )
-    return Scenario(
-        urdf=urdf_path, unactuated=list(unactuated), dt=dt, duration=duration,
-        energy_limit=energy_limit, gravity=gravity, substeps=substeps, free_flyer=free_flyer,
-        initial=initial, rest=rest, kp=kp, kd=kd, targets=targets, mode=mode, path=path,
-        reference_type=kind, objective=objective, horizon=horizon, node_dt=node_dt,
-        acceleration_limit=acceleration_limit, velocity_limit=velocity_limit,
-    )  # fmt: skip
+    return {"reference_type": kind, "objective": objective, "horizon": horizon, "node_dt": node_dt}
 
 
 def _known_keys(table: Mapping[str, Any], known: set[str], prefix: str, fail: Any) -> None:
