@@ -26,10 +26,10 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import ConfigurationError, PlanError, PowerValveError
-from ..references import actuated_vector
 from ..system import UnderactuatedSystem
 from ..trajectory import Trajectory
 from .equilibrium import rest_posture
+from .inputs import Limit, check_within_limits, checked_limit, fastest_period, positive
 from .model import HeldAccelerationModel, TargetAtRestModel
 from .result import Plan, PlanStatus
 from .tuning import (
@@ -48,9 +48,6 @@ from .tuning import (
 )
 
 _log = logging.getLogger("powervalve.plan")
-
-#: A limit: one number for every actuated coordinate, ``{joint: value}``, or an array of n_a.
-Limit = float | Mapping[str, float] | Sequence[float] | np.ndarray
 
 
 @dataclass
@@ -75,8 +72,8 @@ class MoveProblem:
         self.system = system
         q0, v0 = system.check_state(q0, np.zeros(system.nv) if v0 is None else v0)
         self.q0, self.v0 = q0.copy(), v0.copy()
-        self.energy_limit = _positive(energy_limit, "energy_limit", "J")
-        self.sample_dt = _positive(sample_dt, "sample_dt", "s")
+        self.energy_limit = positive(energy_limit, "energy_limit", "J")
+        self.sample_dt = positive(sample_dt, "sample_dt", "s")
         if not (isinstance(substeps, int) and substeps >= 1):
             raise ConfigurationError(
                 f"substeps must be an integer ≥ 1, got {substeps!r}", "substeps", substeps
@@ -85,10 +82,12 @@ class MoveProblem:
         if not (0.0 <= float(margin) < 1.0):
             raise ConfigurationError(f"margin must lie in [0, 1), got {margin!r}", "margin", margin)
         self.margin = float(margin)
-        self.acceleration_limit = _limits(
+        self.acceleration_limit = checked_limit(
             system, acceleration_limit, "acceleration_limit", "m/s² or rad/s²"
         )
-        self.velocity_limit = _limits(system, velocity_limit, "velocity_limit", "m/s or rad/s")
+        self.velocity_limit = checked_limit(
+            system, velocity_limit, "velocity_limit", "m/s or rad/s"
+        )
         if isinstance(target, np.ndarray):
             q_target = system.check_state(target, np.zeros(system.nv))[0]
         else:
@@ -99,7 +98,7 @@ class MoveProblem:
 
                     raise UnknownJointError(str(name), system.actuated, "target (actuated joints)")
                 system._set_joint(q_target, name, value, "target")
-        _check_within_limits(system, q_target)
+        check_within_limits(system, q_target)
         self.goal, held = rest_posture(system, q_target)
         self.goal_energy = system.energy(self.goal, np.zeros(system.nv))
         self.travel = np.abs(pin.difference(system.model, q0, self.goal)[system.sa])
@@ -127,8 +126,8 @@ class MoveProblem:
     def _node_spacing(self, node_dt: float | None) -> float:
         dt = self.sample_dt
         if node_dt is not None:
-            return max(1, round(_positive(node_dt, "node_dt", "s") / dt)) * dt
-        period = _fastest_period(self.system, self.goal)
+            return max(1, round(positive(node_dt, "node_dt", "s") / dt)) * dt
+        period = fastest_period(self.system, self.goal)
         return max(1, math.floor(min(period / NODES_PER_PERIOD, MAX_NODE_DT) / dt + 1e-9)) * dt
 
     def running_model(self, bound: float) -> HeldAccelerationModel:
@@ -326,66 +325,3 @@ class MoveProblem:
             residual_energy=attempt.residual, goal=self.goal.copy(), sample_dt=self.sample_dt,
             resimulated=tr, system=s,  # type: ignore[arg-type]
         )  # fmt: skip
-
-
-def _check_within_limits(system: UnderactuatedSystem, q: np.ndarray) -> None:
-    """The target's actuated coordinates within the model's (the URDF's) position limits,
-    where those are finite; continuous joints have none."""
-    m = system.model
-    for name in system.actuated:
-        j = m.joints[m.getJointId(name)]
-        sl = slice(j.idx_q, j.idx_q + j.nq)
-        lo, hi, x = m.lowerPositionLimit[sl], m.upperPositionLimit[sl], q[sl]
-        if j.nq != j.nv:  # (cos, sin) and quaternions: no position limits
-            continue
-        bad = (np.isfinite(lo) & (x < lo - 1e-12)) | (np.isfinite(hi) & (x > hi + 1e-12))
-        if np.any(bad):
-            raise PlanError(
-                f"the target {name} = {', '.join(f'{v:g}' for v in x)} lies outside the joint's limits "
-                f"[{', '.join(f'{v:g}' for v in lo)}, {', '.join(f'{v:g}' for v in hi)}]"
-            )
-
-
-def _fastest_period(system: UnderactuatedSystem, q: np.ndarray) -> float:
-    """2π / the largest swing frequency at q with the actuated joints held:
-    eig(M_uu⁻¹ ∂g_u/∂q_u); infinite where gravity does not hold the unactuated joints."""
-    m, d = system.model, system.data
-    M = pin.crba(m, d, q)[system.ix_uu]
-    K = pin.computeGeneralizedGravityDerivatives(m, d, q)[system.ix_uu]
-    w2 = np.linalg.eigvals(np.linalg.solve(M, K)).real
-    top = float(np.max(w2, initial=0.0))
-    return 2.0 * math.pi / math.sqrt(top) if top > 0.0 else math.inf
-
-
-def _positive(value: float, name: str, unit: str) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ConfigurationError(
-            f"{name} must be a number [{unit}], got {value!r}", name, value
-        ) from None
-    if not math.isfinite(x) or x <= 0.0:
-        raise ConfigurationError(
-            f"{name} must be positive and finite [{unit}], got {value!r}", name, value
-        )
-    return x
-
-
-def _limits(
-    system: UnderactuatedSystem, value: Limit | None, name: str, unit: str
-) -> np.ndarray | None:
-    if value is None:
-        return None
-    if isinstance(value, (np.ndarray, list, tuple)):  # one per actuated velocity coordinate
-        out = np.asarray(value, dtype=float)
-        if out.shape != (system.n_a,):
-            from ..exceptions import ShapeError
-
-            raise ShapeError(name, (system.n_a,), out.shape)
-        if not np.all(np.isfinite(out)):
-            raise ConfigurationError(f"{name} must be finite [{unit}], got {value!r}", name, value)
-    else:
-        out = actuated_vector(system, value, name, positive=True)  # type: ignore[arg-type]
-    if not np.all(out > 0.0):
-        raise ConfigurationError(f"{name} must be positive [{unit}], got {value!r}", name, value)
-    return out
