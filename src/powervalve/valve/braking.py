@@ -14,6 +14,7 @@ from ..linalg import solve
 from ..system import UnderactuatedSystem
 from .output import ValveOutput, ValveStatus
 from .prediction import Evaluator
+from .regula_falsi import regula_falsi
 from .tuning import (
     BRAKE_BETA,
     BRAKE_FRACTION,
@@ -143,17 +144,11 @@ class BrakingGuard:
         # affine in s (s moves only the first sample), aiming a little below the target:
         # the next sample's check then has room for what this one's rollout missed
         aim = target - BRAKE_SLACK * (target - G_b)
-        s_lo, g_lo, s_hi, g_hi, first = 0.0, G_b, 1.0, G, first_b
         d = out.acceleration - a_b
-        for _ in range(BRAKE_ITERATIONS):
-            s_ = s_lo + (s_hi - s_lo) * max(aim - g_lo, 0.0) / (g_hi - g_lo)
-            g, first_s = look.peak(q, v, a_b + s_ * d, radius)
-            if g <= target:
-                s_lo, g_lo, first = s_, g, first_s
-                if g >= aim:
-                    break
-            else:
-                s_hi, g_hi = s_, g
+        s_lo, first = regula_falsi(lambda s: look.peak(q, v, a_b + s * d, radius), G_b, G, aim=aim,
+                                   accept=target, done=lambda g: g >= aim, iterations=BRAKE_ITERATIONS)  # fmt: skip
+        if first is None:
+            first = first_b
         a = a_b + s_lo * d
         P = float(w @ a) + b
         beta = BRAKE_BETA + s_lo * (out.beta - BRAKE_BETA)

@@ -215,7 +215,7 @@ class Evaluator:
         Pg = self.Pg
         return self.E + FAR_SAFETY * dt * flow + reserve, energy_flow(P0 - Pg, Pg, P0 - Pg, Pg)
 
-    def predict(self, a_a: np.ndarray, P0: float, dt: float, a_u: np.ndarray | None = None, *,
+    def predict(self, a_a: np.ndarray, P0: float, dt: float, a_u: np.ndarray | None = None,
                 heun: bool = False, brake: float = 0.0) -> Prediction:  # fmt: skip
         """Predicted E_u over [0, dt] under constant a_a.
 

@@ -4,7 +4,6 @@ q_u."""
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Callable
 from typing import NamedTuple
@@ -15,6 +14,7 @@ from ..system import UnderactuatedSystem
 from .braking import BrakingGuard
 from .output import ValveOutput, ValveStatus
 from .prediction import Evaluator, Prediction
+from .regula_falsi import regula_falsi
 from .tuning import (
     FAR_FRACTION,
     HEUN_FRACTION,
@@ -90,11 +90,10 @@ class PredictiveValve:
         T = self.energy_limit * (1.0 - TARGET_MARGIN)
         P_user = ev.P_ref
         a_user = a_ref
-        a_ref, P_ref, shed, a_iso = self._damped(a_ref, E0, T)
-
-        def accept(status: ValveStatus, peak: float) -> ValveOutput:
-            return ValveOutput(a_ref.copy(), 1.0, P_ref, P_max, E0, shed, P_user, status, peak)
-
+        if self.shed_time is None and E0 <= T:  # no damping injection
+            P_ref, shed, a_iso = P_user, False, None
+        else:
+            a_ref, P_ref, shed, a_iso = self._damped(a_ref, E0, T)
         brake = (
             float(np.linalg.norm(a_ref)) if braking_reserve and not ev.gravity_separates else 0.0
         )
@@ -103,24 +102,36 @@ class PredictiveValve:
         if E0 < FAR_FRACTION * T:
             far, flow = ev.far_bound(a_ref, P_ref, dt, a_u, brake)
             if far <= FAR_FRACTION * T:
-                return accept(ValveStatus.OK, far), flow
-        taylor = ev.predict(a_ref, P_ref, dt, a_u, brake=brake)
+                return ValveOutput(
+                    a_ref.copy(), 1.0, P_ref, P_max, E0, shed, P_user, ValveStatus.OK, far
+                ), flow
+        taylor = ev.predict(a_ref, P_ref, dt, a_u, False, brake)
         # Clearly inside: even an error of half the energy that flows over the sample (the
         # Taylor end state errs by O(dt²) in v) would keep E_u below the target.
         if taylor.f + HEUN_FRACTION * dt * taylor.flow <= T:
-            return accept(_ok_or_recovering(E0, T), taylor.peak), taylor.flow
+            status = _ok_or_recovering(E0, T)
+            return ValveOutput(
+                a_ref.copy(), 1.0, P_ref, P_max, E0, shed, P_user, status, taylor.peak
+            ), taylor.flow
         ev.prepare_prediction()  # the search predicts many candidates
-        predict = functools.partial(ev.predict, heun=True, brake=brake)  # near the limit
+        exact = ev.predict
+
+        def predict(a: np.ndarray, P: float, dt: float) -> Prediction:  # near the limit: Heun
+            return exact(a, P, dt, None, True, brake)
+
         ref = predict(a_ref, P_ref, dt)
         # Taylor and Heun disagree by a good part of the limit: the sample is too long for
         # this motion, and the (next-order) error of the Heun prediction is not small either
         unresolved = abs(ref.f - taylor.f) > UNRESOLVED_GAP * self.energy_limit
         holding = ValveStatus.UNRESOLVED if unresolved else _ok_or_recovering(E0, T)
         if ref.f <= T:
-            return accept(holding, ref.peak), ref.flow
-        return self._searched(
+            return ValveOutput(
+                a_ref.copy(), 1.0, P_ref, P_max, E0, shed, P_user, holding, ref.peak
+            ), ref.flow
+        out = self._searched(
             predict, a_user, a_ref, P_ref, ref, a_iso, E0, T, P_max, P_user, holding
-        ), ref.flow
+        )
+        return out, ref.flow
 
     def _damped(
         self, a_ref: np.ndarray, E0: float, T: float
@@ -260,39 +271,23 @@ def _search(predict: Predict, ev: Evaluator, a_ref: np.ndarray, cands: list[Cand
 def _largest_feasible(predict: Predict, E0: float, lo: Candidate, hi: Candidate, target: float, dt: float,
                       iterations: int = 4) -> tuple[float, np.ndarray, float, float]:  # fmt: skip
     """Largest s in [0, 1] with f(a_lo + s (a_hi − a_lo)) ≤ target, given f_lo ≤ target
-    < f_hi. Regula falsi on the nearly affine f(s) (P_u is affine in a; the rest is
-    O(dt²)), Illinois variant: where f(s) bends and the same end is kept twice, that end's
-    weight halves, so it does not creep in from one side. Returns (s, a, P_u, predicted
-    peak), always a point that was checked."""
-    a_lo, P_lo, f_lo = lo.a, lo.P, lo.f
-    s_lo, s_hi = 0.0, 1.0
-    g_lo, g_hi = f_lo - target, hi.f - target
-    d = hi.a - a_lo
-    dP = hi.P - P_lo
-    best_s = 0.0
-    best_pk = max(f_lo, E0)  # predict() gives peak = max(f, E0)
-    side = 0  # +1: the last point replaced the low end, −1: the high end (0: none yet)
-    for _ in range(iterations):
-        s = s_lo + (s_hi - s_lo) * (-g_lo) / (g_hi - g_lo)
-        s = s_lo + INSIDE_FRACTION * (s - s_lo)  # a hair inside, so the accepted side is reached
-        if s <= s_lo:
-            break
-        f, pk, _ = predict(a_lo + s * d, P_lo + s * dP, dt)
-        g = f - target
-        if g <= 0.0:
-            best_s, best_pk = s, pk
-            s_lo, g_lo = s, g
-            if g > -SPAN_TOLERANCE * (hi.f - f_lo):  # close enough
-                break
-            if side == 1:
-                g_hi *= 0.5
-            side = 1
-        else:
-            s_hi, g_hi = s, g
-            if side == -1:
-                g_lo *= 0.5
-            side = -1
-    return best_s, a_lo + best_s * d, P_lo + best_s * dP, best_pk
+    < f_hi: the regula falsi on the nearly affine f(s) (P_u is affine in a; the rest is
+    O(dt²)), Illinois variant, a hair inside. Returns (s, a, P_u, predicted peak), always
+    a point that was checked."""
+    d = hi.a - lo.a
+    dP = hi.P - lo.P
+    span = hi.f - lo.f
+
+    def excess(s: float) -> tuple[float, float]:
+        f, pk, _ = predict(lo.a + s * d, lo.P + s * dP, dt)
+        return f - target, pk
+
+    s, pk = regula_falsi(excess, lo.f - target, hi.f - target, aim=0.0, accept=0.0,
+                         done=lambda g: g > -SPAN_TOLERANCE * span, iterations=iterations,
+                         inside=INSIDE_FRACTION, illinois=True)  # fmt: skip
+    if pk is None:
+        pk = max(lo.f, E0)  # predict() gives peak = max(f, E0)
+    return s, lo.a + s * d, lo.P + s * dP, pk
 
 
 def _project(predict: Predict, ev: Evaluator, a_ref: np.ndarray, R: float, target: float, dt: float,
