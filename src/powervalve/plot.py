@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import os
+from typing import Any
 
 import numpy as np
 
@@ -23,61 +24,57 @@ def figure2(
     title: str | None = None,
     planner: Trajectory | None = None,
 ) -> None:
-    """The six panels of the paper's Fig. 2 for any run pair, written atomically as PNG.
+    """The paper's Fig. 2 for any run pair, written atomically as PNG (see :func:`figure`)."""
+    import matplotlib.pyplot as plt
 
-    Panels: the first two actuated coordinates, the first two unactuated coordinates
-    (angles in degrees), P_u with P_umax, and E_u with E_umax. Original motion dotted
-    orange, planned motion solid blue, limits dash-dotted red; ``planner``, a run of the
-    move planner, dashed green.
-    """
+    fig = figure(original, planned, title, planner)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    write_atomically(path, lambda fh: fh.write(buf.getvalue()))
+
+
+def figure(
+    original: Trajectory,
+    planned: Trajectory,
+    title: str | None = None,
+    planner: Trajectory | None = None,
+) -> Any:
+    """The panels of the paper's Fig. 2 for any chain: the first two actuated coordinates
+    and the first two unactuated ones (a continuous joint, stored as (cos, sin), as its
+    unwrapped angle; angles in degrees), P_u with P_umax, and E_u with E_umax; no empty
+    panel. Original motion dotted orange, planned motion solid blue, limits dash-dotted
+    red; ``planner``, a run of the move planner, dashed green. Returns the figure."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    act = _coords(planned, planned.actuated)[:2]
-    una = _coords(planned, planned.unactuated)[:2]
-    panels = act + una
-    fig, axes = plt.subplots(3, 2, figsize=(11, 9), sharex=True)
-    t = planned.t
-    for ax, (name, idx, angular) in zip(axes.flat[:4], panels, strict=False):
-        scale = 180.0 / np.pi if angular else 1.0
-        ax.plot(original.t, original.q[:, idx] * scale, **ORIGINAL)
-        ax.plot(t, planned.q[:, idx] * scale, **PLANNED)
-        if planner is not None:
-            ax.plot(planner.t, planner.q[:, idx] * scale, **PLANNER)
-        ax.set_ylabel(f"{name} [{'deg' if angular else 'm'}]")
+    coords = _coords(planned, planned.actuated)[:2] + _coords(planned, planned.unactuated)[:2]
+    rows = (len(coords) + 1) // 2 + 1
+    fig, axes = plt.subplots(rows, 2, figsize=(11, 3 * rows), sharex=True, squeeze=False)
+    runs = [(original, ORIGINAL), (planned, PLANNED)] + (
+        [(planner, PLANNER)] if planner is not None else []
+    )
+    slots = list(axes.flat[: 2 * (rows - 1)])
+    for ax, (name, unit) in zip(slots, coords, strict=False):
+        for tr, style in runs:
+            ax.plot(tr.t, coordinate_series(tr, name), **style)
+        ax.set_ylabel(f"{name} [{unit}]")
         ax.grid(alpha=0.3)
-    for ax in axes.flat[len(panels) : 4]:
-        ax.set_visible(False)
-
-    ax = axes[2, 0]
-    tk = t[:-1]
-    ax.plot(original.t[:-1], original.power, **ORIGINAL)
-    ax.plot(tk, planned.power, **PLANNED)
-    if planner is not None:
-        ax.plot(planner.t[:-1], planner.power, **PLANNER)
-    ax.plot(tk, planned.power_limit, label="$P_{u\\max}$", **LIMIT)
-    runs = [original, planned] + ([planner] if planner is not None else [])
-    hi = max(max(float(np.max(r.power)) for r in runs), 1e-9)
-    lo = min(min(float(np.min(r.power)) for r in runs), 0.0)
-    pad = 0.15 * (hi - lo)
-    ax.set_ylim(lo - pad, hi + pad)  # P_umax is huge when E_u is small: clip to P_u's range
-    ax.set_ylabel("$P_u$ [W]")
-    ax.set_xlabel("t [s]")
-    ax.grid(alpha=0.3)
-
-    ax = axes[2, 1]
-    ax.plot(original.t, original.energy, **ORIGINAL)
-    ax.plot(t, planned.energy, **PLANNED)
-    if planner is not None:
-        ax.plot(planner.t, planner.energy, **PLANNER)
+    for ax in slots[len(coords) :]:
+        fig.delaxes(ax)
+    _power_panel(axes[-1, 0], runs, planned)
+    ax = axes[-1, 1]
+    for tr, style in runs:
+        ax.plot(tr.t, tr.energy, **style)
     ax.axhline(planned.energy_limit, label="$E_{u\\max}$", **LIMIT)
     ax.set_ylabel("$E_u$ [J]")
     ax.set_xlabel("t [s]")
     ax.grid(alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
-    axes[0, 0].legend(loc="best", fontsize=8)
+    if coords:
+        axes.flat[0].legend(loc="best", fontsize=8)
     fig.suptitle(
         title
         or (
@@ -86,20 +83,48 @@ def figure2(
         )
     )
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    write_atomically(path, lambda fh: fh.write(buf.getvalue()))
+    return fig
 
 
-def _coords(tr: Trajectory, joints: list[str]) -> list[tuple[str, int, bool]]:
-    """(name, q index, is angular) of the 1-coordinate joints among ``joints``."""
+def _power_panel(
+    ax: Any, runs: list[tuple[Trajectory, dict[str, Any]]], planned: Trajectory
+) -> None:
+    """P_u of each run, and P_umax where it falls within the panel (it is huge while E_u is
+    small: drawn there, it would only stretch the axis or cross it as vertical strokes)."""
+    for tr, style in runs:
+        ax.plot(tr.t[:-1], tr.power, **style)
+    hi = max(max(float(np.max(tr.power)) for tr, _ in runs), 1e-9)
+    lo = min(min(float(np.min(tr.power)) for tr, _ in runs), 0.0)
+    pad = 0.15 * (hi - lo)
+    ylo, yhi = lo - pad, hi + pad
+    limit = np.where(
+        (planned.power_limit >= ylo) & (planned.power_limit <= yhi), planned.power_limit, np.nan
+    )
+    ax.plot(planned.t[:-1], limit, label="$P_{u\\max}$ (where within the panel)", **LIMIT)
+    ax.set_ylim(ylo, yhi)
+    ax.set_ylabel("$P_u$ [W]")
+    ax.set_xlabel("t [s]")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8)
+
+
+def coordinate_series(tr: Trajectory, joint: str) -> np.ndarray:
+    """A joint's position over time, for plotting: metres for prismatic joints, degrees for
+    the others; a continuous joint's (cos, sin) as its unwrapped angle."""
+    if joint in tr.q_names:
+        x = tr.q[:, tr.q_names.index(joint)]
+        return x if joint in tr.prismatic else np.degrees(x)
+    c, s = tr.q[:, tr.q_names.index(f"{joint}:0")], tr.q[:, tr.q_names.index(f"{joint}:1")]
+    return np.degrees(np.unwrap(np.arctan2(s, c)))
+
+
+def _coords(tr: Trajectory, joints: list[str]) -> list[tuple[str, str]]:
+    """(name, unit) of the joints among ``joints`` that have one angle or length: 1-coordinate
+    joints, and continuous joints (nq = 2: cos, sin; nv = 1)."""
     out = []
     for j in joints:
         if j in tr.q_names:
-            out.append((j, tr.q_names.index(j), not _is_prismatic_name(tr, j)))
+            out.append((j, "m" if j in tr.prismatic else "deg"))
+        elif f"{j}:1" in tr.q_names and f"{j}:2" not in tr.q_names and j in tr.v_names:
+            out.append((j, "deg"))
     return out
-
-
-def _is_prismatic_name(tr: Trajectory, joint: str) -> bool:
-    return joint in tr.prismatic
