@@ -32,3 +32,10 @@ def test_system_names_in_model_order(crane):
     assert crane.actuated == ("slew", "trolley")
     assert crane.unactuated == ("swing_radial", "swing_tangential")
     assert crane.coordinate_names("q") == ["slew", "trolley", "swing_radial", "swing_tangential"]
+
+
+def test_trajectory_repr_is_compact(paper_runs):
+    text = repr(paper_runs["predictive"])
+    assert (
+        len(text) < 300 and "4000 samples" in text and "peak E_u" in text and "array(" not in text
+    )

@@ -135,3 +135,23 @@ def test_version():
 
     r = run_cli("--version")
     assert r.returncode == 0 and r.stdout.strip() == f"powervalve {powervalve.__version__}"
+
+
+def test_inspect_takes_a_robot_name_and_keeps_columns_apart():
+    r = run_cli("inspect", "talos")
+    assert r.returncode == 0, r.stderr
+    assert "robot 'talos'" in r.stdout
+    rows = [
+        line
+        for line in r.stdout.splitlines()
+        if line.startswith(("torso_2_joint", "arm_left_1_joint"))
+    ]
+    assert rows
+    for line in rows:  # every column separated by at least one space
+        fields = line.split()
+        assert fields[0].endswith("_joint") and fields[1] in ("revolute", "continuous", "prismatic")
+        assert all(len(f) < 12 for f in fields[2:])
+    bad = run_cli("inspect", "ur55")
+    assert (
+        bad.returncode == 1 and "did you mean 'ur5'" in bad.stderr and bad.stderr.count("\n") == 1
+    )

@@ -162,3 +162,13 @@ def test_user_model_is_not_modified():
     s = pv.UnderactuatedSystem(model, CRANE_UNACTUATED, gravity=[0, 0, -1.62])
     np.testing.assert_array_equal(model.gravity.linear, before)
     np.testing.assert_allclose(s.gravity, [0, 0, -1.62])
+
+
+def test_continuous_joint_shape_error_says_cos_sin(tmp_path):
+    system = pv.UnderactuatedSystem.from_urdf(write(tmp_path, cart_pendulum_urdf()), ["pendulum"])
+    with pytest.raises(pv.ShapeError) as err:
+        pv.PowerValve(system, 1.0, 0.005).filter(np.zeros(2), np.zeros(2), np.zeros(1))
+    msg = str(err.value)
+    assert "q must have shape (3,), got (2,)" in msg
+    assert "pendulum (2 numbers for 1 velocity)" in msg and "(cos, sin)" in msg
+    assert "system.configuration(" in msg

@@ -177,7 +177,10 @@ def _print_table(
             f"{label:<18}{tr.peak_energy:>13.5f}{tr.peak_ratio:>11.4f}{tr.energy[-1]:>12.2e}"
             f"{tr.active_time:>13.2f}{tr.cannot_hold_steps:>9d}{moves}  {finals}"
         )
-    print(f"(simulated in {elapsed:.2f} s)")
+    print(
+        f"(simulated in {elapsed:.2f} s; 'not held': samples where the valve reported that the bound "
+        "may not hold, CANNOT_HOLD or UNRESOLVED)"
+    )
 
 
 def _settle_text(tr, scenario) -> str:  # type: ignore[no-untyped-def]
@@ -212,7 +215,12 @@ def cmd_view(args: argparse.Namespace) -> int:
 def cmd_inspect(args: argparse.Namespace) -> int:
     from .inspection import inspect_urdf
 
-    print(inspect_urdf(args.urdf).text(), end="")
+    path = args.urdf
+    if not Path(path).exists() and not str(path).endswith(".urdf"):
+        from . import robots  # a robot's name: example-robot-data's URDF of it
+
+        path = robots.urdf_path(path)
+    print(inspect_urdf(path).text(), end="")
     return 0
 
 
@@ -266,7 +274,10 @@ def build_parser() -> argparse.ArgumentParser:
     insp = sub.add_parser(
         "inspect", help="list a URDF's joints and links, and suggest the unactuated ones"
     )
-    insp.add_argument("urdf", help="URDF file")
+    insp.add_argument(
+        "urdf",
+        help="URDF file, or a robot of example-robot-data (powervalve.robots: ur5, talos, ...)",
+    )
     insp.set_defaults(func=cmd_inspect)
 
     demo = sub.add_parser(

@@ -45,20 +45,24 @@ class URDFReport:
         w(
             f"{self.path}: robot '{self.robot}', Pinocchio model nq = {self.nq}, nv = {self.nv} (valid)\n\n"
         )
+        width = (
+            max([len("joint")] + [len(j.name) for j in self.joints]) + 2
+        )  # long names do not run on
         w(
-            f"{'joint':<28}{'type':<12}{'axis':<18}{'lower':>9}{'upper':>9}{'effort':>9}{'velocity':>10}  mimic\n"
+            f"{'joint':<{width}}{'type':<12}{'axis':<18}{'lower':>11}{'upper':>11}{'effort':>9}{'velocity':>10}  mimic\n"
         )
         for j in self.joints:
             axis = "" if j.axis is None else " ".join(f"{a:g}" for a in j.axis)
             f = lambda x: "" if x is None else f"{x:g}"  # noqa: E731
             w(
-                f"{j.name:<28}{j.type:<12}{axis:<18}{f(j.lower):>9}{f(j.upper):>9}{f(j.effort):>9}{f(j.velocity):>10}  {j.mimic or ''}\n"
+                f"{j.name:<{width}}{j.type:<12}{axis:<18}{f(j.lower):>11}{f(j.upper):>11}{f(j.effort):>9}{f(j.velocity):>10}  {j.mimic or ''}\n"
             )
-        w(f"\n{'link':<32}{'mass [kg]':>10}\n")
+        lw = max([len("total")] + [len(name) for name, _ in self.links]) + 2
+        w(f"\n{'link':<{lw}}{'mass [kg]':>10}\n")
         for name, mass in self.links:
-            w(f"{name:<32}{mass:>10.6g}\n")
+            w(f"{name:<{lw}}{mass:>10.6g}\n")
         total = sum(m for _, m in self.links)
-        w(f"{'total':<32}{total:>10.6g}\n\n")
+        w(f"{'total':<{lw}}{total:>10.6g}\n\n")
         if self.suggested_unactuated:
             w("suggested unactuated joints: " + ", ".join(self.suggested_unactuated) + "\n")
         else:

@@ -289,7 +289,19 @@ class UnderactuatedSystem:
         q = np.asarray(q, dtype=float)
         v = np.asarray(v, dtype=float)
         if q.shape != (self.nq,):
-            raise ShapeError("q", (self.nq,), q.shape)
+            err = ShapeError("q", (self.nq,), q.shape)
+            if self.nq != self.nv:
+                joints = [
+                    f"{n} ({j.nq} numbers for {j.nv} velocit{'y' if j.nv == 1 else 'ies'})"
+                    for n in self.joint_names
+                    if (j := self.model.joints[self.model.getJointId(n)]).nq != j.nv
+                ]
+                err.args = (
+                    f"{err.args[0]}; q has more coordinates (nq = {self.nq}) than v (nv = "
+                    f"{self.nv}): {', '.join(joints)}; a continuous joint takes (cos, sin), "
+                    "so build q with system.configuration({joint: angle, ...})",
+                )
+            raise err
         if v.shape != (self.nv,):
             raise ShapeError("v", (self.nv,), v.shape)
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):

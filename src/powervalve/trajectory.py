@@ -14,7 +14,7 @@ from .exceptions import OutputError
 from .io import write_atomically
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class Trajectory:
     """A simulated trajectory. N samples, N + 1 states.
 
@@ -61,6 +61,15 @@ class Trajectory:
     """Planned runs: the planner's SQP iterations, over every move."""
     plan_status: list[str] = field(default_factory=list)
     """Planned runs: each move's :class:`powervalve.PlanStatus` value (empty otherwise)."""
+
+    def __repr__(self) -> str:
+        N = self.a.shape[0]
+        planned = f", {len(self.plan_status)} moves planned" if self.planned else ""
+        return (
+            f"Trajectory({N} samples of {self.dt:g} s = {N * self.dt:g} s, nq = {self.q.shape[1]}, "
+            f"nv = {self.v.shape[1]}, mode {self.mode!r}, peak E_u {self.peak_energy:.4g} J = "
+            f"{self.peak_ratio:.4f} x E_umax, not held on {self.cannot_hold_steps} samples{planned})"
+        )
 
     @property
     def peak_energy(self) -> float:
