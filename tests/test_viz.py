@@ -3,11 +3,14 @@ binds to 127.0.0.1; inspect; example-robot-data helpers."""
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 import subprocess
 import sys
+import time
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -50,21 +53,15 @@ def test_urdf_without_visuals_still_animates(tmp_path):
     tr = pv.rollout(valve, ref, system.neutral(), duration=0.5)
     viz.animation_html(system, tr, tmp_path / "m.html")
     assert (tmp_path / "m.html").stat().st_size > 50_000
-    import contextlib
-    import io
-
-    import meshcat
-
-    with contextlib.redirect_stdout(io.StringIO()):
-        vis = meshcat.Visualizer()
+    served = viz.serve()
     try:
-        scene = viz._Scene(vis, system, "r", 1.0, None)
+        scene = viz._Scene(served.vis, system, "r", 1.0, None)
         names = [n for n, _ in scene.nodes]
         assert names == ["r/markers/cart", "r/markers/pendulum"]
         poses = dict(scene.poses(tr.q[-1]))
         assert poses["r/markers/cart"][0, 3] == pytest.approx(tr.q[-1][0])
     finally:
-        viz._close(vis)
+        viz.close(served)
 
 
 def _chromium() -> str | None:
@@ -114,17 +111,11 @@ def test_crane_is_drawn_in_headless_chromium(tmp_path, short_runs):
     system, runs = short_runs
     viz.animation_html(system, runs["valve"], tmp_path / "crane.html", original=runs["none"])
     # an empty Meshcat scene, the same way: the baseline the crane must differ from
-    import contextlib
-    import io
-
-    import meshcat
-
-    with contextlib.redirect_stdout(io.StringIO()):
-        empty = meshcat.Visualizer()
+    empty = viz.serve()
     try:
-        (tmp_path / "empty.html").write_text(empty.static_html())
+        (tmp_path / "empty.html").write_text(empty.vis.static_html())
     finally:
-        viz._close(empty)
+        viz.close(empty)
     crane = _screenshot(chromium, tmp_path / "crane.html", tmp_path / "crane.png", tmp_path / "p1")
     blank = _screenshot(chromium, tmp_path / "empty.html", tmp_path / "empty.png", tmp_path / "p2")
     differ = np.abs(crane - blank).sum(axis=2) > 0.1
@@ -137,7 +128,90 @@ def test_crane_is_drawn_in_headless_chromium(tmp_path, short_runs):
     assert yellow.mean() > 0.001
 
 
-def test_live_viewer_binds_to_loopback(short_runs, capsys):
+def _tree(pid: int) -> list[int]:
+    """pid and its descendants (Linux /proc)."""
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        out.append(p)
+        for task in Path(f"/proc/{p}/task").glob("*"):
+            children = (
+                (task / "children").read_text().split() if (task / "children").exists() else []
+            )
+            todo.extend(int(c) for c in children)
+    return out
+
+
+def _listening(pids: list[int]) -> list[str]:
+    """The addresses every process of ``pids`` listens on (TCP, v4 and v6), from /proc."""
+    import ipaddress
+
+    inodes = set()
+    for p in pids:
+        for fd in Path(f"/proc/{p}/fd").glob("*"):
+            try:
+                target = os.readlink(fd)
+            except OSError:
+                continue
+            if target.startswith("socket:["):
+                inodes.add(target[8:-1])
+    out = []
+    for table, width in (("/proc/net/tcp", 4), ("/proc/net/tcp6", 16)):
+        for line in Path(table).read_text().splitlines()[1:]:
+            fields = line.split()
+            if fields[3] != "0A" or fields[9] not in inodes:  # 0A: LISTEN
+                continue
+            raw = bytes.fromhex(fields[1].split(":")[0])
+            # /proc prints each 32-bit word of the address in host (little-endian) order
+            words = b"".join(raw[i : i + 4][::-1] for i in range(0, len(raw), 4))
+            out.append(str(ipaddress.ip_address(words if width == 16 else words[:4])))
+    return out
+
+
+def _view_process(tmp_path, short_runs, *extra):
+    system, runs = short_runs
+    runs["valve"].save(tmp_path / "r.npz")
+    proc = subprocess.Popen([sys.executable, "-m", "powervalve.cli", "view", str(tmp_path / "r.npz"), *extra],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    line = proc.stdout.readline()
+    assert "serving the animation" in line, (
+        line,
+        proc.stderr.read() if proc.poll() is not None else "",
+    )
+    return proc, line
+
+
+def test_live_viewer_listens_on_loopback_only(tmp_path, short_runs):
+    """Every listening socket of the viewer and of its children (the Meshcat server: ZeroMQ
+    and the web server) is on 127.0.0.1; SIGTERM stops the children too."""
+    import signal
+
+    proc, line = _view_process(tmp_path, short_runs, "--seconds", "60")
+    try:
+        assert "http://127.0.0.1:" in line and "127.0.0.1 only" in line
+        pids = _tree(proc.pid)
+        assert len(pids) >= 2  # the viewer and its Meshcat server
+        addresses = _listening(pids)
+        assert len(addresses) >= 2, addresses  # ZeroMQ and the web server
+        assert all(a in ("127.0.0.1", "::1") for a in addresses), addresses
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=20)
+        time.sleep(0.5)
+        alive = [p for p in pids[1:] if Path(f"/proc/{p}").exists() and "zombie" not in _state(p)]
+        assert not alive, f"children left running after SIGTERM: {alive}"
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
+def _state(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/status").read_text().split("State:")[1].split("\n")[0].lower()
+    except (OSError, IndexError):
+        return "gone"
+
+
+def test_live_viewer_returns_its_url(short_runs, capsys):
     system, runs = short_runs
     url = viz.view(system, runs["valve"], seconds=0.2)
     assert url.startswith("http://127.0.0.1:")

@@ -208,7 +208,7 @@ def cmd_view(args: argparse.Namespace) -> int:
         urdf, tr.unactuated, free_flyer=any(n.startswith("root_joint") for n in tr.v_names),
         mimic="independent",
     )  # fmt: skip
-    view(system, tr, original, package_dirs=args.package_dir, seconds=args.seconds)
+    view(system, tr, original, package_dirs=args.package_dir, seconds=args.seconds, host=args.host)
     return 0
 
 
@@ -269,6 +269,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--package-dir", action="append", help="folder for package:// mesh URIs (repeatable)"
     )
     view.add_argument("--seconds", type=float, help="stop after this long (default: until Ctrl-C)")
+    view.add_argument("--host", default="127.0.0.1",
+                      help="address of every listener (default 127.0.0.1, this machine only)")  # fmt: skip
     view.set_defaults(func=cmd_view)
 
     insp = sub.add_parser(

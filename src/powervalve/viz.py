@@ -15,15 +15,19 @@ from __future__ import annotations
 import contextlib
 import io
 import os
+import signal
+import subprocess
 import time
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
+from . import meshcat_server
 from .exceptions import PowerValveError
 from .io import write_atomically
+from .meshcat_server import LOOPBACK
 from .system import UnderactuatedSystem
 from .trajectory import Trajectory
 
@@ -126,20 +130,45 @@ def _pose_scene(vis: Any, system: UnderactuatedSystem, main: _Scene, ghost: _Sce
     return out
 
 
+class Served(NamedTuple):
+    """A Meshcat visualizer on a server of ours (:mod:`powervalve.meshcat_server`)."""
+
+    vis: Any
+    server: subprocess.Popen[bytes]
+    url: str
+
+
+def serve(host: str = LOOPBACK) -> Served:
+    """Start a Meshcat server whose every listener is on ``host`` (127.0.0.1 by default),
+    and a visualizer connected to it; :func:`close` stops it."""
+    import meshcat
+
+    server, zmq_url, web_url = meshcat_server.start(host)
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL on start
+            vis = meshcat.Visualizer(zmq_url=zmq_url)
+    except BaseException:
+        meshcat_server.stop(server)
+        raise
+    return Served(vis, server, web_url)
+
+
+def close(served: Served) -> None:
+    """Stop the server of :func:`serve`."""
+    meshcat_server.stop(served.server)
+
+
 def build_animation(
+    vis: Any,
     system: UnderactuatedSystem,
     planned: Trajectory,
     original: Trajectory | None = None,
     package_dirs: Sequence[str] | None = None,
-    zmq_url: str | None = None,
-) -> Any:
-    """A meshcat Visualizer with the trajectories as an animation (server on 127.0.0.1)."""
-    import meshcat
+) -> None:
+    """Load the trajectories into ``vis`` as an animation."""
     import meshcat.animation as ma
     import meshcat.geometry as g
 
-    with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL on start
-        vis = meshcat.Visualizer(zmq_url=zmq_url) if zmq_url else meshcat.Visualizer()
     vis.delete()
     main = _Scene(vis, system, "planned", 1.0, package_dirs)
     ghost = _Scene(vis, system, "original", 0.3, package_dirs) if original is not None else None
@@ -170,7 +199,6 @@ def build_animation(
         "position", [1.3 * size, 0.8 * size, 1.3 * size]
     )
     vis.set_animation(anim, play=True, repetitions=1)  # play once; the controls replay it
-    return vis
 
 
 def animation_html(
@@ -181,11 +209,12 @@ def animation_html(
     package_dirs: Sequence[str] | None = None,
 ) -> None:
     """Write a self-contained HTML animation of ``planned`` (and a ghost of ``original``)."""
-    vis = build_animation(system, planned, original, package_dirs)
+    served = serve()
     try:
-        html = vis.static_html()
+        build_animation(served.vis, system, planned, original, package_dirs)
+        html = served.vis.static_html()
     finally:
-        _close(vis)
+        close(served)
     write_atomically(path, lambda fh: fh.write(html), mode="w")
 
 
@@ -195,30 +224,34 @@ def view(
     original: Trajectory | None = None,
     package_dirs: Sequence[str] | None = None,
     seconds: float | None = None,
+    host: str = LOOPBACK,
 ) -> str:
-    """Serve the animation on 127.0.0.1 and keep serving (``seconds``, or until Ctrl-C).
+    """Serve the animation on ``host`` (127.0.0.1: every listener, the web server's too)
+    and keep serving (``seconds``, or until Ctrl-C or SIGTERM, which stop the server).
 
     Returns:
         The URL that was served.
     """
-    vis = build_animation(system, planned, original, package_dirs)
-    url = vis.url()
-    print(f"Meshcat is serving the animation at {url} (127.0.0.1 only); Ctrl-C to stop")
+    served = serve(host)
+    previous = signal.getsignal(signal.SIGTERM)
+
+    def terminate(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt  # unwinds to the finally below, which stops the server
+
     try:
+        signal.signal(signal.SIGTERM, terminate)
+        build_animation(served.vis, system, planned, original, package_dirs)
+        where = "127.0.0.1 only" if host == LOOPBACK else f"listening on {host}"
+        print(
+            f"Meshcat is serving the animation at {served.url} ({where}); Ctrl-C to stop",
+            flush=True,
+        )
         deadline = None if seconds is None else time.monotonic() + seconds
         while deadline is None or time.monotonic() < deadline:
             time.sleep(0.2)
     except KeyboardInterrupt:
         pass
     finally:
-        _close(vis)
-    return url
-
-
-def _close(vis: Any) -> None:
-    """Stop the meshcat server subprocess the Visualizer started."""
-    window = getattr(vis, "window", None)
-    server = getattr(window, "server_proc", None)
-    if server is not None:
-        server.kill()
-        server.wait()
+        close(served)
+        signal.signal(signal.SIGTERM, previous)
+    return str(served.url)
