@@ -267,3 +267,51 @@ def test_example_robot_data_helpers():
     assert talos.n_u == 6 and talos.nv == 38
     with pytest.raises(pv.ModelError, match="did you mean 'ur5'"):
         robots.urdf_path("ur6")
+
+
+class _Recorder:
+    """Stands in for a Meshcat visualizer (or an animation frame): records transforms."""
+
+    def __init__(self):
+        self.transforms = {}
+
+    def __getitem__(self, name):
+        rec = self
+
+        class Node:
+            def set_transform(self, T):
+                rec.transforms[name] = np.array(T)
+
+        return Node()
+
+
+def test_energy_indicator_sits_on_the_payload_and_changes_colour(short_runs):
+    """The indicator is at the payload's centre of mass in the world (not in the joint's
+    frame, which put it at the tower's foot), and its colour follows E_u / E_umax by
+    position, which an animation keeps (it drops scales)."""
+    system, runs = short_runs
+    tr = runs["valve"]
+    scene_vis = _Recorder()
+    served = viz.serve()
+    try:
+        main = viz._Scene(served.vis, system, "planned", 1.0, None)
+    finally:
+        viz.close(served)
+    import pinocchio as pin
+
+    m, d = system.model, system.model.createData()
+    payload = m.getBodyId("payload") if m.existBodyName("payload") else None
+    buckets = []
+    for k in (0, int(np.argmax(tr.energy))):
+        bucket = min(len(viz.ENERGY_COLORS) - 1, int(tr.energy[k] / tr.energy_limit * 4))
+        buckets.append(bucket)
+        viz._pose_scene(scene_vis, system, main, None, tr, None, k)
+        # the payload's centre of mass, independently: its inertia's lever arm from its frame
+        pin.framesForwardKinematics(m, d, tr.q[k])
+        inertia = m.inertias[m.frames[payload].parentJoint] if payload is not None else None
+        expected = d.oMi[m.frames[payload].parentJoint].act(inertia.lever)
+        shown = [i for i in range(len(viz.ENERGY_COLORS))
+                 if np.allclose(scene_vis.transforms[f"energy/{i}"][:3, 3], expected, atol=1e-9)]  # fmt: skip
+        assert shown == [bucket], (k, shown, bucket)
+        assert expected[2] < 1.4  # below the trolley (1.5 m), not at the tower's foot
+    assert buckets[0] == 0 and buckets[1] >= 3  # green at rest, orange-red near the limit

@@ -34,6 +34,8 @@ from .trajectory import Trajectory
 #: Colours of E_u / E_umax buckets: 0–25 %, …, ≥ 100 % (green → yellow → red).
 ENERGY_COLORS = [0x2CA02C, 0x7FBF3F, 0xBCBD22, 0xFFBF00, 0xFF7F0E, 0xE8482A, 0xD62728]
 FPS = 30
+#: Where the energy spheres of the other colours wait [m], relative to the payload.
+PARKED = np.array([0.0, 0.0, -1e4])
 
 
 class _Scene:
@@ -99,8 +101,8 @@ def _payload_position(system: UnderactuatedSystem, data: pin.Data, q: np.ndarray
     """World position of the COM of the deepest unactuated joint's subtree (the payload)."""
     m = system.model
     j = max(m.getJointId(n) for n in system.unactuated)
-    pin.centerOfMass(m, data, q, True)  # data.com[j]: COM of joint j's subtree, world frame
-    return np.array(data.com[j])
+    pin.centerOfMass(m, data, q, True)  # data.com[j]: COM of joint j's subtree, in j's frame
+    return np.array(data.oMi[j].act(data.com[j]))
 
 
 def _translation(p: np.ndarray, scale: float = 1.0) -> np.ndarray:
@@ -119,8 +121,10 @@ def _pose_scene(vis: Any, system: UnderactuatedSystem, main: _Scene, ghost: _Sce
     p = _payload_position(system, main.data, planned.q[k])
     ratio = planned.energy[k] / planned.energy_limit
     bucket = min(len(ENERGY_COLORS) - 1, max(0, int(ratio * 4)))  # 25 % steps; red ≥ 100 %
+    # one sphere per colour; the others wait far below: an animation keeps positions (not
+    # scales), so the colour changes in the animation too
     for i in range(len(ENERGY_COLORS)):
-        vis[f"energy/{i}"].set_transform(_translation(p, 1.0 if i == bucket else 1e-6))
+        vis[f"energy/{i}"].set_transform(_translation(p if i == bucket else p + PARKED))
     out = [p]
     if ghost is not None and original is not None:
         ko = min(k, original.q.shape[0] - 1)
