@@ -13,6 +13,7 @@ or 1 (anything else); never a traceback, unless ``--debug`` is given.
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -53,15 +54,39 @@ def _progress_bar(
     return update, lambda: bar[0].close() if bar else None
 
 
+class _Collect(logging.Handler):
+    """Keeps the warnings that a run logs, for the summary."""
+
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.messages: list[str] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        msg = record.getMessage()
+        if msg not in self.messages:
+            self.messages.append(msg)
+
+
+_WARNINGS = _Collect()
+
+
 def _run_scenario(scenario, mode: str | None, label: str):  # type: ignore[no-untyped-def]
     from .simulate import simulate
 
     long_run = scenario.duration > 1.0
     progress, close = _progress_bar(long_run, label)
+    logger = logging.getLogger("powervalve")
+    logger.addHandler(_WARNINGS)
     try:
         return simulate(scenario, mode=mode, progress=progress)
     finally:
+        logger.removeHandler(_WARNINGS)
         close()
+
+
+def _print_warnings() -> None:
+    for msg in _WARNINGS.messages:
+        print(f"warning: {msg}")
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -89,6 +114,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                        package_dirs=args.package_dir)  # fmt: skip
     _print_table([("result", tr)], elapsed, scenario)
     _print_plans([("result", tr)])
+    _print_warnings()
     for path in (args.out, args.csv, args.plot, args.html):
         if path:
             print(f"wrote {path}")
@@ -130,6 +156,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     rows = [("unfiltered", original), (f"valve ({mode})", planned), ("planned + valve", move_run)]
     _print_table(rows, elapsed, scenario)
     _print_plans(rows)
+    _print_warnings()
     for p in written:
         print(f"wrote {p}")
     return 0

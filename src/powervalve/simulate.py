@@ -18,9 +18,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
+from . import checks
 from .exceptions import ConfigurationError, NonFiniteError
 from .integrate import DEFAULT_SUBSTEPS, held_acceleration, rk4_step
-from .references import Reference, as_reference
+from .references import Reference, as_reference, resolve_targets
 from .system import UnderactuatedSystem
 from .trajectory import Trajectory
 from .valve import PowerValve, ValveOutput
@@ -44,14 +45,22 @@ def simulate(
     """
     system = scenario.system()
     valve = scenario.valve(system, mode)
-    return rollout(
+    reference = scenario.reference(system)  # validates the targets
+    q0 = scenario.initial_configuration(system)
+    found = checks.outside_limits(system, q0, "initial position")
+    for time, q in resolve_targets(system, scenario.targets, q0):
+        found += checks.outside_limits(system, q, f"target at t = {time:g} s")
+    checks.report(found + checks.coarse_period(system, q0, scenario.dt))
+    trajectory = rollout(
         valve,
-        scenario.reference(system),
-        scenario.initial_configuration(system),
+        reference,
+        q0,
         duration=scenario.duration,
         substeps=scenario.substeps,
         progress=progress,
     )
+    checks.report(checks.trajectory_warnings(system, trajectory))
+    return trajectory
 
 
 def rollout(
