@@ -303,7 +303,7 @@ def test_energy_indicator_sits_on_the_payload_and_changes_colour(short_runs):
     payload = m.getBodyId("payload") if m.existBodyName("payload") else None
     buckets = []
     for k in (0, int(np.argmax(tr.energy))):
-        bucket = min(len(viz.ENERGY_COLORS) - 1, int(tr.energy[k] / tr.energy_limit * 4))
+        bucket = viz.energy_bucket(tr.energy[k] / tr.energy_limit)
         buckets.append(bucket)
         viz._pose_scene(scene_vis, system, main, None, tr, None, k)
         # the payload's centre of mass, independently: its inertia's lever arm from its frame
@@ -314,4 +314,7 @@ def test_energy_indicator_sits_on_the_payload_and_changes_colour(short_runs):
                  if np.allclose(scene_vis.transforms[f"energy/{i}"][:3, 3], expected, atol=1e-9)]  # fmt: skip
         assert shown == [bucket], (k, shown, bucket)
         assert expected[2] < 1.4  # below the trolley (1.5 m), not at the tower's foot
-    assert buckets[0] == 0 and buckets[1] >= 3  # green at rest, orange-red near the limit
+    assert buckets[0] == 0 and buckets[1] >= 5  # green at rest, red-orange near the limit
+    assert (
+        viz.energy_bucket(1.0) == len(viz.ENERGY_COLORS) - 1 == viz.energy_bucket(1.7)
+    )  # red at the limit

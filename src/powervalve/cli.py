@@ -153,6 +153,12 @@ def cmd_demo(args: argparse.Namespace) -> int:
         f"The paper's tower-crane scenario (E_umax = {scenario.energy_limit:g} J, "
         f"T_s = {scenario.dt * 1000:g} ms, {scenario.duration:g} s):"
     )
+    if mode == "paper":
+        print(
+            "(The valve row is the paper's own valve, eqs. (10)-(11), as its Fig. 2 shows; the "
+            f"library's default valve is '{DEFAULT_MODE}': powervalve demo --valve {DEFAULT_MODE}. "
+            "The planned row runs under the default valve.)"
+        )
     rows = [("unfiltered", original), (f"valve ({mode})", planned), ("planned + valve", move_run)]
     _print_table(rows, elapsed, scenario)
     _print_plans(rows)

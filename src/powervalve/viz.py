@@ -31,7 +31,7 @@ from .meshcat_server import LOOPBACK
 from .system import UnderactuatedSystem
 from .trajectory import Trajectory
 
-#: Colours of E_u / E_umax buckets: 0–25 %, …, ≥ 100 % (green → yellow → red).
+#: Colours of E_u / E_umax in steps of a sixth: green below 1/6, …, red at 100 % and above.
 ENERGY_COLORS = [0x2CA02C, 0x7FBF3F, 0xBCBD22, 0xFFBF00, 0xFF7F0E, 0xE8482A, 0xD62728]
 FPS = 30
 #: Where the energy spheres of the other colours wait [m], relative to the payload.
@@ -105,6 +105,13 @@ def _payload_position(system: UnderactuatedSystem, data: pin.Data, q: np.ndarray
     return np.array(data.oMi[j].act(data.com[j]))
 
 
+def energy_bucket(ratio: float) -> int:
+    """The colour of E_u / E_umax = ``ratio``: index into ENERGY_COLORS, red (the last) at
+    and above the limit."""
+    steps = len(ENERGY_COLORS) - 1
+    return min(steps, max(0, int(ratio * steps)))
+
+
 def _translation(p: np.ndarray, scale: float = 1.0) -> np.ndarray:
     T = np.eye(4)
     T[:3, :3] *= scale
@@ -120,7 +127,7 @@ def _pose_scene(vis: Any, system: UnderactuatedSystem, main: _Scene, ghost: _Sce
         vis[name].set_transform(T)
     p = _payload_position(system, main.data, planned.q[k])
     ratio = planned.energy[k] / planned.energy_limit
-    bucket = min(len(ENERGY_COLORS) - 1, max(0, int(ratio * 4)))  # 25 % steps; red ≥ 100 %
+    bucket = energy_bucket(ratio)
     # one sphere per colour; the others wait far below: an animation keeps positions (not
     # scales), so the colour changes in the animation too
     for i in range(len(ENERGY_COLORS)):
