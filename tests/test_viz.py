@@ -318,3 +318,57 @@ def test_energy_indicator_sits_on_the_payload_and_changes_colour(short_runs):
     assert (
         viz.energy_bucket(1.0) == len(viz.ENERGY_COLORS) - 1 == viz.energy_bucket(1.7)
     )  # red at the limit
+
+
+def _head(tr: pv.Trajectory, k: int, **changes) -> pv.Trajectory:
+    """The first k samples of a run (the animation then ends on sample k)."""
+    from dataclasses import replace
+
+    cut = {name: getattr(tr, name)[: k + 1] for name in ("t", "q", "v", "energy")}
+    cut |= {
+        name: getattr(tr, name)[:k]
+        for name in (
+            "a",
+            "a_ref",
+            "energy_peak",
+            "power",
+            "power_limit",
+            "beta",
+            "active",
+            "status",
+        )
+    }
+    return replace(tr, **cut, **changes)
+
+
+@pytest.mark.browser
+def test_energy_indicator_colour_in_headless_chromium(tmp_path, short_runs):
+    """Screenshots of the animation's last frame: green at rest, red once E_u reaches
+    E_umax (the last frame of a run cut where E_u is largest, its limit set below that)."""
+    chromium = _chromium()
+    if chromium is None:
+        pytest.skip(
+            "CHROMIUM IS NOT INSTALLED: the browser test did not run (apt-get install chromium)"
+        )
+    system, runs = short_runs
+    tr = runs["valve"]
+    k = int(np.argmax(tr.energy))
+    low = _head(tr, 3)
+    high = _head(tr, k, energy_limit=0.9 * float(tr.energy[k]))
+    assert viz.energy_bucket(low.energy[-1] / low.energy_limit) == 0
+    assert viz.energy_bucket(high.energy[-1] / high.energy_limit) == len(viz.ENERGY_COLORS) - 1
+
+    def shares(run, name):
+        viz.animation_html(system, run, tmp_path / f"{name}.html")
+        img = _screenshot(
+            chromium, tmp_path / f"{name}.html", tmp_path / f"{name}.png", tmp_path / f"p-{name}"
+        )
+        r, g, b = img[..., 0], img[..., 1], img[..., 2]
+        green = (g > 0.4) & (r < 0.35) & (b < 0.35) & (g > r + 0.15)
+        red = (r > 0.55) & (g < 0.3) & (b < 0.3)
+        return green.mean(), red.mean()
+
+    green_low, red_low = shares(low, "low")
+    green_high, red_high = shares(high, "high")
+    assert green_low > 3e-4 and red_low < 1e-4, (green_low, red_low)
+    assert red_high > 3e-4 and green_high < 1e-4, (green_high, red_high)
