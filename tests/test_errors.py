@@ -172,3 +172,35 @@ def test_continuous_joint_shape_error_says_cos_sin(tmp_path):
     assert "q must have shape (3,), got (2,)" in msg
     assert "pendulum (2 numbers for 1 velocity)" in msg and "(cos, sin)" in msg
     assert "system.configuration(" in msg
+
+
+@pytest.mark.parametrize("chain", ["crane", "pendubot"])
+def test_non_finite_input_raises_before_numpy_warns(chain, crane):
+    """NaN or infinity in q, v or a_ref: NonFiniteError in every mode (a NaN q on the
+    pendubot reached the braking lookahead and raised ValueError), and, in the default
+    mode, no RuntimeWarning on the way (modes "paper" and "none" skip that check: it costs
+    a tenth of their step)."""
+    import warnings
+
+    from .conftest import ROOT
+
+    system = (
+        crane
+        if chain == "crane"
+        else pv.load_scenario(ROOT / "examples/battery/pendubot.toml").system()
+    )
+    q0, v0, a0 = system.neutral(), np.full(system.nv, 0.1), np.full(system.n_a, 0.2)
+    modes = ("predictive", "paper", "none") if system.n_a == system.n_u else ("predictive", "none")
+    for mode in modes:
+        valve = pv.PowerValve(system, 0.025, 0.005, mode=mode)
+        for bad in (np.nan, np.inf, -np.inf):
+            for which, x in (("q", q0), ("v", v0), ("a", a0)):
+                for i in range(x.size):
+                    args = {"q": q0.copy(), "v": v0.copy(), "a": a0.copy()}
+                    args[which][i] = bad
+                    with warnings.catch_warnings():
+                        warnings.simplefilter(
+                            "error" if mode == "predictive" else "ignore", RuntimeWarning
+                        )
+                        with pytest.raises(pv.NonFiniteError):
+                            valve.filter(args["q"], args["v"], args["a"])

@@ -68,6 +68,11 @@ class PredictiveValve:
     ) -> ValveOutput:
         """The one-sample choice, checked by the braking guard; a certified step (the
         reference certifies what follows) needs neither the guard nor its braking reserve."""
+        # NaN or inf (x·x never warns): raise before numpy warns on them, or before a NaN
+        # reaches the braking lookahead
+        if not math.isfinite(float(a_ref.dot(a_ref)) + float(v.dot(v)) + float(q.dot(q))):
+            self.system.check_state(q, v)
+            self.system.check_actuated(a_ref)
         if certified:
             if self.guard is not None:
                 self.guard.release()
