@@ -209,24 +209,19 @@ def run_variant(name: str, scenario: pv.Scenario, urdf: Path | None, design_syst
     # are the same on every plant
     peaks = np.abs(trajectories["PD unfiltered"].a_ref).max(axis=0)
     limits = dict(zip(system.actuated, map(float, peaks), strict=True))
-    planner = pv.PlannedReference(design, scenario.targets, energy_limit=L, acceleration_limit=limits, dt=dt,
-                                  start=q0, kp=scenario.kp, kd=scenario.kd)  # fmt: skip
-    valve = TimedValve(system, L, dt)
-    tr = pv.rollout(valve, planner, q0, duration=T)
-    trajectories["planner"] = record("planner, minimum time, + default valve", tr, valve.times)
-    rows[-1]["plan_s"] = tr.plan_time
-    rows[-1]["plan_status"] = tr.plan_status
-    # ... and replanning from the measured state (every 0.5 s at most) once the motion has
-    # left the plan: on the model it never does
-    planner = pv.PlannedReference(design, scenario.targets, energy_limit=L, acceleration_limit=limits, dt=dt,
-                                  start=q0, kp=scenario.kp, kd=scenario.kd, replan=0.5)  # fmt: skip
-    valve = TimedValve(system, L, dt)
-    tr = pv.rollout(valve, planner, q0, duration=T)
-    trajectories["planner, replan"] = record(
-        "planner, replan ≤ 2 Hz, + default valve", tr, valve.times
-    )
-    rows[-1]["plan_s"] = tr.plan_time
-    rows[-1]["plan_status"] = tr.plan_status
+    # ... and with replanning from the measured state (every 0.5 s at most) once the motion
+    # has left the plan: on the model it never does
+    for key, label, replan in (
+        ("planner", "planner, minimum time, + default valve", None),
+        ("planner, replan", "planner, replan ≤ 2 Hz, + default valve", 0.5),
+    ):
+        planner = pv.PlannedReference(design, scenario.targets, energy_limit=L, acceleration_limit=limits,
+                                      dt=dt, start=q0, kp=scenario.kp, kd=scenario.kd, replan=replan)  # fmt: skip
+        valve = TimedValve(system, L, dt)
+        tr = pv.rollout(valve, planner, q0, duration=T)
+        trajectories[key] = record(label, tr, valve.times)
+        rows[-1]["plan_s"] = tr.plan_time
+        rows[-1]["plan_status"] = tr.plan_status
     for label, imp in (
         ("ZV shaper", [(0.5, 0.0), (0.5, period / 2)]),
         ("ZVD shaper", [(0.25, 0.0), (0.5, period / 2), (0.25, period)]),

@@ -353,3 +353,21 @@ def test_rollout_takes_the_system_from_the_valve_and_the_old_form_warns(crane):
         pytest.raises(pv.ConfigurationError, match="another system"),
     ):
         pv.rollout(other, valve, lambda t, qa, va: np.zeros(2), q0, duration=0.2)
+
+
+def test_an_error_inside_the_model_is_a_plan_error_not_an_abort(crane, monkeypatch):
+    """crocoddyl calls the model from C++, where an escaping exception would abort the
+    process: the model records it and the planner raises it as a PlanError."""
+    from powervalve.plan.model import HeldAccelerationModel
+
+    def broken(self, data, x, u):
+        raise ZeroDivisionError("a bug in the derivatives")
+
+    monkeypatch.setattr(HeldAccelerationModel, "_calc_diff", broken)
+    q0 = crane.configuration({"trolley": 0.1})
+    with pytest.raises(
+        pv.PlanError, match="model failed: ZeroDivisionError: a bug in the derivatives"
+    ):
+        pv.plan_move(
+            crane, q0, None, MOVE_1, energy_limit=0.025, acceleration_limit=LIMITS, horizon=2.0
+        )

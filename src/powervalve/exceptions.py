@@ -181,3 +181,21 @@ class PlanError(PowerValveError):
     def __init__(self, message: str, status: object = None) -> None:
         super().__init__(message)
         self.status = status
+
+
+def check_positive(name: str, value: object, unit: str) -> float:
+    """``value`` as a positive finite float, else a ConfigurationError that names it and its
+    unit [unit]."""
+    import math
+
+    try:
+        x = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ConfigurationError(
+            f"{name} must be a number [{unit}], got {value!r}", name, value
+        ) from None
+    if not math.isfinite(x) or x <= 0.0:
+        raise ConfigurationError(
+            f"{name} must be positive and finite [{unit}], got {value!r}", name, value
+        )
+    return x

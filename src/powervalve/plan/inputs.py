@@ -8,7 +8,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import ConfigurationError, PlanError
+from ..exceptions import ConfigurationError, PlanError, check_positive
 from ..references import actuated_vector
 from ..system import UnderactuatedSystem
 
@@ -46,17 +46,8 @@ def fastest_period(system: UnderactuatedSystem, q: np.ndarray) -> float:
 
 
 def positive(value: float, name: str, unit: str) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ConfigurationError(
-            f"{name} must be a number [{unit}], got {value!r}", name, value
-        ) from None
-    if not math.isfinite(x) or x <= 0.0:
-        raise ConfigurationError(
-            f"{name} must be positive and finite [{unit}], got {value!r}", name, value
-        )
-    return x
+    """``value`` as a positive finite float (see :func:`powervalve.exceptions.check_positive`)."""
+    return check_positive(name, value, unit)
 
 
 def checked_limit(

@@ -26,6 +26,8 @@ returns NaN, which fails the solve; the planner raises the recorded error.
 
 from __future__ import annotations
 
+from typing import Any
+
 import crocoddyl
 import numpy as np
 import pinocchio as pin
@@ -34,7 +36,41 @@ from ..linalg import solve
 from ..system import UnderactuatedSystem
 
 
-class HeldAccelerationModel(crocoddyl.DifferentialActionModelAbstract):  # type: ignore[misc]
+class _Guarded:
+    """crocoddyl calls ``calc`` and ``calcDiff`` from C++: an exception escaping them would
+    abort the process. These run the model's ``_calc`` / ``_calc_diff`` and, on any error,
+    record it on the model (``error``, the first one) and return NaN, which fails the solve;
+    the planner then raises the recorded error."""
+
+    system: UnderactuatedSystem
+    error: BaseException | None
+
+    def calc(self, data: Any, x: np.ndarray, u: np.ndarray | None = None) -> None:
+        try:
+            self._calc(data, x, u)
+        except BaseException as exc:  # noqa: BLE001  (must not reach C++)
+            self._fail(data, exc)
+
+    def calcDiff(self, data: Any, x: np.ndarray, u: np.ndarray | None = None) -> None:  # noqa: N802
+        try:
+            self._calc_diff(data, x, u)
+        except BaseException as exc:  # noqa: BLE001
+            self._fail(data, exc)
+
+    def _calc(self, data: Any, x: np.ndarray, u: np.ndarray | None) -> None:
+        raise NotImplementedError
+
+    def _calc_diff(self, data: Any, x: np.ndarray, u: np.ndarray | None) -> None:
+        raise NotImplementedError
+
+    def _fail(self, data: Any, exc: BaseException) -> None:
+        if self.error is None:
+            self.error = exc
+        data.xout = np.full(self.system.nv, np.nan)
+        data.cost = float("nan")
+
+
+class HeldAccelerationModel(_Guarded, crocoddyl.DifferentialActionModelAbstract):  # type: ignore[misc]
     """A running node: control a_a, cost ½ w Σ (a_j / s_j)², and the constraint rows above.
 
     Args:
@@ -92,29 +128,6 @@ class HeldAccelerationModel(crocoddyl.DifferentialActionModelAbstract):  # type:
                 self._Gx[1 + rows_a + i, nv + j] = 1.0
         self._Luu = np.diag(self._cost_w)
 
-    # ------------------------------------------------------------------ crocoddyl API
-    def calc(
-        self,
-        data: crocoddyl.DifferentialActionDataAbstract,
-        x: np.ndarray,
-        u: np.ndarray | None = None,
-    ) -> None:
-        try:
-            self._calc(data, x, u)
-        except BaseException as exc:  # noqa: BLE001  (must not reach C++)
-            self._fail(data, exc)
-
-    def calcDiff(
-        self,
-        data: crocoddyl.DifferentialActionDataAbstract,
-        x: np.ndarray,
-        u: np.ndarray | None = None,
-    ) -> None:
-        try:
-            self._calc_diff(data, x, u)
-        except BaseException as exc:  # noqa: BLE001
-            self._fail(data, exc)
-
     # ------------------------------------------------------------------ the work
     def _calc(
         self, data: crocoddyl.DifferentialActionDataAbstract, x: np.ndarray, u: np.ndarray | None
@@ -161,14 +174,8 @@ class HeldAccelerationModel(crocoddyl.DifferentialActionModelAbstract):  # type:
         data.Gx = Gx
         data.Gu = self._Gu
 
-    def _fail(self, data: crocoddyl.DifferentialActionDataAbstract, exc: BaseException) -> None:
-        if self.error is None:
-            self.error = exc
-        data.xout = np.full(self.system.nv, np.nan)
-        data.cost = float("nan")
 
-
-class TargetAtRestModel(crocoddyl.DifferentialActionModelAbstract):  # type: ignore[misc]
+class TargetAtRestModel(_Guarded, crocoddyl.DifferentialActionModelAbstract):  # type: ignore[misc]
     """The terminal node: the target at rest.
 
     Equality rows: S · pin.difference(q_goal, q) = 0 and S · v = 0, where S selects the
@@ -202,43 +209,29 @@ class TargetAtRestModel(crocoddyl.DifferentialActionModelAbstract):  # type: ign
         self._Gx[k : 2 * k, nv:] = S
         self._v_tilde = np.zeros(nv)
 
-    def calc(
-        self,
-        data: crocoddyl.DifferentialActionDataAbstract,
-        x: np.ndarray,
-        u: np.ndarray | None = None,
+    def _calc(
+        self, data: crocoddyl.DifferentialActionDataAbstract, x: np.ndarray, u: np.ndarray | None
     ) -> None:
-        try:
-            s, k = self.system, self._S.shape[0]
-            q, v = x[: s.nq], x[s.nq :]
-            g = self._g
-            g[:k] = self._S.dot(pin.difference(s.model, self.q_goal, q))
-            g[k : 2 * k] = self._S.dot(v)
-            if self._free:
-                g[-1] = s.energy(q, v)
-            data.g = g
-            data.cost = 0.0
-            data.xout = np.zeros(s.nv)
-        except BaseException as exc:  # noqa: BLE001
-            self.error = self.error or exc
-            data.cost = float("nan")
+        s, k = self.system, self._S.shape[0]
+        q, v = x[: s.nq], x[s.nq :]
+        g = self._g
+        g[:k] = self._S.dot(pin.difference(s.model, self.q_goal, q))
+        g[k : 2 * k] = self._S.dot(v)
+        if self._free:
+            g[-1] = s.energy(q, v)
+        data.g = g
+        data.cost = 0.0
+        data.xout = np.zeros(s.nv)
 
-    def calcDiff(
-        self,
-        data: crocoddyl.DifferentialActionDataAbstract,
-        x: np.ndarray,
-        u: np.ndarray | None = None,
+    def _calc_diff(
+        self, data: crocoddyl.DifferentialActionDataAbstract, x: np.ndarray, u: np.ndarray | None
     ) -> None:
-        try:
-            s, k = self.system, self._S.shape[0]
-            q, v = x[: s.nq], x[s.nq :]
-            self._Gx[:k, : s.nv] = self._S.dot(pin.dDifference(s.model, self.q_goal, q, pin.ARG1))
-            if self._free:
-                self._Gx[-1] = energy_gradient(s, q, v, self._v_tilde)
-            data.Gx = self._Gx
-        except BaseException as exc:  # noqa: BLE001
-            self.error = self.error or exc
-            data.cost = float("nan")
+        s, k = self.system, self._S.shape[0]
+        q, v = x[: s.nq], x[s.nq :]
+        self._Gx[:k, : s.nv] = self._S.dot(pin.dDifference(s.model, self.q_goal, q, pin.ARG1))
+        if self._free:
+            self._Gx[-1] = energy_gradient(s, q, v, self._v_tilde)
+        data.Gx = self._Gx
 
 
 def energy_gradient(system: UnderactuatedSystem, q: np.ndarray, v: np.ndarray, v_tilde: np.ndarray,

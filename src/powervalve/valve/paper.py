@@ -9,18 +9,12 @@ import numpy as np
 import pinocchio as pin
 
 from .output import ValveOutput, ValveStatus
-from .prediction import Evaluator
+from .passthrough import Strategy
 from .tuning import PAPER_BETA_CLIP, PAPER_RCOND
 
 
-class PaperValve:
+class PaperValve(Strategy):
     """Mode "paper"."""
-
-    def __init__(self, ev: Evaluator, energy_limit: float, dt: float) -> None:
-        self._ev, self.energy_limit, self.dt = ev, energy_limit, dt
-
-    def reset(self) -> None:
-        pass
 
     def step(
         self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, certified: bool = False

@@ -8,14 +8,19 @@ from .output import ValveOutput
 from .prediction import Evaluator
 
 
-class PassThrough:
-    """Mode "none"."""
+class Strategy:
+    """What a mode needs: the kernel, E_umax [J] and T_s [s]; a stateless mode's reset()
+    has nothing to forget."""
 
     def __init__(self, ev: Evaluator, energy_limit: float, dt: float) -> None:
         self._ev, self.energy_limit, self.dt = ev, energy_limit, dt
 
     def reset(self) -> None:
         pass
+
+
+class PassThrough(Strategy):
+    """Mode "none"."""
 
     def step(
         self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, certified: bool = False

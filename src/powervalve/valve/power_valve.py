@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from ..exceptions import ConfigurationError, NonFiniteError, ValveModeError
+from ..exceptions import NonFiniteError, ValveModeError, check_positive
 from ..system import UnderactuatedSystem
 from .output import ValveOutput
 from .paper import PaperValve
@@ -51,10 +51,10 @@ class PowerValve:
         braking_lookahead: bool | None = None,
     ) -> None:
         self.system = system
-        self.energy_limit = _positive("energy_limit", energy_limit, "J")
-        self.dt = _positive("dt", dt, "s")
-        self.recovery_time = _positive("recovery_time", recovery_time, "s")
-        self.shed_time = None if shed_time is None else _positive("shed_time", shed_time, "s")
+        self.energy_limit = check_positive("energy_limit", energy_limit, "J")
+        self.dt = check_positive("dt", dt, "s")
+        self.recovery_time = check_positive("recovery_time", recovery_time, "s")
+        self.shed_time = None if shed_time is None else check_positive("shed_time", shed_time, "s")
         if shed_time is not None and mode not in (None, "predictive"):
             raise ValveModeError(
                 "shed_time works with mode 'predictive' only", "shed_time", shed_time
@@ -157,17 +157,3 @@ class PowerValve:
         """Forget the braking radius carried between steps (see :mod:`powervalve.braking`).
         :func:`powervalve.rollout` calls it at the start of every run."""
         self._strategy.reset()
-
-
-def _positive(name: str, value: float, unit: str) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ConfigurationError(
-            f"{name} must be a number [{unit}], got {value!r}", name, value
-        ) from None
-    if not math.isfinite(x) or x <= 0.0:
-        raise ConfigurationError(
-            f"{name} must be positive and finite [{unit}], got {value!r}", name, value
-        )
-    return x
