@@ -18,7 +18,7 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn
 
 from .exceptions import PowerValveError
 from .resources import bundled_scenario
@@ -273,7 +273,32 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser.add_argument("--version", action="version", version=f"powervalve {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    _add_run(sub)
+    _add_view(sub)
+    insp = sub.add_parser(
+        "inspect", help="list a URDF's joints and links, and suggest the unactuated ones"
+    )
+    insp.add_argument(
+        "urdf",
+        help="URDF file, or a robot of example-robot-data (powervalve.robots: ur5, talos, ...)",
+    )
+    insp.set_defaults(func=cmd_inspect)
+    demo = sub.add_parser(
+        "demo", help="the paper's tower-crane scenario: unfiltered, filtered, and planned"
+    )
+    demo.add_argument("--out", default="demo_out", help="output directory (default: demo_out)")
+    demo.add_argument(
+        "--valve", choices=MODES, help="valve mode (default: the scenario's, 'paper')"
+    )
+    demo.set_defaults(func=cmd_demo)
+    bench = sub.add_parser("bench", help="per-step cost of the valve, and planning time")
+    bench.add_argument("--json", help="also write the results as JSON here")
+    bench.add_argument("--quick", action="store_true", help="fewer repeats (for smoke tests)")
+    bench.set_defaults(func=cmd_bench)
+    return parser
 
+
+def _add_run(sub: Any) -> None:
     run = sub.add_parser("run", help="simulate a scenario file")
     run.add_argument("scenario", help="scenario TOML file")
     run.add_argument(
@@ -294,6 +319,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.set_defaults(func=cmd_run)
 
+
+def _add_view(sub: Any) -> None:
     view = sub.add_parser("view", help="play a result file in a live Meshcat viewer on 127.0.0.1")
     view.add_argument("result", help="result .npz")
     view.add_argument("--original", help="a second result to show as a translucent ghost")
@@ -305,30 +332,6 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--host", default="127.0.0.1",
                       help="address of every listener (default 127.0.0.1, this machine only)")  # fmt: skip
     view.set_defaults(func=cmd_view)
-
-    insp = sub.add_parser(
-        "inspect", help="list a URDF's joints and links, and suggest the unactuated ones"
-    )
-    insp.add_argument(
-        "urdf",
-        help="URDF file, or a robot of example-robot-data (powervalve.robots: ur5, talos, ...)",
-    )
-    insp.set_defaults(func=cmd_inspect)
-
-    demo = sub.add_parser(
-        "demo", help="the paper's tower-crane scenario: unfiltered, filtered, and planned"
-    )
-    demo.add_argument("--out", default="demo_out", help="output directory (default: demo_out)")
-    demo.add_argument(
-        "--valve", choices=MODES, help="valve mode (default: the scenario's, 'paper')"
-    )
-    demo.set_defaults(func=cmd_demo)
-
-    bench = sub.add_parser("bench", help="per-step cost of the valve")
-    bench.add_argument("--json", help="also write the results as JSON here")
-    bench.add_argument("--quick", action="store_true", help="fewer repeats (for smoke tests)")
-    bench.set_defaults(func=cmd_bench)
-    return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
