@@ -123,9 +123,17 @@ def test_crane_is_drawn_in_headless_chromium(tmp_path, short_runs):
     assert differ.mean() > 0.005, (
         f"only {differ.mean():.2%} of the pixels differ from an empty scene"
     )
-    # the crane's yellow steel is on screen
+    # the crane's yellow steel is on screen, framed: large, and inside the picture
     yellow = (crane[..., 0] > 0.6) & (crane[..., 1] > 0.4) & (crane[..., 2] < 0.3)
-    assert yellow.mean() > 0.001
+    assert yellow.mean() > 0.02, yellow.mean()
+    rows, cols = np.nonzero(yellow)
+    h, w = yellow.shape
+    assert rows.min() > 0.05 * h and rows.max() < 0.95 * h, (rows.min(), rows.max())
+    assert rows.max() - rows.min() > 0.4 * h  # fills a good part of the height
+    # the unfiltered ghost is visible: the same scene without it looks different
+    viz.animation_html(system, runs["valve"], tmp_path / "alone.html")
+    alone = _screenshot(chromium, tmp_path / "alone.html", tmp_path / "alone.png", tmp_path / "p3")
+    assert (np.abs(crane - alone).sum(axis=2) > 0.05).mean() > 0.01
 
 
 def _tree(pid: int) -> list[int]:

@@ -34,6 +34,8 @@ from .trajectory import Trajectory
 #: Colours of E_u / E_umax in steps of a sixth: green below 1/6, …, red at 100 % and above.
 ENERGY_COLORS = [0x2CA02C, 0x7FBF3F, 0xBCBD22, 0xFFBF00, 0xFF7F0E, 0xE8482A, 0xD62728]
 FPS = 30
+#: Camera distance from the motion's centre, in units of its largest extent.
+CAMERA_DISTANCE = 3.0
 #: Where the energy spheres of the other colours wait [m], relative to the payload.
 PARKED = np.array([0.0, 0.0, -1e4])
 
@@ -204,10 +206,15 @@ def build_animation(
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     center = 0.5 * (lo + hi)
     size = max(float(np.max(hi - lo)), 0.5)
-    vis["/Cameras/default"].set_transform(_translation(center))
-    # the camera's "rotated" frame is y-up: x, y (up), z
+    # Meshcat's camera orbits the world origin (its controls' target), wherever its frame
+    # is moved: so the scene moves instead, its motion's centre to the origin
+    for root in ("planned", "original", "energy", "/Grid", "/Axes"):
+        vis[root].set_transform(_translation(-center))
+    # the camera's "rotated" frame is y-up: x, y (up), z; far enough that the motion's
+    # extent fills about two thirds of the 75° field of view
+    distance = CAMERA_DISTANCE * size
     vis["/Cameras/default/rotated/<object>"].set_property(
-        "position", [1.3 * size, 0.8 * size, 1.3 * size]
+        "position", [0.62 * distance, 0.48 * distance, 0.62 * distance]
     )
     vis.set_animation(anim, play=True, repetitions=1)  # play once; the controls replay it
 
