@@ -59,3 +59,9 @@ def negated_solver(n: int) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
 
         return solve2
     return lambda A, r: -solve(A, r)
+
+
+def norm(x: np.ndarray) -> float:
+    """|x| of a 1-D float array: what ``numpy.linalg.norm`` computes (sqrt of x·x, the same
+    bits), without its Python-level dispatch (about a microsecond a call)."""
+    return math.sqrt(float(x.dot(x)))

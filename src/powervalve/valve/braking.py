@@ -10,7 +10,7 @@ import math
 import numpy as np
 
 from ..braking import HORIZON, BrakingLookahead, brake
-from ..linalg import solve
+from ..linalg import norm, solve
 from ..system import UnderactuatedSystem
 from .output import ValveOutput, ValveStatus
 from .prediction import Evaluator
@@ -64,7 +64,7 @@ class BrakingGuard:
         # while |a_iso| can collapse within a few samples), within the ball
         R = math.sqrt(float(a_ref @ a_ref))
         if R == 0.0:
-            R = float(np.linalg.norm(ev.isolating()))
+            R = norm(ev.isolating())
         radius = BRAKE_FRACTION * R
         if self._brake_radius is not None:
             # while engaged, keep braking at the radius the last check assumed: then the
@@ -114,7 +114,7 @@ class BrakingGuard:
         G_b, first_b = look.peak(q, v, a_b, radius)
         if G_b > target:
             # the whole ball may still brake hard enough
-            R_ball = max(R, float(np.linalg.norm(ev.isolating())))
+            R_ball = max(R, norm(ev.isolating()))
             if R_ball > radius * WHOLE_BALL_GAIN:
                 a_hard = brake(v[self.system.sa], R_ball, self.dt)
                 G_hard, first_hard = look.peak(q, v, a_hard, R_ball)

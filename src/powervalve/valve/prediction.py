@@ -11,7 +11,7 @@ import pinocchio as pin
 
 from ..braking import HORIZON
 from ..isolation import coupling_scale, isolating_solution
-from ..linalg import solve
+from ..linalg import norm, solve
 from ..system import UnderactuatedSystem
 from .tuning import BRAKING_RESERVE, FAR_SAFETY, FLOW_MARGIN, PREDICTION_MARGIN
 
@@ -252,7 +252,7 @@ class Evaluator:
         if not self.gravity_separates:
             Pg1 = float(v1[sa].dot(self._gravity_difference(q1)))
             if Pg1 > 0.0 and brake > 0.0:
-                t_brake = min(float(np.linalg.norm(v1[sa])) / brake, HORIZON)
+                t_brake = min(norm(v1[sa]) / brake, HORIZON)
                 reserve = BRAKING_RESERVE * Pg1 * t_brake
         flow = energy_flow(P0 - self.Pg, self.Pg, P1, Pg1)  # P1: the kinetic part, so far
         P1 += Pg1

@@ -10,6 +10,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..linalg import norm
 from ..system import UnderactuatedSystem
 from .braking import BrakingGuard
 from .output import ValveOutput, ValveStatus
@@ -99,9 +100,7 @@ class PredictiveValve:
             P_ref, shed, a_iso = P_user, False, None
         else:
             a_ref, P_ref, shed, a_iso = self._damped(a_ref, E0, T)
-        brake = (
-            float(np.linalg.norm(a_ref)) if braking_reserve and not ev.gravity_separates else 0.0
-        )
+        brake = norm(a_ref) if braking_reserve and not ev.gravity_separates else 0.0
         a_u = ev.unactuated(a_ref)
         # Far below the limit: a bound from the sample's start state instead of a prediction
         if E0 < FAR_FRACTION * T:
@@ -186,9 +185,9 @@ class PredictiveValve:
             a_iso = ev.isolating()  # F_u = 0 (least squares, minimum norm)
         # the ball (with the shedding option: that of the shed reference)
         R = max(
-            float(np.linalg.norm(a_user)),
-            float(np.linalg.norm(a_ref)),
-            float(np.linalg.norm(a_iso)),
+            norm(a_user),
+            norm(a_ref),
+            norm(a_iso),
         )
         P_iso = float(w @ a_iso) + b
         iso = predict(a_iso, P_iso, dt)
@@ -196,7 +195,7 @@ class PredictiveValve:
                  Candidate(iso.f, 0.0, a_iso, P_iso, iso.peak, ISOLATING)]  # fmt: skip
         # Above the limit: never rise (the damping injection brings E_u down)
         target = T if E0 <= T else E0
-        wn = float(np.linalg.norm(w))
+        wn = norm(w)
         # needed only where neither the reference nor a_iso fits, and only where a_a can
         # move P_u at all (w is not round-off: M_ua can vanish while C_ua v_a pumps)
         if R * wn > ROUNDOFF_COUPLING * iso.flow and iso.f > target and ref.f > target:
@@ -322,14 +321,14 @@ def _project(predict: Predict, ev: Evaluator, a_ref: np.ndarray, R: float, targe
         margin = PROJECTION_MARGIN * max(f - target, 0.0)
         viol = f + float(grad @ (a_ref - a)) - (target - margin)
         x = a_ref - (max(viol, 0.0) / gn2) * grad
-        norm = float(np.linalg.norm(x))
-        if norm > R:
+        size = norm(x)
+        if size > R:
             # the half-space misses the ball's near side: descend as steeply as allowed
-            x = x * (R / norm) if viol <= 0.0 else _ball_descent(a, grad, R)
+            x = x * (R / size) if viol <= 0.0 else _ball_descent(a, grad, R)
         P = float(w @ x) + b
         fx, pk, _ = predict(x, P, dt)
         if fx <= target:
-            if feasible is None or np.linalg.norm(x - a_ref) < np.linalg.norm(feasible.a - a_ref):
+            if feasible is None or norm(x - a_ref) < norm(feasible.a - a_ref):
                 feasible = Candidate(fx, -1.0, x, P, pk)
             break
         if fx < best.f:
@@ -340,4 +339,4 @@ def _project(predict: Predict, ev: Evaluator, a_ref: np.ndarray, R: float, targe
 
 def _ball_descent(a: np.ndarray, grad: np.ndarray, R: float) -> np.ndarray:
     """The point of the ball |x| ≤ R that minimises the linearisation grad·x."""
-    return grad * (-R / float(np.linalg.norm(grad)))
+    return grad * (-R / norm(grad))
