@@ -177,9 +177,8 @@ def test_continuous_joint_shape_error_says_cos_sin(tmp_path):
 @pytest.mark.parametrize("chain", ["crane", "pendubot"])
 def test_non_finite_input_raises_before_numpy_warns(chain, crane):
     """NaN or infinity in q, v or a_ref: NonFiniteError in every mode (a NaN q on the
-    pendubot reached the braking lookahead and raised ValueError), and, in the default
-    mode, no RuntimeWarning on the way (modes "paper" and "none" skip that check: it costs
-    a tenth of their step)."""
+    pendubot reached the braking lookahead and raised ValueError), and no RuntimeWarning
+    on the way."""
     import warnings
 
     from .conftest import ROOT
@@ -199,8 +198,6 @@ def test_non_finite_input_raises_before_numpy_warns(chain, crane):
                     args = {"q": q0.copy(), "v": v0.copy(), "a": a0.copy()}
                     args[which][i] = bad
                     with warnings.catch_warnings():
-                        warnings.simplefilter(
-                            "error" if mode == "predictive" else "ignore", RuntimeWarning
-                        )
+                        warnings.simplefilter("error", RuntimeWarning)
                         with pytest.raises(pv.NonFiniteError):
                             valve.filter(args["q"], args["v"], args["a"])

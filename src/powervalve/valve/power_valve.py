@@ -136,6 +136,10 @@ class PowerValve:
         if q.shape != self._shape_q or v.shape != self._shape_v or a_ref.shape != self._shape_a:
             self.system.check_state(q, v)
             self.system.check_actuated(a_ref)
+        # an infinite or NaN v: raise before numpy warns on a product with it (v·v never
+        # warns; about 0.4 µs)
+        if not math.isfinite(v.dot(v)):
+            self.system.check_state(q, v)
         try:
             out = self._strategy.step(q, v, a_ref, certified)
         except np.linalg.LinAlgError:

@@ -69,9 +69,9 @@ class PredictiveValve:
     ) -> ValveOutput:
         """The one-sample choice, checked by the braking guard; a certified step (the
         reference certifies what follows) needs neither the guard nor its braking reserve."""
-        # NaN or inf (x·x never warns): raise before numpy warns on them, or before a NaN
-        # reaches the braking lookahead
-        if not math.isfinite(float(a_ref.dot(a_ref)) + float(v.dot(v)) + float(q.dot(q))):
+        # a NaN or infinite q or a_ref (v is checked by PowerValve.filter): raise before numpy
+        # warns, or before a NaN reaches the braking lookahead (x·x never warns)
+        if not math.isfinite(float(a_ref.dot(a_ref)) + float(q.dot(q))):
             self.system.check_state(q, v)
             self.system.check_actuated(a_ref)
         if certified:
