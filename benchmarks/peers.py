@@ -144,6 +144,18 @@ def settle_times(tr: pv.Trajectory, system, targets, start) -> list[float]:
     return metrics.settle_times(tr, targets, start)
 
 
+def note_row(label: str, note: str) -> dict:
+    """A row without figures: the method was refused or diverged."""
+    return {
+        "method": label,
+        "peak_ratio": None,
+        "settle_s": [],
+        "residual_J": None,
+        "step_us": None,
+        "note": note,
+    }
+
+
 def run_variant(name: str, scenario: pv.Scenario, urdf: Path | None, design_system=None):
     system = pv.UnderactuatedSystem.from_urdf(
         urdf or scenario.urdf, scenario.unactuated, gravity=scenario.gravity
@@ -177,30 +189,12 @@ def run_variant(name: str, scenario: pv.Scenario, urdf: Path | None, design_syst
         try:
             valve = TimedValve(system, L, dt, mode=mode, shed_time=shed)
         except pv.ValveModeError:
-            rows.append(
-                {
-                    "method": label,
-                    "peak_ratio": None,
-                    "settle_s": [],
-                    "residual_J": None,
-                    "step_us": None,
-                    "note": "refused: M_ua not square",
-                }
-            )
+            rows.append(note_row(label, "refused: M_ua not square"))
             continue
         try:
             tr = pv.rollout(valve, base, q0, duration=T)
         except pv.NonFiniteError:
-            rows.append(
-                {
-                    "method": label,
-                    "peak_ratio": None,
-                    "settle_s": [],
-                    "residual_J": None,
-                    "step_us": None,
-                    "note": "diverged",
-                }
-            )
+            rows.append(note_row(label, "diverged"))
             continue
         trajectories[label] = record(label, tr, valve.times if mode != "none" else [])
     # the move planner (minimum time, the PD's own peak accelerations as limits), planned on

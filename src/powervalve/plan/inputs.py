@@ -8,7 +8,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import ConfigurationError, PlanError, check_positive
+from ..exceptions import ConfigurationError, PlanError
 from ..references import actuated_vector
 from ..system import UnderactuatedSystem
 
@@ -43,11 +43,6 @@ def fastest_period(system: UnderactuatedSystem, q: np.ndarray) -> float:
     w2 = np.linalg.eigvals(np.linalg.solve(M, K)).real
     top = float(np.max(w2, initial=0.0))
     return 2.0 * math.pi / math.sqrt(top) if top > 0.0 else math.inf
-
-
-def positive(value: float, name: str, unit: str) -> float:
-    """``value`` as a positive finite float (see :func:`powervalve.exceptions.check_positive`)."""
-    return check_positive(name, value, unit)
 
 
 def checked_limit(

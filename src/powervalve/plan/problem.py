@@ -25,11 +25,11 @@ import mim_solvers
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import ConfigurationError, PlanError, PowerValveError
+from ..exceptions import ConfigurationError, PlanError, PowerValveError, check_positive
 from ..system import UnderactuatedSystem
 from ..trajectory import Trajectory
 from .equilibrium import rest_posture
-from .inputs import Limit, check_within_limits, checked_limit, fastest_period, positive
+from .inputs import Limit, check_within_limits, checked_limit, fastest_period
 from .model import HeldAccelerationModel, TargetAtRestModel
 from .result import Plan, PlanStatus
 from .tuning import (
@@ -72,8 +72,8 @@ class MoveProblem:
         self.system = system
         q0, v0 = system.check_state(q0, np.zeros(system.nv) if v0 is None else v0)
         self.q0, self.v0 = q0.copy(), v0.copy()
-        self.energy_limit = positive(energy_limit, "energy_limit", "J")
-        self.sample_dt = positive(sample_dt, "sample_dt", "s")
+        self.energy_limit = check_positive("energy_limit", energy_limit, "J")
+        self.sample_dt = check_positive("sample_dt", sample_dt, "s")
         if not (isinstance(substeps, int) and substeps >= 1):
             raise ConfigurationError(
                 f"substeps must be an integer ≥ 1, got {substeps!r}", "substeps", substeps
@@ -126,7 +126,7 @@ class MoveProblem:
     def _node_spacing(self, node_dt: float | None) -> float:
         dt = self.sample_dt
         if node_dt is not None:
-            return max(1, round(positive(node_dt, "node_dt", "s") / dt)) * dt
+            return max(1, round(check_positive("node_dt", node_dt, "s") / dt)) * dt
         period = fastest_period(self.system, self.goal)
         return max(1, math.floor(min(period / NODES_PER_PERIOD, MAX_NODE_DT) / dt + 1e-9)) * dt
 
