@@ -217,13 +217,10 @@ def _print_table(
 
 
 def _settle_text(tr, scenario) -> str:  # type: ignore[no-untyped-def]
-    from .metrics import settle_times
+    from .metrics import move_settle_times
 
-    q0 = tr.q[0]
-    start = {n: float(q0[tr.q_names.index(n)]) for n in tr.actuated if n in tr.q_names}
-    targets = [(t, {j: x for j, x in goal.items() if j in start}) for t, goal in scenario.targets]
     return " / ".join(
-        "-" if s == float("inf") else f"{s:.2f}" for s in settle_times(tr, targets, start)
+        "-" if s == float("inf") else f"{s:.2f}" for s in move_settle_times(tr, scenario.targets)
     )
 
 

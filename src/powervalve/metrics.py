@@ -46,3 +46,15 @@ def settle_times(
         out.append(last_out - t0 if last_out < tr.t[min(k1, len(tr.t) - 1)] else float("inf"))
         prev.update(goal)
     return out
+
+
+def move_settle_times(
+    trajectory: Trajectory, targets: Sequence[tuple[float, Mapping[str, float | list[float]]]]
+) -> list[float]:
+    """:func:`settle_times` of a scenario's moves, from the run's first sample, on the
+    actuated one-coordinate joints that the targets name."""
+    tr = trajectory
+    q0 = tr.q[0]
+    start = {n: float(q0[tr.q_names.index(n)]) for n in tr.actuated if n in tr.q_names}
+    moves = [(t, {j: float(x) for j, x in goal.items() if j in start}) for t, goal in targets]  # type: ignore[arg-type]
+    return settle_times(tr, moves, start)

@@ -5,7 +5,8 @@ Optional: ``gravity``, ``substeps``, ``free_flyer``, ``[initial]``, ``[rest]``,
 ``[reference]`` (``type`` = "pd" or "planned", ``kp``, ``kd``, ``objective`` =
 "minimum_time" or "fixed_horizon", ``horizon``, ``[[reference.targets]]``), ``[limits]``
 (``acceleration``, ``velocity``: a number, or a table per actuated joint), ``[valve]``
-(``mode``).
+(``mode``), ``[uncertainty.<link>]`` (``mass``, ``com_scale``, ``inertia_scale``: ranges
+[low, high]; the valve holds the bound for every plant in the box).
 Unknown keys are rejected with a "did you mean" hint.
 """
 
@@ -25,12 +26,13 @@ from .exceptions import PowerValveError, ScenarioError, did_you_mean
 from .integrate import DEFAULT_SUBSTEPS
 from .references import PDReference, Reference
 from .system import UnderactuatedSystem
+from .uncertainty import ParameterBox, UncertaintyError
 from .valve import MODES, PowerValve
 
 _TOP = {
     "urdf": True, "unactuated": True, "dt": True, "duration": True, "energy_limit": True,
     "gravity": False, "substeps": False, "free_flyer": False, "initial": False,
-    "rest": False, "reference": False, "valve": False, "limits": False,
+    "rest": False, "reference": False, "valve": False, "limits": False, "uncertainty": False,
 }  # fmt: skip
 _REFERENCE = {"kp", "kd", "targets", "type", "objective", "horizon", "node_dt"}
 _REFERENCE_TYPES = ("pd", "planned")
@@ -73,6 +75,9 @@ class Scenario:
     """``[limits] acceleration`` [m/s², rad/s²]: honoured by the planner."""
     velocity_limit: float | dict[str, float] | None = None
     """``[limits] velocity`` [m/s, rad/s]: honoured by the planner."""
+    uncertainty: ParameterBox | None = None
+    """``[uncertainty.<link>]``: the box of link parameters the valve holds the bound for
+    (mode "predictive"), and that :func:`powervalve.montecarlo` draws plants from."""
 
     def system(self) -> UnderactuatedSystem:
         return self._wrap(
@@ -83,11 +88,14 @@ class Scenario:
         )  # fmt: skip
 
     def valve(self, system: UnderactuatedSystem, mode: str | None = None) -> PowerValve:
-        """The valve; ``mode=None`` takes the scenario's mode (or the library default)."""
+        """The valve; ``mode=None`` takes the scenario's mode (or the library default). The
+        ``[uncertainty]`` box goes to mode "predictive"; the paper's valve and "none" know
+        only the nominal model."""
+        mode = mode if mode is not None else self.mode
+        robust = mode in (None, "predictive") and self.uncertainty is not None
+        box = self.uncertainty if robust else None
         return self._wrap(
-            lambda: PowerValve(
-                system, self.energy_limit, self.dt, mode if mode is not None else self.mode
-            )
+            lambda: PowerValve(system, self.energy_limit, self.dt, mode, uncertainty=box)
         )
 
     def initial_configuration(self, system: UnderactuatedSystem) -> np.ndarray:
@@ -183,6 +191,7 @@ def parse_scenario(
         targets=_targets(ref, fail), mode=mode, path=path, **planning,
         acceleration_limit=acceleration_limit,
         velocity_limit=_limit(limits.get("velocity"), "limits.velocity", fail),
+        uncertainty=_uncertainty(data.get("uncertainty"), fail),
     )  # fmt: skip
 
 
@@ -271,6 +280,17 @@ def _planning(ref: Mapping[str, Any], fail: Any) -> dict[str, Any]:
         )
     node_dt = _positive(ref, "node_dt", fail, "reference.node_dt") if "node_dt" in ref else None
     return {"reference_type": kind, "objective": objective, "horizon": horizon, "node_dt": node_dt}
+
+
+def _uncertainty(table: Any, fail: Any) -> ParameterBox | None:
+    """[uncertainty.<link>]: ranges of link parameters (links are checked against the URDF
+    when the valve is built)."""
+    if table is None:
+        return None
+    try:
+        return ParameterBox.from_mapping(table)
+    except UncertaintyError as exc:
+        raise fail(str(exc), exc.name) from None
 
 
 def _known_keys(table: Mapping[str, Any], known: set[str], prefix: str, fail: Any) -> None:

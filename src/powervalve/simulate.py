@@ -16,11 +16,11 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pinocchio as pin
 
 from . import checks
 from .exceptions import ConfigurationError, NonFiniteError
-from .integrate import DEFAULT_SUBSTEPS, held_acceleration, rk4_step
+from .integrate import DEFAULT_SUBSTEPS
+from .plant import ModelPlant, Plant
 from .references import Reference, as_reference, resolve_targets
 from .system import UnderactuatedSystem
 from .trajectory import Trajectory
@@ -72,8 +72,14 @@ def rollout(
     duration: float,
     substeps: int = DEFAULT_SUBSTEPS,
     progress: Callable[[int, int], None] | None = None,
+    plant: Plant | None = None,
 ) -> Trajectory:
     """Simulate the valve's system from (q0, v0) for ``duration`` [s] with the valve's T_s.
+
+    With ``plant`` (:mod:`powervalve.plant`), the loop is closed on it: the valve and the
+    reference read the plant's measured state, the plant runs the valve's commands, and the
+    trajectory holds the plant's true state and its true E_u (``substeps`` is then the
+    plant's business).
 
     ``rollout(system, valve, reference, q0, v0)``, the form before the valve carried the
     system, still works and warns (DeprecationWarning).
@@ -101,13 +107,16 @@ def rollout(
     valve.reset()
     N = max(1, int(round(duration / valve.dt)))
     q, v = system.check_state(q0, np.zeros(system.nv) if v0 is None else v0)
-    record = _Record(system, N, q, v)
-    step = _Sampler(valve, ref, substeps)
+    if plant is None:
+        plant = ModelPlant(system, substeps)
+    plant.reset(q, v)
+    record = _Record(system, N, *plant.state())
+    record.energy[0] = plant.energy()
+    step = _Sampler(valve, ref, plant)
     # Divergence is detected and reported below; numpy need not warn on the way there.
     with np.errstate(over="ignore", invalid="ignore"):
-        q, v = q.copy(), v.copy()
         for k in range(N):
-            q, v = step(k, q, v, record)
+            step(k, record)
             if progress is not None:
                 progress(k + 1, N)
     summary = getattr(ref, "plan_summary", None)  # a planned reference reports its planning
@@ -153,8 +162,6 @@ class _Record:
         self.Q[0], self.V[0] = q, v
 
     def valve_step(self, k: int, a_ref: np.ndarray, out: ValveOutput) -> None:
-        if k == 0:
-            self.energy[0] = out.energy
         self.A_ref[k] = a_ref
         self.power[k], self.power_limit[k], self.beta[k] = out.power, out.power_limit, out.beta
         self.active[k] = out.active
@@ -174,47 +181,29 @@ class _Record:
 
 
 class _Sampler:
-    """One sample: the reference, the valve, then a_a held over the sample's RK4 substeps
-    with E_u on each (the fine grid)."""
+    """One sample: the reference and the valve on the measured state, then the plant over
+    the sample (by default the valve's own model, on the fine grid)."""
 
-    def __init__(self, valve: PowerValve, ref: Reference, substeps: int) -> None:
-        system = valve.system
-        self.valve, self.ref, self.substeps = valve, ref, substeps
-        self.system, self.h = system, valve.dt / substeps
-        self.acc = np.zeros(system.nv)
-        self.accel = held_acceleration(system, self.acc)  # [a_a, a_u] with a_a = acc[sa], and M
+    def __init__(self, valve: PowerValve, ref: Reference, plant: Plant) -> None:
+        self.valve, self.ref, self.plant = valve, ref, plant
+        self.system = valve.system
         self.observe = getattr(ref, "observe", None)  # a reference that reads the full state
         self.certify = getattr(ref, "certified_limit", None)  # ... and may certify what follows
 
-    def __call__(
-        self, k: int, q: np.ndarray, v: np.ndarray, record: _Record
-    ) -> tuple[np.ndarray, np.ndarray]:
-        s, valve = self.system, self.valve
+    def __call__(self, k: int, record: _Record) -> None:
+        valve, plant = self.valve, self.plant
         t = k * valve.dt
+        q, v = plant.measure()
         a_ref, out = self._filtered(t, q, v)
         record.valve_step(k, a_ref, out)
-        e_peak = out.energy
-        acc, m, energy_at = self.acc, s.model, s.energy  # E_u(q, v, M): reuses the stage's M
-        acc[:] = 0.0
-        acc[s.sa] = out.acceleration
-        for j in range(self.substeps):
-            k1, M1 = self.accel(q, v)
-            if j == 0:
-                record.A[k] = k1
-            else:  # E_u on the fine grid, from the M that k1 needed anyway
-                e = energy_at(q, v, M1)
-                if e > e_peak:
-                    e_peak = e
-            q, v = rk4_step(m, q, v, self.h, self.accel, k1)
-        e = energy_at(q, v, pin.crba(m, s.data, q))
-        if e > e_peak:
-            e_peak = e
+        record.A[k], e_peak = plant.advance(out.acceleration, valve.dt)
+        q, v = plant.state()
         if not math.isfinite(q.dot(q) + v.dot(v)):
             raise NonFiniteError(f"the simulation diverged at t = {t + valve.dt:g} s", "state")
         record.Q[k + 1], record.V[k + 1] = q, v
+        e = plant.energy()
         record.energy[k + 1] = e
-        record.peak[k] = e_peak
-        return q, v
+        record.peak[k] = max(e_peak, e, record.energy[k])
 
     def _filtered(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, ValveOutput]:
         s, na = self.system, self.system.n_a

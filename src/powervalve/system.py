@@ -189,6 +189,15 @@ class UnderactuatedSystem:
     urdf_path: str | None = None
     """The URDF the system was loaded from, if any (for visualisation)."""
 
+    def with_model(self, model: pin.Model) -> UnderactuatedSystem:
+        """The same joints, rest configuration and gravity on another model of the same
+        kinematics (a plant whose link parameters differ: :mod:`powervalve.uncertainty`)."""
+        other = type(self)(model, self.unactuated, gravity=self.gravity)
+        other.q_rest_u = self.q_rest_u.copy()
+        other._qr[other.squ] = self.q_rest_u
+        other.urdf_path = self.urdf_path
+        return other
+
     # ------------------------------------------------------------------ names & vectors
     @property
     def nq(self) -> int:

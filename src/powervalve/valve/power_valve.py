@@ -4,11 +4,15 @@ its strategy (docs/design.md §3–§5)."""
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
 from ..exceptions import NonFiniteError, ValveModeError, check_positive
 from ..system import UnderactuatedSystem
+from ..uncertainty import ParameterBox, perturbed_system
+from .ensemble import RobustEvaluator
 from .output import ValveOutput
 from .paper import PaperValve
 from .passthrough import PassThrough
@@ -33,6 +37,12 @@ class PowerValve:
             actuated joints to rest (:mod:`powervalve.valve.braking`). None (the default): on
             where the potential couples q_a and q_u, the chains that need it. Off saves its
             cost (about 1–2 ms on an active step of a 6-joint arm) and loses the bound there.
+        uncertainty: Mode "predictive": hold the bound for every plant whose link parameters
+            lie in this box, ``{link: {"mass": (lo, hi), "com_scale": (lo, hi),
+            "inertia_scale": (lo, hi)}}`` or a :class:`powervalve.ParameterBox`
+            (docs/design.md §7). E_u is then the largest over the box, and each step costs
+            about 1 + 2^k nominal steps for k uncertain parameters. The braking lookahead
+            still brakes the nominal model.
 
     Raises:
         ConfigurationError: energy_limit or dt is not a positive finite number.
@@ -49,6 +59,7 @@ class PowerValve:
         recovery_time: float = 1.0,
         shed_time: float | None = None,
         braking_lookahead: bool | None = None,
+        uncertainty: Mapping[str, Any] | ParameterBox | None = None,
     ) -> None:
         self.system = system
         self.energy_limit = check_positive("energy_limit", energy_limit, "J")
@@ -78,7 +89,16 @@ class PowerValve:
                 mode,
             )
         self.mode: str = mode
-        self._ev = Evaluator(system)
+        self.uncertainty = None if uncertainty is None else ParameterBox.from_mapping(uncertainty)
+        if self.uncertainty is None:
+            self._ev = Evaluator(system)
+        elif mode != "predictive":
+            raise ValveModeError(
+                "uncertainty works with mode 'predictive' only", "uncertainty", uncertainty
+            )
+        else:
+            vertices = [perturbed_system(system, p) for p in self.uncertainty.vertices()]
+            self._ev = RobustEvaluator(system, vertices)
         self._shape_q, self._shape_v, self._shape_a = (system.nq,), (system.nv,), (system.n_a,)
         if braking_lookahead is None:
             braking_lookahead = mode == "predictive" and not self._ev.gravity_separates

@@ -113,7 +113,7 @@ class PredictiveValve:
         # Clearly inside: even an error of half the energy that flows over the sample (the
         # Taylor end state errs by O(dt²) in v) would keep E_u below the target.
         if taylor.f + HEUN_FRACTION * dt * taylor.flow <= T:
-            status = _ok_or_recovering(E0, T)
+            status = _ok_or_recovering(E0, self.energy_limit)
             return ValveOutput(
                 a_ref.copy(), 1.0, P_ref, P_max, E0, shed, P_user, status, taylor.peak
             ), taylor.flow
@@ -127,7 +127,7 @@ class PredictiveValve:
         # Taylor and Heun disagree by a good part of the limit: the sample is too long for
         # this motion, and the (next-order) error of the Heun prediction is not small either
         unresolved = abs(ref.f - taylor.f) > UNRESOLVED_GAP * self.energy_limit
-        holding = ValveStatus.UNRESOLVED if unresolved else _ok_or_recovering(E0, T)
+        holding = ValveStatus.UNRESOLVED if unresolved else _ok_or_recovering(E0, self.energy_limit)
         if ref.f <= T:
             return ValveOutput(
                 a_ref.copy(), 1.0, P_ref, P_max, E0, shed, P_user, holding, ref.peak
@@ -232,9 +232,10 @@ class PredictiveValve:
         )
 
 
-def _ok_or_recovering(E0: float, T: float) -> ValveStatus:
-    """The status of a step that holds the bound: RECOVERING when it started above it."""
-    return ValveStatus.RECOVERING if E0 > T else ValveStatus.OK
+def _ok_or_recovering(E0: float, limit: float) -> ValveStatus:
+    """The status of a step that holds the bound: RECOVERING when it started above E_umax
+    (not above the target a margin below it, which the valve steers to while holding)."""
+    return ValveStatus.RECOVERING if E0 > limit else ValveStatus.OK
 
 
 def _first(c: Candidate) -> float:
