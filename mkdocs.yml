@@ -14,6 +14,7 @@ nav:
       - Planner: api/plan.md
       - References and simulation: api/simulation.md
       - Scenarios and results: api/io.md
+      - Uncertainty, plants, Monte Carlo: api/uncertainty.md
 plugins:
   - search
   - mkdocstrings:

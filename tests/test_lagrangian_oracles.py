@@ -132,3 +132,41 @@ def test_crane_energy_matches_closed_form(crane):
         c1, c2 = np.cos(q[2]), np.cos(q[3])
         expected = 0.5 * m * l**2 * (c2**2 * v[2] ** 2 + v[3] ** 2) + m * G * l * (1 - c1 * c2)
         assert crane.energy(q, v) == pytest.approx(expected, rel=1e-9, abs=1e-12)
+
+
+def hoisting_crane_oracle():
+    """The crane with a hoist: the rope length is l = 0.5 + h, h the last joint (Pinocchio's
+    order: alpha, eta, delta_eta, delta_alpha, h)."""
+    al, eta, d1, d2, h = q = list(sp.symbols("alpha eta d1 d2 h"))
+    dq = list(sp.symbols("dalpha deta dd1 dd2 dh"))
+    t = sp.symbols("t")
+    Mt, m, I = 7, 1, sp.Rational(68, 10)
+    l = sp.Rational(1, 2) + h
+    sub = {qi: sp.Function(f"f{i}")(t) for i, qi in enumerate(q)}
+    x_jib = sp.Matrix(
+        [eta + l * sp.sin(d1) * sp.cos(d2), l * sp.sin(d2), -l * sp.cos(d1) * sp.cos(d2)]
+    )
+    Rz = sp.Matrix([[sp.cos(al), -sp.sin(al), 0], [sp.sin(al), sp.cos(al), 0], [0, 0, 1]])
+    p, pt = Rz * x_jib, Rz * sp.Matrix([eta, 0, 0])
+
+    def vel(x):
+        back = {sp.diff(f, t): dqi for f, dqi in zip(sub.values(), dq, strict=True)}
+        back.update({f: qi for qi, f in sub.items()})
+        return sp.diff(x.subs(sub), t).subs(back)
+
+    vp, vt = vel(p), vel(pt)
+    T = sp.Rational(1, 2) * (I * dq[0] ** 2 + Mt * (vt.T * vt)[0] + m * (vp.T * vp)[0])
+    return lagrangian_terms(sp.simplify(T), m * G * p[2], q, dq)
+
+
+def test_hoisting_crane_matches_sympy_lagrangian():
+    from .conftest import ROOT
+
+    system = pv.UnderactuatedSystem.from_urdf(
+        ROOT / "urdf" / "hoisting_tower_crane.urdf", CRANE_UNACTUATED, gravity=[0, 0, -G]
+    )
+    assert system.actuated == ("slew", "trolley", "hoist")
+    assert not system.gravity_separates  # the hoist's potential couples q_a and q_u
+    _check(
+        system, hoisting_crane_oracle(), lambda qs: qs, np.random.default_rng(1), dummy_tol=1e-11
+    )

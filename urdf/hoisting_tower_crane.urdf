@@ -8,7 +8,8 @@
          -> hook_block -> hoist (prismatic, -z of the rope frame: positive lowers the payload)
          -> payload (point mass 1 kg at the hoist's origin).
 
-  The hook block is a dummy link of mass 1e-6 kg at the swing joints, like the gimbal. The
+  The hook block is a dummy link of mass 1e-6 kg at the swing joints, like the gimbal (the
+  trolley carries 7 - 2e-6 kg, so the translating mass stays exactly M_t = 7 kg). The
   potential now couples q_a (the hoist) and q_u (the swing): the default valve's braking
   lookahead is on for this crane. Every other link is that of tower_crane.urdf.
 -->
@@ -78,7 +79,7 @@
   <link name="trolley_link">
     <inertial>
       <origin xyz="0 0 0"/>
-      <mass value="6.999999"/>
+      <mass value="6.999998"/>
       <inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/>
     </inertial>
     <visual>

@@ -28,11 +28,15 @@ from .exceptions import (
     URDFError,
     ValveModeError,
 )
+from .montecarlo import MonteCarloResult, montecarlo
+from .mujoco_plant import MujocoPlant
+from .plant import ModelPlant, Plant, Sensors
 from .references import CallableReference, PDReference, Reference, SampledReference
 from .scenario import Scenario, load_scenario, parse_scenario
 from .simulate import rollout, simulate
 from .system import PartitionedDynamics, UnderactuatedSystem
 from .trajectory import Trajectory
+from .uncertainty import ParameterBox, UncertaintyError, perturbed_system
 from .valve import DEFAULT_MODE, MODES, PowerValve, ValveOutput, ValveStatus
 
 __version__ = "0.1.0"
@@ -59,12 +63,17 @@ __all__ = [
     "JointError",
     "MimicJointError",
     "ModelError",
+    "ModelPlant",
+    "MonteCarloResult",
+    "MujocoPlant",
     "NonFiniteError",
     "OutputError",
     "PDReference",
+    "ParameterBox",
     "PartitionError",
     "PartitionedDynamics",
     "Plan",
+    "Plant",
     "PlanError",
     "PlanReference",
     "PlanStatus",
@@ -75,10 +84,12 @@ __all__ = [
     "SampledReference",
     "Scenario",
     "ScenarioError",
+    "Sensors",
     "ShapeError",
     "SingularInertiaError",
     "Trajectory",
     "URDFError",
+    "UncertaintyError",
     "UnderactuatedSystem",
     "UnknownJointError",
     "ValveModeError",
@@ -86,7 +97,9 @@ __all__ = [
     "ValveStatus",
     "__version__",
     "load_scenario",
+    "montecarlo",
     "parse_scenario",
+    "perturbed_system",
     "plan_move",
     "rollout",
     "simulate",

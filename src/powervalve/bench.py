@@ -152,6 +152,51 @@ def default_systems() -> list[tuple[str, UnderactuatedSystem]]:
 
 
 @dataclass(frozen=True)
+class UncertaintyRow:
+    """The default valve on the crane with an uncertainty box of ``ranges`` ranges, so
+    ``models`` = 2^ranges vertex models (:mod:`powervalve.valve.ensemble`)."""
+
+    ranges: int
+    models: int
+    step: str
+    median_us: float
+    ratio: float
+    """median_us over the same step without uncertainty, in the same run."""
+
+
+#: Boxes of 0, 1, 2, 3 and 4 ranges on the crane.
+_BOXES: list[dict[str, dict[str, tuple[float, float]]]] = [
+    {},
+    {"payload": {"mass": (0.5, 1.5)}},
+    {"payload": {"mass": (0.5, 1.5), "com_scale": (0.8, 1.2)}},
+    {"payload": {"mass": (0.5, 1.5), "com_scale": (0.8, 1.2), "inertia_scale": (0.5, 2.0)}},
+    {"payload": {"mass": (0.5, 1.5), "com_scale": (0.8, 1.2), "inertia_scale": (0.5, 2.0)},
+     "trolley_link": {"mass": (6.0, 8.0)}},
+]  # fmt: skip
+
+
+def bench_uncertainty(number: int = 300, repeats: int = 7, seed: int = 0) -> list[UncertaintyRow]:
+    """How the default valve's step grows with the number of vertex models, on the crane."""
+    system = UnderactuatedSystem.from_urdf(bundled_urdf(), ["swing_radial", "swing_tangential"])
+    rng = np.random.default_rng(seed)
+    q = pin.integrate(system.model, system.neutral(), rng.uniform(-0.3, 0.3, system.nv))
+    v, dyn = _with_positive_energy(system, q, rng.uniform(-0.5, 0.5, system.nv))
+    rows: list[UncertaintyRow] = []
+    base: dict[str, float] = {}
+    for box in _BOXES:
+        k = sum(len(t) for t in box.values())
+        for step in ("inactive", "active"):
+            limit, a_ref = _step_setup(dyn, step, dt=0.005)
+            valve = PowerValve(system, limit, 0.005, uncertainty=box or None)
+            t = median_us(
+                lambda valve=valve, a_ref=a_ref: valve.filter(q, v, a_ref), number, repeats
+            )
+            base.setdefault(step, t)
+            rows.append(UncertaintyRow(k, 2**k if k else 1, step, t, t / base[step]))
+    return rows
+
+
+@dataclass(frozen=True)
 class SimulationRow:
     """``pv.simulate`` of the paper's scenario against bare ``pin.aba`` calls on the crane."""
 
@@ -264,6 +309,17 @@ def run_bench(json_path: str | None = None, quick: bool = False) -> int:
         "floor = crba + computeCoriolisMatrix + computeGeneralizedGravity at the same state; medians of "
         f"{repeats} x {number} calls"
     )
+    uncertain = bench_uncertainty(number, repeats)
+    print(
+        f"\n{'uncertainty (crane)':<24}{'ranges':>7}{'models':>8}  {'step':<9}{'filter [µs]':>12}{'÷ nominal':>11}"
+    )
+    for u in uncertain:
+        print(
+            f"{'default valve':<24}{u.ranges:>7}{u.models:>8}  {u.step:<9}{u.median_us:>12.2f}{u.ratio:>11.2f}"
+        )
+    print(
+        "(models: the box's vertices, each judging every candidate; ÷ nominal: over the same step without a box)\n"
+    )
     sim = bench_simulation(1, duration=1.0) if quick else bench_simulation()
     print(
         f"pv.simulate, paper's scenario ({sim.samples} samples, {sim.substeps} RK4 substeps): "
@@ -284,6 +340,7 @@ def run_bench(json_path: str | None = None, quick: bool = False) -> int:
             "machine": {"python": platform.python_version(), "platform": platform.platform(),
                         "processor": platform.processor() or platform.machine(), "pinocchio": pin.__version__},
             "rows": [asdict(r) for r in rows],
+            "uncertainty": [asdict(u) for u in uncertain],
             "simulation": asdict(sim),
             "planning": [asdict(r) for r in planning],
         }  # fmt: skip

@@ -5,6 +5,8 @@
     powervalve bench [--json FILE]
     powervalve view RESULT.npz [--original ORIGINAL.npz]
     powervalve inspect URDF
+    powervalve montecarlo SCENARIO --samples N [--seed S] [--workers W] [--scheduler ADDRESS]
+                          --out results.csv [--plot hist.png] [--beyond F]
 
 Bad input ends with one line ``powervalve: error: ...`` on stderr and exit status 2 (usage)
 or 1 (anything else); never a traceback, unless ``--debug`` is given.
@@ -37,7 +39,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _progress_bar(
-    enabled: bool, label: str
+    enabled: bool, label: str, unit: str = "step"
 ) -> tuple[Callable[[int, int], None] | None, Callable[[], None]]:
     """A tqdm progress callback for long runs on a terminal, and its closer."""
     if not enabled or not sys.stderr.isatty():
@@ -48,8 +50,8 @@ def _progress_bar(
 
     def update(k: int, n: int) -> None:
         if not bar:
-            bar.append(tqdm(total=n, desc=label, unit="step", leave=False, file=sys.stderr))
-        bar[0].update(1)
+            bar.append(tqdm(total=n, desc=label, unit=unit, leave=False, file=sys.stderr))
+        bar[0].update(k - bar[0].n)
 
     return update, lambda: bar[0].close() if bar else None
 
@@ -260,6 +262,64 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return run_bench(json_path=args.json, quick=args.quick)
 
 
+def cmd_montecarlo(args: argparse.Namespace) -> int:
+    from .montecarlo import montecarlo
+
+    client = None
+    if args.scheduler:
+        from dask.distributed import Client
+
+        try:
+            client = Client(args.scheduler, timeout="10s")
+        except (OSError, TimeoutError) as exc:
+            raise PowerValveError(
+                f"cannot reach the Dask scheduler at {args.scheduler}: {exc}"
+            ) from None
+    progress, close = _progress_bar(True, "montecarlo", unit="plant")
+    try:
+        result = montecarlo(args.scenario, args.samples, seed=args.seed, beyond=args.beyond,
+                            client=client, workers=args.workers, progress=progress)  # fmt: skip
+    finally:
+        close()
+        if client is not None:
+            client.close()
+    result.write_csv(args.out)
+    print(result.summary())
+    for failure in result.failures:
+        print(f"warning: {failure}")
+    if args.plot:
+        from .plot import peak_histogram
+
+        peak_histogram(result, args.plot)
+    for path in (args.out, args.plot):
+        if path:
+            print(f"wrote {path}")
+    return 0
+
+
+def _add_montecarlo(sub: Any) -> None:
+    mc = sub.add_parser(
+        "montecarlo",
+        help="closed-loop runs of plants drawn from a scenario's uncertainty box, on Dask",
+    )
+    mc.add_argument("scenario", help="scenario TOML file with an [uncertainty.<link>] table")
+    mc.add_argument("--samples", type=int, required=True, help="how many plants")
+    mc.add_argument("--seed", type=int, default=0, help="seed of the draw (default 0)")
+    mc.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
+    mc.add_argument(
+        "--scheduler", help="an existing Dask scheduler, tcp://host:port (instead of local workers)"
+    )
+    mc.add_argument("--out", required=True, help="write one CSV row per sample here")
+    mc.add_argument("--plot", help="write a histogram of peak E_u / E_umax here (PNG)")
+    mc.add_argument(
+        "--beyond",
+        type=float,
+        default=1.0,
+        help="draw from a box this many times as wide (default 1: the box itself)",
+    )
+    mc.set_defaults(func=cmd_montecarlo)  # fmt: skip
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="powervalve",
@@ -272,6 +332,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     _add_run(sub)
     _add_view(sub)
+    _add_montecarlo(sub)
     insp = sub.add_parser(
         "inspect", help="list a URDF's joints and links, and suggest the unactuated ones"
     )

@@ -1,4 +1,4 @@
-"""Monte Carlo over the plants of a scenario's uncertainty box, on Dask (docs/design.md §7).
+"""Monte Carlo over the plants of a scenario's uncertainty box, on Dask (docs/design.md §8).
 
 Plants are drawn uniformly from the scenario's ``[uncertainty]`` box (or from a box ``beyond``
 times as wide, to show where the promise ends), in this process and from one seed, so the
@@ -154,7 +154,7 @@ def montecarlo(
         rows, seconds, failures = _run_all(client, scenario, draws, progress)
         n_workers = len(client.scheduler_info().get("workers", {})) or 1
     finally:
-        if own:
+        if cluster is not None:
             client.close()
             cluster.close()
     moves = len(scenario.targets)
@@ -174,7 +174,7 @@ def _local_client(workers: int) -> tuple[Any, Any]:
     from dask.distributed import Client, LocalCluster
 
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           host="127.0.0.1", dashboard_address=None,
+                           host="127.0.0.1", dashboard_address="127.0.0.1:0",
                            silence_logs=logging.ERROR)  # fmt: skip
     return Client(cluster), cluster
 
@@ -230,9 +230,8 @@ def run_sample(
     tr = rollout(valve, scenario.reference(system), scenario.initial_configuration(system),
                  duration=scenario.duration, plant=plant)  # fmt: skip
     drawn = [x for table in parameters.values() for x in table.values()]
-    goal = tr.q[0]
-    for _, goal in resolve_targets(system, scenario.targets, tr.q[0]):
-        pass  # the last target, with the earlier ones' joints where it names none
+    goals = resolve_targets(system, scenario.targets, tr.q[0])  # each with the earlier ones'
+    goal = goals[-1][1] if goals else tr.q[0]
     error = float(np.max(np.abs(tr.q[-1][system.sqa] - goal[system.sqa]), initial=0.0))
     counts = [int(np.sum(tr.status == int(ValveStatus[c]))) for c in _COUNTED]
     return [index, *drawn, float(np.max(tr.energy_peak)) / scenario.energy_limit,

@@ -1,5 +1,5 @@
 """A plant run by MuJoCo, an engine independent of Pinocchio, from the same URDF (the
-``[mujoco]`` extra; docs/design.md §7).
+``[mujoco]`` extra; docs/design.md §8).
 
 MuJoCo builds its own model from the URDF and integrates it with its own RK4 on
 ``steps`` steps per sample. Each step the commanded actuated acceleration a_a becomes

@@ -1,5 +1,5 @@
 """The plant of a closed loop: what the valve's commands drive, and what its sensors read
-(docs/design.md §7).
+(docs/design.md §8).
 
 A plant holds the true state. Each sample the loop reads :meth:`Plant.measure` (with the
 sensors' noise), the valve plans a_a from it, and :meth:`Plant.advance` runs the plant over

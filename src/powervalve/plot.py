@@ -128,3 +128,30 @@ def _coords(tr: Trajectory, joints: list[str]) -> list[tuple[str, str]]:
         elif f"{j}:1" in tr.q_names and f"{j}:2" not in tr.q_names and j in tr.v_names:
             out.append((j, "deg"))
     return out
+
+
+def peak_histogram(result: Any, path: str | os.PathLike[str]) -> None:
+    """A :class:`powervalve.montecarlo.MonteCarloResult`'s peak E_u / E_umax per plant, as a
+    histogram with the limit marked, written atomically as PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    peak = result.column("peak_ratio")
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.hist(peak, bins=min(60, max(10, peak.size // 10)), color=str(PLANNED["color"]), alpha=0.8)
+    ax.axvline(1.0, label="$E_{u\\max}$", **LIMIT)  # type: ignore[arg-type]
+    ax.set_xlabel("true peak $E_u$ / $E_{u\\max}$ of the plant")
+    ax.set_ylabel("plants")
+    ax.set_title(
+        f"{peak.size} plants (box x{result.beyond:g}): {result.held} hold the bound, "
+        f"max {np.max(peak):.4f}"
+    )
+    ax.legend()
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    write_atomically(path, lambda fh: fh.write(buf.getvalue()))

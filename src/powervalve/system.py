@@ -192,7 +192,7 @@ class UnderactuatedSystem:
     def with_model(self, model: pin.Model) -> UnderactuatedSystem:
         """The same joints, rest configuration and gravity on another model of the same
         kinematics (a plant whose link parameters differ: :mod:`powervalve.uncertainty`)."""
-        other = type(self)(model, self.unactuated, gravity=self.gravity)
+        other = type(self)(model, self.unactuated, gravity=self.gravity.tolist())
         other.q_rest_u = self.q_rest_u.copy()
         other._qr[other.squ] = self.q_rest_u
         other.urdf_path = self.urdf_path

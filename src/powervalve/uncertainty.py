@@ -1,4 +1,4 @@
-"""Parameter uncertainty: a box of link parameters, and the plants inside it (docs/design.md §7).
+"""Parameter uncertainty: a box of link parameters, and the plants inside it (docs/design.md §8).
 
 Per link, a range of mass [kg], a range of scale on its centre-of-mass offset (in the link's
 own frame: for a point payload on a rope, the rope length) and optionally a range of scale on

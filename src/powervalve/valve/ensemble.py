@@ -1,4 +1,4 @@
-"""The valve's kernel over an uncertainty box (docs/design.md §7): the nominal model gives the
+"""The valve's kernel over an uncertainty box (docs/design.md §8): the nominal model gives the
 directions (the reference, isolating and extracting accelerations), and every vertex model
 judges them. E_u is the largest vertex energy (an exact bound over the box, see
 :mod:`powervalve.uncertainty`); a prediction is the largest of the vertex models' own

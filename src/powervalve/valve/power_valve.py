@@ -40,7 +40,7 @@ class PowerValve:
         uncertainty: Mode "predictive": hold the bound for every plant whose link parameters
             lie in this box, ``{link: {"mass": (lo, hi), "com_scale": (lo, hi),
             "inertia_scale": (lo, hi)}}`` or a :class:`powervalve.ParameterBox`
-            (docs/design.md §7). E_u is then the largest over the box, and each step costs
+            (docs/design.md §8). E_u is then the largest over the box, and each step costs
             about 1 + 2^k nominal steps for k uncertain parameters. The braking lookahead
             still brakes the nominal model.
 
