@@ -188,9 +188,11 @@ def bench_uncertainty(number: int = 300, repeats: int = 7, seed: int = 0) -> lis
         for step in ("inactive", "active"):
             limit, a_ref = _step_setup(dyn, step, dt=0.005)
             valve = PowerValve(system, limit, 0.005, uncertainty=box or None)
-            t = median_us(
-                lambda valve=valve, a_ref=a_ref: valve.filter(q, v, a_ref), number, repeats
-            )
+
+            def one_step(valve: PowerValve = valve, a_ref: np.ndarray = a_ref) -> object:
+                return valve.filter(q, v, a_ref)
+
+            t = median_us(one_step, number, repeats)
             base.setdefault(step, t)
             rows.append(UncertaintyRow(k, 2**k if k else 1, step, t, t / base[step]))
     return rows
