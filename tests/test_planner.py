@@ -234,7 +234,7 @@ def test_bad_requests_raise(crane):
         pv.plan_move(crane, q0, None, {"trolly": 0.5}, **kw)
     with pytest.raises(pv.UnknownJointError):
         pv.plan_move(crane, q0, None, {"swing_radial": 0.1}, **kw)
-    with pytest.raises(pv.ConfigurationError, match="no gain for actuated joint"):
+    with pytest.raises(pv.ConfigurationError, match="no value for actuated joint"):
         pv.plan_move(crane, q0, None, MOVE_1, energy_limit=0.025, acceleration_limit={"slew": 1.0})
     lo, hi = crane.model.lowerPositionLimit[1], crane.model.upperPositionLimit[1]
     with pytest.raises(pv.PlanError, match="outside the joint's limits"):

@@ -43,6 +43,20 @@ def brake_samples(speed: float, radius: float, dt: float) -> int:
     return max(1, math.ceil(speed / (radius * dt) - 1e-9))
 
 
+def fitting_radius(v_a: np.ndarray, limit: np.ndarray | None, radius: float) -> float:
+    """``radius``, or less where a deceleration of that size along −v_a would exceed an
+    actuator's limit: the largest r ≤ radius with r |v_j| / |v_a| ≤ limit_j for every j."""
+    if limit is None:
+        return radius
+    n = math.sqrt(float(v_a @ v_a))
+    if n == 0.0:
+        return radius
+    share = np.abs(v_a) / n
+    return float(
+        min(radius, np.min(np.where(share > 0.0, limit / np.maximum(share, 1e-300), np.inf)))
+    )
+
+
 def brake(v_a: np.ndarray, radius: float, dt: float) -> np.ndarray:
     """The backup policy over one sample: a constant deceleration along −v_a, of at most
     ``radius``, that brings v_a to zero at the end of a whole sample. Applied at the next
@@ -58,10 +72,12 @@ class BrakingLookahead:
     dynamics (classical RK4; a_a is constant on each step, so q_a and v_a are integrated
     exactly, and v_a reaches zero exactly); E_u at every step."""
 
-    def __init__(self, system: UnderactuatedSystem, dt: float, horizon: float = HORIZON) -> None:
+    def __init__(self, system: UnderactuatedSystem, dt: float, horizon: float = HORIZON,
+                 limit: np.ndarray | None = None) -> None:  # fmt: skip
         self.system = system
         self.dt = dt
         self.horizon = horizon
+        self.limit = limit  # the actuators' acceleration limits: the brake stays within them
         self._acc = np.zeros(system.nv)  # [a_a; 0]: the held acceleration
         self._accel = held_acceleration(system, self._acc)
 
@@ -95,6 +111,7 @@ class BrakingLookahead:
         speed = math.sqrt(float(va @ va))
         if speed == 0.0:
             return peak, first  # at rest: E_u stays constant from here
+        radius = fitting_radius(va, self.limit, radius)
         if radius > 0.0:
             duration = brake_samples(speed, radius, self.dt) * self.dt
             acc[sa] = brake(va, radius, self.dt)

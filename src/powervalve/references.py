@@ -215,14 +215,15 @@ def actuated_vector(
             nv = system.model.joints[system.model.getJointId(name)].nv
             offset[name] = (i, nv)
             i += nv
+        for name in gains:
+            if name not in offset:
+                raise UnknownJointError(str(name), system.actuated, what)
         missing = [n for n in system.actuated if n not in gains]
         if missing:
             raise ConfigurationError(
-                f"{what} has no gain for actuated joint(s): {', '.join(missing)}", what, gains
+                f"{what} has no value for actuated joint(s): {', '.join(missing)}", what, gains
             )
         for name, value in gains.items():
-            if name not in offset:
-                raise UnknownJointError(str(name), system.actuated, what)
             i, nv = offset[name]
             arr = (
                 np.broadcast_to(np.asarray(value, dtype=float), (nv,))

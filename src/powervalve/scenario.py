@@ -72,9 +72,10 @@ class Scenario:
     node_dt: float | None = None
     """Planned: the planner's node spacing [s] (default: from the swing period)."""
     acceleration_limit: float | dict[str, float] | None = None
-    """``[limits] acceleration`` [m/s², rad/s²]: honoured by the planner."""
+    """``[limits] acceleration`` [m/s², rad/s²]: honoured by the planner and the default valve."""
     velocity_limit: float | dict[str, float] | None = None
-    """``[limits] velocity`` [m/s, rad/s]: honoured by the planner."""
+    """``[limits] velocity`` [m/s, rad/s]: honoured by the planner, and by the default valve
+    where an acceleration limit is given."""
     uncertainty: ParameterBox | None = None
     """``[uncertainty.<link>]``: the box of link parameters the valve holds the bound for
     (mode "predictive"), and that :func:`powervalve.montecarlo` draws plants from."""
@@ -89,14 +90,17 @@ class Scenario:
 
     def valve(self, system: UnderactuatedSystem, mode: str | None = None) -> PowerValve:
         """The valve; ``mode=None`` takes the scenario's mode (or the library default). The
-        ``[uncertainty]`` box goes to mode "predictive"; the paper's valve and "none" know
-        only the nominal model."""
+        ``[limits]`` and the ``[uncertainty]`` box go to mode "predictive"; the paper's valve
+        and "none" know only the nominal model, and no limits."""
         mode = mode if mode is not None else self.mode
-        robust = mode in (None, "predictive") and self.uncertainty is not None
-        box = self.uncertainty if robust else None
-        return self._wrap(
-            lambda: PowerValve(system, self.energy_limit, self.dt, mode, uncertainty=box)
-        )
+        if mode not in (None, "predictive"):
+            return self._wrap(lambda: PowerValve(system, self.energy_limit, self.dt, mode))
+        accel = self.acceleration_limit
+        return self._wrap(lambda: PowerValve(
+            system, self.energy_limit, self.dt, mode, acceleration_limit=accel,
+            velocity_limit=self.velocity_limit if accel is not None else None,
+            uncertainty=self.uncertainty,
+        ))  # fmt: skip
 
     def initial_configuration(self, system: UnderactuatedSystem) -> np.ndarray:
         return self._wrap(lambda: system.configuration(self.initial))

@@ -3,17 +3,15 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
 
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import ConfigurationError, PlanError
-from ..references import actuated_vector
+from ..exceptions import PlanError
+from ..limits import Limit, checked_limit
 from ..system import UnderactuatedSystem
 
-#: A limit: one number for every actuated coordinate, ``{joint: value}``, or an array of n_a.
-Limit = float | Mapping[str, float] | Sequence[float] | np.ndarray
+__all__ = ["Limit", "check_within_limits", "checked_limit", "fastest_period"]
 
 
 def check_within_limits(system: UnderactuatedSystem, q: np.ndarray) -> None:
@@ -43,23 +41,3 @@ def fastest_period(system: UnderactuatedSystem, q: np.ndarray) -> float:
     w2 = np.linalg.eigvals(np.linalg.solve(M, K)).real
     top = float(np.max(w2, initial=0.0))
     return 2.0 * math.pi / math.sqrt(top) if top > 0.0 else math.inf
-
-
-def checked_limit(
-    system: UnderactuatedSystem, value: Limit | None, name: str, unit: str
-) -> np.ndarray | None:
-    if value is None:
-        return None
-    if isinstance(value, (np.ndarray, list, tuple)):  # one per actuated velocity coordinate
-        out = np.asarray(value, dtype=float)
-        if out.shape != (system.n_a,):
-            from ..exceptions import ShapeError
-
-            raise ShapeError(name, (system.n_a,), out.shape)
-        if not np.all(np.isfinite(out)):
-            raise ConfigurationError(f"{name} must be finite [{unit}], got {value!r}", name, value)
-    else:
-        out = actuated_vector(system, value, name, positive=True)  # type: ignore[arg-type]
-    if not np.all(out > 0.0):
-        raise ConfigurationError(f"{name} must be positive [{unit}], got {value!r}", name, value)
-    return out

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from ..braking import HORIZON, BrakingLookahead, brake
+from ..braking import HORIZON, BrakingLookahead, brake, fitting_radius
 from ..linalg import norm, solve
 from ..system import UnderactuatedSystem
 from .output import ValveOutput, ValveStatus
@@ -32,11 +32,11 @@ from .tuning import (
 class BrakingGuard:
     """Checks a one-sample choice against the brake that would follow it."""
 
-    def __init__(
-        self, system: UnderactuatedSystem, ev: Evaluator, energy_limit: float, dt: float
-    ) -> None:
+    def __init__(self, system: UnderactuatedSystem, ev: Evaluator, energy_limit: float, dt: float,
+                 acceleration_limit: np.ndarray | None = None) -> None:  # fmt: skip
         self.system, self._ev, self.energy_limit, self.dt = system, ev, energy_limit, dt
-        self._lookahead = BrakingLookahead(system, dt)
+        self.limit = acceleration_limit  # with limits, every brake stays within them
+        self._lookahead = BrakingLookahead(system, dt, limit=acceleration_limit)
         self._brake_radius: float | None = None
         self._gate = _LookaheadGate()
 
@@ -110,13 +110,19 @@ class BrakingGuard:
         brake, or, where even the brake fails, take whichever peaks lower and report it."""
         ev, look = self._ev, self._lookahead
         w, b, E0 = ev.w, ev.b, out.energy
-        a_b = brake(v[self.system.sa], radius, self.dt)
+        v_a = v[self.system.sa]
+        a_b = brake(v_a, fitting_radius(v_a, self.limit, radius), self.dt)
         G_b, first_b = look.peak(q, v, a_b, radius)
         if G_b > target:
-            # the whole ball may still brake hard enough
-            R_ball = max(R, norm(ev.isolating()))
+            # the whole ball (with limits: the hardest brake the actuators allow) may still
+            # brake hard enough
+            R_ball = (
+                max(R, norm(ev.isolating()))
+                if self.limit is None
+                else fitting_radius(v_a, self.limit, math.inf)
+            )
             if R_ball > radius * WHOLE_BALL_GAIN:
-                a_hard = brake(v[self.system.sa], R_ball, self.dt)
+                a_hard = brake(v_a, R_ball, self.dt)
                 G_hard, first_hard = look.peak(q, v, a_hard, R_ball)
                 if G_hard < G_b:
                     radius, a_b, G_b, first_b = R_ball, a_hard, G_hard, first_hard

@@ -24,7 +24,9 @@ class ValveStatus(enum.IntEnum):
     SINGULAR_COUPLING = 3
     """Mode "paper": M_ua is singular here, so eq. (10) used the least-squares inverse."""
     UNBOUNDED_BETA = 4
-    """Mode "paper": P_u → 0 made eq. (10)'s beta unbounded; it was clipped to ±1e6."""
+    """Mode "paper": eq. (10)'s beta left [0, 1], where the paper's argument no longer holds
+    (E_u above the limit, or P_u < 0 below P_umax); where P_u → 0 made it unbounded, it was
+    clipped to ±1e6."""
     UNRESOLVED = 5
     """Mode "predictive": the motion is too fast for the sampling period (the Taylor and Heun
     predictions of the sample disagree by more than 1 % of E_umax), so the one-sample
@@ -40,7 +42,7 @@ _REASONS = {
     ValveStatus.RECOVERING: "E_u is above E_umax; bringing it down",
     ValveStatus.CANNOT_HOLD: "no admissible acceleration keeps E_u within E_umax over this sample",
     ValveStatus.SINGULAR_COUPLING: "M_ua is singular; eq. (10) used its least-squares inverse",
-    ValveStatus.UNBOUNDED_BETA: "P_u -> 0 made eq. (10)'s beta unbounded; clipped to +-1e6",
+    ValveStatus.UNBOUNDED_BETA: "eq. (10)'s beta left [0, 1] (clipped to +-1e6 where P_u -> 0)",
     ValveStatus.UNRESOLVED: "the motion is too fast for the sampling period; the one-sample prediction is unreliable",
 }
 

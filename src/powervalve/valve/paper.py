@@ -30,6 +30,8 @@ class PaperValve(Strategy):
         status = ValveStatus.OK
         if abs(P_max) < PAPER_BETA_CLIP * abs(P_paper):
             beta = P_max / P_paper  # eq. (10)
+            if not 0.0 <= beta <= 1.0:  # outside the range the paper's argument assumes
+                status = ValveStatus.UNBOUNDED_BETA
         else:
             beta = math.copysign(PAPER_BETA_CLIP, P_max) * (1.0 if P_paper >= 0 else -1.0)
             status = ValveStatus.UNBOUNDED_BETA
@@ -40,8 +42,7 @@ class PaperValve(Strategy):
             return ValveOutput(a, beta, beta * P_paper + ev.Pg, P_max, E, True, ev.P_ref, status)
         ev.blocks()  # singular M_ua: the least-squares M_ua⁺ C_ua v_a in eq. (10)
         x = np.linalg.lstsq(ev.M_ua, ev.C_ua_va, rcond=1e-10)[0]
-        if status is ValveStatus.OK:
-            status = ValveStatus.SINGULAR_COUPLING
+        status = ValveStatus.SINGULAR_COUPLING  # the one status: the graver of the two
         a = beta * a_ref + (beta - 1.0) * x
         P = float(ev.w.dot(a)) + ev.b
         return ValveOutput(a, beta, P, P_max, E, True, ev.P_ref, status)

@@ -9,7 +9,8 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import NonFiniteError, ValveModeError, check_positive
+from ..exceptions import ConfigurationError, NonFiniteError, ValveModeError, check_positive
+from ..limits import Limit, checked_limit
 from ..system import UnderactuatedSystem
 from ..uncertainty import ParameterBox, perturbed_system
 from .ensemble import RobustEvaluator
@@ -37,6 +38,13 @@ class PowerValve:
             actuated joints to rest (:mod:`powervalve.valve.braking`). None (the default): on
             where the potential couples q_a and q_u, the chains that need it. Off saves its
             cost (about 1–2 ms on an active step of a 6-joint arm) and loses the bound there.
+        acceleration_limit: Mode "predictive": the actuators' limits [rad/s², m/s²]: a
+            number, ``{joint: value}`` or one per actuated coordinate. The valve then chooses
+            in the box |a_j| ≤ limit_j (and may brake harder than the reference, up to it),
+            and every output stays in it; without it, in the ball of the reference's and the
+            isolating acceleration's magnitudes (docs/design.md §4).
+        velocity_limit: Mode "predictive", with ``acceleration_limit``: no sample ends with
+            |v_j| beyond this [rad/s, m/s] (same forms).
         uncertainty: Mode "predictive": hold the bound for every plant whose link parameters
             lie in this box, ``{link: {"mass": (lo, hi), "com_scale": (lo, hi),
             "inertia_scale": (lo, hi)}}`` or a :class:`powervalve.ParameterBox`
@@ -59,6 +67,8 @@ class PowerValve:
         recovery_time: float = 1.0,
         shed_time: float | None = None,
         braking_lookahead: bool | None = None,
+        acceleration_limit: Limit | None = None,
+        velocity_limit: Limit | None = None,
         uncertainty: Mapping[str, Any] | ParameterBox | None = None,
     ) -> None:
         self.system = system
@@ -89,6 +99,20 @@ class PowerValve:
                 mode,
             )
         self.mode: str = mode
+        for name, value in (
+            ("acceleration_limit", acceleration_limit),
+            ("velocity_limit", velocity_limit),
+        ):
+            if value is not None and mode != "predictive":
+                raise ValveModeError(f"{name} works with mode 'predictive' only", name, value)
+        if velocity_limit is not None and acceleration_limit is None:
+            raise ConfigurationError(
+                "velocity_limit needs acceleration_limit (the box it narrows)", "velocity_limit"
+            )
+        self.acceleration_limit = checked_limit(
+            system, acceleration_limit, "acceleration_limit", "rad/s², m/s²"
+        )
+        self.velocity_limit = checked_limit(system, velocity_limit, "velocity_limit", "rad/s, m/s")
         self.uncertainty = None if uncertainty is None else ParameterBox.from_mapping(uncertainty)
         if self.uncertainty is None:
             self._ev = Evaluator(system)
@@ -112,7 +136,9 @@ class PowerValve:
         if mode == "predictive":
             self._strategy = PredictiveValve(system, self._ev, self.energy_limit, self.dt,
                                              recovery_time=self.recovery_time, shed_time=self.shed_time,
-                                             braking_lookahead=bool(braking_lookahead))  # fmt: skip
+                                             braking_lookahead=bool(braking_lookahead),
+                                             acceleration_limit=self.acceleration_limit,
+                                             velocity_limit=self.velocity_limit)  # fmt: skip
         elif mode == "paper":
             self._strategy = PaperValve(self._ev, self.energy_limit, self.dt)
         else:

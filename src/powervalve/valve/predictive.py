@@ -12,6 +12,7 @@ import numpy as np
 
 from ..linalg import norm
 from ..system import UnderactuatedSystem
+from .admissible import Ball, Box, Region
 from .braking import BrakingGuard
 from .output import ValveOutput, ValveStatus
 from .prediction import Evaluator, Prediction
@@ -55,10 +56,18 @@ class PredictiveValve:
     """Mode "predictive"."""
 
     def __init__(self, system: UnderactuatedSystem, ev: Evaluator, energy_limit: float, dt: float, *,
-                 recovery_time: float, shed_time: float | None, braking_lookahead: bool) -> None:  # fmt: skip
+                 recovery_time: float, shed_time: float | None, braking_lookahead: bool,
+                 acceleration_limit: np.ndarray | None = None,
+                 velocity_limit: np.ndarray | None = None) -> None:  # fmt: skip
         self.system, self._ev, self.energy_limit, self.dt = system, ev, energy_limit, dt
         self.recovery_time, self.shed_time = recovery_time, shed_time
-        self.guard = BrakingGuard(system, ev, energy_limit, dt) if braking_lookahead else None
+        self.acceleration_limit, self.velocity_limit = acceleration_limit, velocity_limit
+        self.guard = (
+            BrakingGuard(system, ev, energy_limit, dt, acceleration_limit)
+            if braking_lookahead
+            else None
+        )
+        self._box: Box | None = None  # the admissible box of the step, with limits
 
     def reset(self) -> None:
         if self.guard is not None:
@@ -96,10 +105,20 @@ class PredictiveValve:
         T = self.energy_limit * (1.0 - TARGET_MARGIN)
         P_user = ev.P_ref
         a_user = a_ref
+        clipped = False
+        if self.acceleration_limit is not None:  # the box of the actuators' limits
+            box = self._box = Box.at(
+                self.acceleration_limit, v[self.system.sa], dt, self.velocity_limit
+            )
+            if not box.contains(a_ref):  # the reference asks for more than the actuators give
+                a_ref = box.pull_in(a_ref)
+                clipped = True
         if self.shed_time is None and E0 <= T:  # no damping injection
-            P_ref, shed, a_iso = P_user, False, None
+            P_ref = P_user if not clipped else float(ev.w @ a_ref) + ev.b
+            shed, a_iso = clipped, None
         else:
             a_ref, P_ref, shed, a_iso = self._damped(a_ref, E0, T)
+            shed = shed or clipped
         brake = norm(a_ref) if braking_reserve and not ev.gravity_separates else 0.0
         a_u = ev.unactuated(a_ref)
         # Far below the limit: a bound from the sample's start state instead of a prediction
@@ -158,6 +177,10 @@ class PredictiveValve:
             ww = float(w @ w)
             if gain > 0.0 and ww > 0.0:
                 kappa = 1.0 / (tau * gain)
+                if self._box is not None:  # with limits: the box bounds the injection
+                    a_ref = self._box.pull_in(a_ref - w * kappa)
+                    P_ref = float(w @ a_ref) + b
+                    return a_ref, P_ref, P_ref != P_user, None
                 if self.shed_time is None:
                     # recovery alone keeps to the ball max(|a_ref|, |a_iso|): the largest
                     # κ' ≤ κ with |a_ref − κ' w| ≤ R (the larger root of |a_ref − κ w| = R).
@@ -183,12 +206,13 @@ class PredictiveValve:
         w, b = ev.w, ev.b
         if a_iso is None:
             a_iso = ev.isolating()  # F_u = 0 (least squares, minimum norm)
-        # the ball (with the shedding option: that of the shed reference)
-        R = max(
-            norm(a_user),
-            norm(a_ref),
-            norm(a_iso),
-        )
+        region: Region
+        if self._box is not None:  # with limits: the box
+            region = self._box
+            a_iso = region.pull_in(a_iso)
+        else:  # the ball (with the shedding option: that of the shed reference)
+            region = Ball(max(norm(a_user), norm(a_ref), norm(a_iso)))
+        R = region.radius
         P_iso = float(w @ a_iso) + b
         iso = predict(a_iso, P_iso, dt)
         cands = [Candidate(ref.f, 1.0, a_ref, P_ref, ref.peak, REFERENCE),
@@ -199,11 +223,11 @@ class PredictiveValve:
         # needed only where neither the reference nor a_iso fits, and only where a_a can
         # move P_u at all (w is not round-off: M_ua can vanish while C_ua v_a pumps)
         if R * wn > ROUNDOFF_COUPLING * iso.flow and iso.f > target and ref.f > target:
-            a_ext = w * (-R / wn)  # the point of the ball with the lowest P_u
+            a_ext = region.lowest(w)  # the admissible point with the lowest P_u
             P_ext = float(w @ a_ext) + b
             ext = predict(a_ext, P_ext, dt)
             cands.append(Candidate(ext.f, -1.0, a_ext, P_ext, ext.peak, EXTRACTING))
-        found = _search(predict, ev, a_ref, cands, R, target, dt)
+        found = _search(predict, ev, a_ref, cands, region, target, dt)
         if found is not None:
             return ValveOutput(
                 np.array(found.a, dtype=float),
@@ -242,8 +266,8 @@ def _first(c: Candidate) -> float:
     return c.f
 
 
-def _search(predict: Predict, ev: Evaluator, a_ref: np.ndarray, cands: list[Candidate], R: float, target: float,
-            dt: float) -> Candidate | None:  # fmt: skip
+def _search(predict: Predict, ev: Evaluator, a_ref: np.ndarray, cands: list[Candidate], region: Region,
+            target: float, dt: float) -> Candidate | None:  # fmt: skip
     """The acceleration nearest the reference whose prediction f fits under ``target``.
 
     ``cands`` holds the reference, the isolating acceleration and, when it exists, the
@@ -251,7 +275,7 @@ def _search(predict: Predict, ev: Evaluator, a_ref: np.ndarray, cands: list[Cand
     0. the reference itself (above the limit it may already come down fast enough);
     1. the segment isolating → reference (the paper's idea with beta in [0, 1]);
     2. the segment extracting → isolating;
-    3. a Gauss-Newton projection of a_ref onto {f ≤ target} within the ball.
+    3. a Gauss-Newton projection of a_ref onto {f ≤ target} within the admissible region.
     Returns None when none fits. A failed projection's points join ``cands``.
     """
     ref, iso = cands[0], cands[1]
@@ -265,8 +289,8 @@ def _search(predict: Predict, ev: Evaluator, a_ref: np.ndarray, cands: list[Cand
         if ext.f <= target:
             s_, a, P, pk = _largest_feasible(predict, ev.E, ext, iso, target, dt)
             return Candidate(target, -(1.0 - s_), a, P, pk)
-    if R > 0.0:
-        best = _project(predict, ev, a_ref, R, target, dt, min(cands, key=_first))
+    if region.radius > 0.0:
+        best = _project(predict, ev, a_ref, region, target, dt, min(cands, key=_first))
         if best.f <= target:
             return best
         cands.append(best)
@@ -295,9 +319,9 @@ def _largest_feasible(predict: Predict, E0: float, lo: Candidate, hi: Candidate,
     return s, lo.a + s * d, lo.P + s * dP, pk
 
 
-def _project(predict: Predict, ev: Evaluator, a_ref: np.ndarray, R: float, target: float, dt: float,
+def _project(predict: Predict, ev: Evaluator, a_ref: np.ndarray, region: Region, target: float, dt: float,
              best: Candidate, iterations: int = 4) -> Candidate:  # fmt: skip
-    """Gauss-Newton projection of a_ref onto {a : f(a) ≤ target, |a| ≤ R}.
+    """Gauss-Newton projection of a_ref onto {a : f(a) ≤ target, a in the region}.
 
     Linearises the prediction f at the current point (finite differences), projects a_ref
     onto that half-space, then onto the ball; repeats. Returns the feasible point nearest
@@ -308,7 +332,7 @@ def _project(predict: Predict, ev: Evaluator, a_ref: np.ndarray, R: float, targe
     a = np.array(best.a, dtype=float)
     f = best.f
     feasible: Candidate | None = None
-    h = PROJECTION_STEP * R
+    h = PROJECTION_STEP * region.radius
     for _ in range(iterations):
         grad = np.empty(n)
         for i in range(n):
@@ -322,10 +346,9 @@ def _project(predict: Predict, ev: Evaluator, a_ref: np.ndarray, R: float, targe
         margin = PROJECTION_MARGIN * max(f - target, 0.0)
         viol = f + float(grad @ (a_ref - a)) - (target - margin)
         x = a_ref - (max(viol, 0.0) / gn2) * grad
-        size = norm(x)
-        if size > R:
-            # the half-space misses the ball's near side: descend as steeply as allowed
-            x = x * (R / size) if viol <= 0.0 else _ball_descent(a, grad, R)
+        if not region.contains(x):
+            # the half-space misses the region's near side: descend as steeply as allowed
+            x = region.pull_in(x) if viol <= 0.0 else region.lowest(grad)
         P = float(w @ x) + b
         fx, pk, _ = predict(x, P, dt)
         if fx <= target:
@@ -336,8 +359,3 @@ def _project(predict: Predict, ev: Evaluator, a_ref: np.ndarray, R: float, targe
             best = Candidate(fx, -1.0, x, P, pk)
         a, f = x, fx
     return feasible if feasible is not None else best
-
-
-def _ball_descent(a: np.ndarray, grad: np.ndarray, R: float) -> np.ndarray:
-    """The point of the ball |x| ≤ R that minimises the linearisation grad·x."""
-    return grad * (-R / norm(grad))

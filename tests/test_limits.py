@@ -1,0 +1,108 @@
+"""The default valve within the actuators' limits, its recovery, and honest statuses."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+import powervalve as pv
+
+from .conftest import CRANE_UNACTUATED, CRANE_URDF, PAPER_TOML, ROOT
+
+LIMIT = {"slew": 0.5, "trolley": 0.4}
+
+
+@pytest.fixture(scope="module")
+def crane():
+    return pv.UnderactuatedSystem.from_urdf(CRANE_URDF, CRANE_UNACTUATED)
+
+
+def test_every_output_stays_in_the_box(crane):
+    valve = pv.PowerValve(crane, 0.025, 0.005, acceleration_limit=LIMIT)
+    rng = np.random.default_rng(0)
+    box = np.array([0.5, 0.4])
+    for _ in range(200):
+        q = crane.configuration({"trolley": rng.uniform(0.1, 1.0), "swing_radial": rng.uniform(-0.2, 0.2),
+                                 "swing_tangential": rng.uniform(-0.2, 0.2)})  # fmt: skip
+        v = rng.uniform(-0.6, 0.6, crane.nv)
+        a_ref = rng.uniform(-3.0, 3.0, 2)
+        out = valve.filter(q, v, a_ref)
+        assert np.all(np.abs(out.acceleration) <= box * (1 + 1e-12))
+        if np.any(np.abs(a_ref) > box):
+            assert out.active  # the valve changed a reference the actuators cannot follow
+
+
+def test_no_sample_ends_beyond_the_velocity_limit(crane):
+    valve = pv.PowerValve(crane, 0.025, 0.005, acceleration_limit=LIMIT, velocity_limit=0.3)
+    q = crane.configuration({"trolley": 0.5})
+    v = np.array([0.299, -0.299, 0.0, 0.0])
+    out = valve.filter(q, v, np.array([0.5, -0.4]))
+    assert np.all(np.abs(v[:2] + out.acceleration * 0.005) <= 0.3 + 1e-12)
+
+
+def test_bad_limits_are_clear_errors(crane):
+    with pytest.raises(pv.ConfigurationError, match="positive"):
+        pv.PowerValve(crane, 0.025, 0.005, acceleration_limit=-1.0)
+    with pytest.raises(pv.UnknownJointError, match="did you mean 'trolley'"):
+        pv.PowerValve(crane, 0.025, 0.005, acceleration_limit={"slew": 1.0, "troley": 1.0})
+    with pytest.raises(pv.ShapeError):
+        pv.PowerValve(crane, 0.025, 0.005, acceleration_limit=[1.0, 2.0, 3.0])
+    with pytest.raises(pv.ValveModeError, match="predictive"):
+        pv.PowerValve(crane, 0.025, 0.005, mode="paper", acceleration_limit=1.0)
+    with pytest.raises(pv.ConfigurationError, match="acceleration_limit"):
+        pv.PowerValve(crane, 0.025, 0.005, velocity_limit=1.0)
+
+
+def test_scenario_limits_reach_the_default_valve_only():
+    scenario = pv.load_scenario(ROOT / "examples" / "tower_crane_planned.toml")
+    system = scenario.system()
+    np.testing.assert_array_equal(scenario.valve(system).acceleration_limit, [0.873, 0.8])
+    assert scenario.valve(system, "paper").acceleration_limit is None
+
+
+def test_recovery_from_16_times_the_limit_does_not_stall():
+    """The 3-D overhead crane started at 16× E_umax with the reference at rest: within the
+    limits the valve moves the bridge and the trolley to take the energy out, then the
+    reference brings them back."""
+    system = pv.UnderactuatedSystem.from_urdf(
+        ROOT / "urdf" / "overhead_crane_3d.urdf", ["swing_x", "swing_y"]
+    )
+    limit = 0.015
+    start = lambda th: system.configuration({"swing_x": th, "swing_y": 0.6 * th})  # noqa: E731
+    th = brentq(lambda t: system.energy(start(t), np.zeros(system.nv)) - 16 * limit, 0.01, 1.4)
+    q0 = start(th)
+    ref = pv.PDReference(system, [(0.0, {"bridge": 0.0, "trolley": 0.0})], 6.0, 4.0, start=q0)
+    box = np.array([6.0, 7.2])
+    valve = pv.PowerValve(system, limit, 0.005, acceleration_limit=box)
+    tr = pv.rollout(valve, ref, q0, duration=25.0)
+    assert tr.energy[0] == pytest.approx(16 * limit)
+    assert tr.energy[-1] <= limit and np.all(np.diff(tr.energy_peak[:100]) <= 1e-12)
+    np.testing.assert_allclose(tr.q[-1][system.sqa], 0.0, atol=1e-3)
+    assert np.all(np.abs(tr.a[:, system.idx_a]) <= box)
+    # RECOVERING exactly while E_u starts a step above the limit
+    above = tr.energy[:-1] > limit
+    np.testing.assert_array_equal(tr.status == int(pv.ValveStatus.RECOVERING), above)
+    # without limits the ball of a resting reference is a point: the valve cannot recover
+    still = pv.rollout(pv.PowerValve(system, limit, 0.005), ref, q0, duration=2.0)
+    assert still.energy[-1] > 15 * limit
+
+
+def test_default_valve_never_reports_recovering_below_the_limit():
+    tr = pv.simulate(pv.load_scenario(PAPER_TOML), mode="predictive")
+    assert tr.energy.max() <= tr.energy_limit
+    assert not np.any(tr.status == int(pv.ValveStatus.RECOVERING))
+
+
+def test_paper_mode_reports_beta_outside_0_1():
+    tr = pv.simulate(
+        pv.load_scenario(ROOT / "examples" / "battery" / "cart_pendulum.toml"), mode="paper"
+    )
+    outside = tr.active & ((tr.beta < 0.0) | (tr.beta > 1.0))
+    assert outside.any()  # the case the paper's argument does not cover occurs here
+    flagged = np.isin(
+        tr.status, [int(pv.ValveStatus.UNBOUNDED_BETA), int(pv.ValveStatus.SINGULAR_COUPLING)]
+    )
+    np.testing.assert_array_equal(flagged[outside], True)
+    assert not np.any(flagged & tr.active & (tr.beta >= 0.0) & (tr.beta <= 1.0)
+                      & (tr.status == int(pv.ValveStatus.UNBOUNDED_BETA)))  # fmt: skip
