@@ -143,6 +143,8 @@ class Outcome:
     ratio: float = 0.0
     unfiltered_peak_ratio: float = 0.0
     peak_ratio: float = 0.0
+    active: bool = False
+    """The valve changed the reference at some step."""
     excess: bool = False
     unreported: bool = False
     early: bool = True
@@ -191,6 +193,7 @@ def run(generator: str, seed: int) -> Outcome:
     over = np.nonzero(peak > limit * (1.0 + TOLERANCE))[0]
     flagged = np.isin(tr.status, [int(pv.ValveStatus.CANNOT_HOLD), int(pv.ValveStatus.UNRESOLVED)])
     first_flag = int(np.argmax(flagged)) if flagged.any() else len(flagged)
+    out.active = bool(tr.active.any())
     out.excess = bool(over.size)
     if over.size:
         out.unreported = bool(over[0] < first_flag)
@@ -211,7 +214,10 @@ def summary(rows: list[Outcome], generator: str) -> dict[str, float]:
         "outside_limits": sum(not r.within_limits for r in used),
         "above_unfiltered_peak": sum(r.above_unfiltered for r in used),
         "reported_excess": sum(r.excess and not r.unreported for r in used),
-        "reported_excess_percent": 100.0 * sum(r.excess for r in used) / max(n, 1),
+        "active_runs": sum(r.active for r in used),
+        "reported_excess_percent_of_active": 100.0
+        * sum(r.excess for r in used)
+        / max(sum(r.active for r in used), 1),
         "report_not_early": sum(r.excess and not r.early for r in used),
         "worst_peak_ratio": max((r.peak_ratio for r in used), default=0.0),
         "median_seconds": float(np.median([r.seconds for r in used])) if used else 0.0,

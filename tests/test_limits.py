@@ -106,3 +106,42 @@ def test_paper_mode_reports_beta_outside_0_1():
     np.testing.assert_array_equal(flagged[outside], True)
     assert not np.any(flagged & tr.active & (tr.beta >= 0.0) & (tr.beta <= 1.0)
                       & (tr.status == int(pv.ValveStatus.UNBOUNDED_BETA)))  # fmt: skip
+
+
+# A two-link arm in zero gravity with a skewed passive joint (from a random generator): the
+# isolating acceleration grows with v_a through the Coriolis coupling, so a valve that
+# isolates drives the shoulder ever faster until it saturates, and then pumps.
+RUNAWAY = (
+    '<robot name="runaway"><link name="l0"/><link name="l1"><inertial><origin xyz="0.0145 0.0048 -0.3851"/>'
+    '<mass value="2.9734"/><inertia ixx="0.0239673" ixy="-0.000130456" ixz="-0.0114083" iyy="0.0151279" '
+    'iyz="0.0001871" izz="0.0306908"/></inertial></link><link name="l2"><inertial><origin xyz="-0.0013 0.0968 -0.2621"/>'
+    '<mass value="2.6172"/><inertia ixx="0.0268965" ixy="-0.0077202" ixz="0.00847819" iyy="0.0185697" '
+    'iyz="-0.00484941" izz="0.015818"/></inertial></link><joint name="j0" type="revolute"><parent link="l0"/>'
+    '<child link="l1"/><axis xyz="0.40653 0.15143 0.90100"/><limit lower="-10" upper="10" effort="50" velocity="20"/>'
+    '</joint><joint name="j1" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="-0.1795 -0.1763 -0.1334"/>'
+    '<axis xyz="0.61266 -0.01212 -0.79026"/><limit lower="-10" upper="10" effort="0" velocity="20"/></joint></robot>'
+)
+
+
+def test_a_valve_with_limits_never_runs_the_chain_away():
+    system = pv.UnderactuatedSystem(pv.urdf.build_model(RUNAWAY), ["j1"], gravity=[0, 0, 0])
+    assert system.gravity_separates  # no gravity: the lookahead is on because of the limits
+    q0 = system.neutral()
+
+    def ref() -> pv.PDReference:
+        return pv.PDReference(
+            system, [(0.0, {"j0": -1.234}), (4.0, {"j0": -0.643})], 3.08, 3.03, start=q0
+        )
+
+    free = pv.rollout(pv.PowerValve(system, 1.0, 0.002, mode="none"), ref(), q0, duration=8.0)
+    limit = free.energy_peak.max() / 17.0
+    box = 3.0 * np.max(np.abs(free.a_ref), axis=0)
+    valve = pv.PowerValve(system, limit, 0.002, acceleration_limit=box)
+    assert valve.braking_lookahead
+    tr = pv.rollout(valve, ref(), q0, duration=8.0)
+    assert tr.energy_peak.max() <= limit * (1 + 1e-3)
+    assert np.all(np.abs(tr.a[:, system.idx_a]) <= box)
+    # without the lookahead, the same box runs away far beyond the unfiltered peak
+    loose = pv.PowerValve(system, limit, 0.002, acceleration_limit=box, braking_lookahead=False)
+    ran = pv.rollout(loose, ref(), q0, duration=8.0)
+    assert ran.energy_peak.max() > 10 * free.energy_peak.max()

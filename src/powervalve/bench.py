@@ -199,6 +199,58 @@ def bench_uncertainty(number: int = 300, repeats: int = 7, seed: int = 0) -> lis
 
 
 @dataclass(frozen=True)
+class RunStepsRow:
+    """The default valve's steps over a run: PD moves of every one-coordinate actuated joint
+    by up to 0.5 (rad or m) from the neutral pose, E_umax a fifth of the unfiltered peak."""
+
+    robot: str
+    steps: int
+    active: int
+    """Steps where the valve was active or E_u was above 0.9 E_umax (it looks ahead)."""
+    median_ms: float
+    p90_ms: float
+    peak_ratio: float
+
+
+def bench_run_steps(name: str, system: UnderactuatedSystem, duration: float = 2.0, dt: float = 0.005,
+                    seed: int = 0) -> RunStepsRow:  # fmt: skip
+    """Each filter call of a run timed; the median and p90 of the active ones."""
+    from .references import PDReference
+    from .simulate import rollout
+
+    rng = np.random.default_rng(seed)
+    q0, m = system.neutral(), system.model
+    goal = {}
+    for j in system.actuated:
+        jm = m.joints[m.getJointId(j)]
+        if jm.nv == 1 and jm.nq == 1:
+            goal[j] = float(q0[jm.idx_q] + rng.uniform(-0.5, 0.5))
+
+    def reference() -> PDReference:
+        return PDReference(system, [(0.0, goal)], 8.0, 5.0, start=q0)
+
+    free = rollout(PowerValve(system, 1.0, dt, mode="none"), reference(), q0, duration=duration)
+    limit = max(float(np.max(free.energy_peak)), 1e-9) / 5.0
+    valve = PowerValve(system, limit, dt)
+    filter_step = valve.filter
+    times: list[float] = []
+    busy: list[bool] = []
+
+    def timed(q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, *, certified: bool = False) -> Any:
+        t0 = time.perf_counter()
+        out = filter_step(q, v, a_ref, certified=certified)
+        times.append(time.perf_counter() - t0)
+        busy.append(out.active or out.energy > 0.9 * limit)
+        return out
+
+    valve.filter = timed  # type: ignore[method-assign]
+    tr = rollout(valve, reference(), q0, duration=duration)
+    t = np.array(times)[np.array(busy)] * 1e3 if any(busy) else np.zeros(1)
+    return RunStepsRow(name, len(times), int(sum(busy)), float(np.median(t)),
+                       float(np.percentile(t, 90)), float(np.max(tr.energy_peak)) / limit)  # fmt: skip
+
+
+@dataclass(frozen=True)
 class SimulationRow:
     """``pv.simulate`` of the paper's scenario against bare ``pin.aba`` calls on the crane."""
 
@@ -311,6 +363,21 @@ def run_bench(json_path: str | None = None, quick: bool = False) -> int:
         "floor = crba + computeCoriolisMatrix + computeGeneralizedGravity at the same state; medians of "
         f"{repeats} x {number} calls"
     )
+    runs = [
+        bench_run_steps(name, system, duration=0.3 if quick else 2.0)
+        for name, system in default_systems()
+    ]
+    print(
+        f"\n{'steps of a run':<24}{'steps':>6}{'active':>7}{'median [ms]':>13}{'p90 [ms]':>10}{'peak/limit':>12}"
+    )
+    for run in runs:
+        print(
+            f"{run.robot:<24}{run.steps:>6}{run.active:>7}{run.median_ms:>13.3f}{run.p90_ms:>10.3f}{run.peak_ratio:>12.4f}"
+        )
+    print(
+        "(the default valve on a PD move, E_umax a fifth of the unfiltered peak; active: the valve "
+        "changed the reference or E_u was above 0.9 E_umax)"
+    )
     uncertain = bench_uncertainty(number, repeats)
     print(
         f"\n{'uncertainty (crane)':<24}{'ranges':>7}{'models':>8}  {'step':<9}{'filter [µs]':>12}{'÷ nominal':>11}"
@@ -342,6 +409,7 @@ def run_bench(json_path: str | None = None, quick: bool = False) -> int:
             "machine": {"python": platform.python_version(), "platform": platform.platform(),
                         "processor": platform.processor() or platform.machine(), "pinocchio": pin.__version__},
             "rows": [asdict(r) for r in rows],
+            "run_steps": [asdict(run) for run in runs],
             "uncertainty": [asdict(u) for u in uncertain],
             "simulation": asdict(sim),
             "planning": [asdict(r) for r in planning],

@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from .integrate import held_acceleration, rk4_step
+from .integrate import held_acceleration, integrator, rk4_step
 from .system import UnderactuatedSystem
 
 #: The lookahead brakes for at most this long [s]; a brake that needs longer is checked
@@ -80,6 +80,7 @@ class BrakingLookahead:
         self.limit = limit  # the actuators' acceleration limits: the brake stays within them
         self._acc = np.zeros(system.nv)  # [a_a; 0]: the held acceleration
         self._accel = held_acceleration(system, self._acc)
+        self._integrate = integrator(system.model)
 
     def _run(
         self, q: np.ndarray, v: np.ndarray, h: float, n: int, peak: float, stop: bool
@@ -91,7 +92,7 @@ class BrakingLookahead:
             k1, M = self._accel(q, v)
             if i > 0:
                 peak = max(peak, s.energy(q, v, M))
-            q, v = rk4_step(m, q, v, h, self._accel, k1)
+            q, v = rk4_step(m, q, v, h, self._accel, k1, self._integrate)
         if stop:
             v[s.sa] = 0.0  # the brake ends at rest (removes the rounding)
         e = s.energy(q, v)

@@ -36,21 +36,34 @@ def held_acceleration(system: UnderactuatedSystem, acc: np.ndarray) -> Accel:
     return accel
 
 
+def _add(model: pin.Model, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+    return q + dq
+
+
+def integrator(model: pin.Model) -> Callable[[pin.Model, np.ndarray, np.ndarray], np.ndarray]:
+    """``pin.integrate``, or plain addition where every joint's configuration is its own
+    tangent space (nq = nv: revolute, prismatic), where ``pin.integrate`` computes q + dq
+    too (the same bits, without the call's overhead)."""
+    return _add if model.nq == model.nv else pin.integrate
+
+
 def rk4_step(
-    model: pin.Model, q: np.ndarray, v: np.ndarray, h: float, accel: Accel, k1: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
+    model: pin.Model, q: np.ndarray, v: np.ndarray, h: float, accel: Accel, k1: np.ndarray,
+    integrate: Callable[[pin.Model, np.ndarray, np.ndarray], np.ndarray] = pin.integrate,
+) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """(q, v) after h, from k1 = accel(q, v)[0] (the caller usually needs its M too);
-    ``pin.integrate`` keeps continuous joints and free-flyers on their manifolds."""
+    ``pin.integrate`` keeps continuous joints and free-flyers on their manifolds
+    (``integrate``: see :func:`integrator`)."""
     hh = 0.5 * h
     v2 = v + k1 * hh
-    k2 = accel(pin.integrate(model, q, v * hh), v2)[0]
+    k2 = accel(integrate(model, q, v * hh), v2)[0]
     v3 = v + k2 * hh
-    k3 = accel(pin.integrate(model, q, v2 * hh), v3)[0]
-    k4 = accel(pin.integrate(model, q, v3 * h), v + k3 * h)[0]
+    k3 = accel(integrate(model, q, v2 * hh), v3)[0]
+    k4 = accel(integrate(model, q, v3 * h), v + k3 * h)[0]
     # v + 2 v2 + 2 v3 + v4 = 6 v + h (k1 + k2 + k3), with v4 = v + h k3: fewer vector ops
     s = k1 + k2
     s += k3
-    q = pin.integrate(model, q, v * h + s * (h * h / 6.0))
+    q = integrate(model, q, v * h + s * (h * h / 6.0))
     s += k2
     s += k3
     s += k4

@@ -22,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import ConfigurationError, check_positive
-from .integrate import DEFAULT_SUBSTEPS, held_acceleration, rk4_step
+from .integrate import DEFAULT_SUBSTEPS, held_acceleration, integrator, rk4_step
 from .system import UnderactuatedSystem
 
 
@@ -110,6 +110,7 @@ class ModelPlant:
         self.system, self.substeps, self.sensors = system, int(substeps), sensors
         self._acc = np.zeros(system.nv)
         self._accel = held_acceleration(system, self._acc)
+        self._integrate = integrator(system.model)
         self._actual = np.zeros(system.n_a)
         self.q, self.v = system.neutral(), np.zeros(system.nv)
         self._energy = 0.0
@@ -150,7 +151,7 @@ class ModelPlant:
                 first = k1
             else:  # E_u on the fine grid, from the M that k1 needed anyway
                 e_peak = max(e_peak, s.energy(q, v, M1))
-            q, v = rk4_step(s.model, q, v, h, accel, k1)
+            q, v = rk4_step(s.model, q, v, h, accel, k1, self._integrate)
         self.q, self.v = q, v
         self._energy = e = s.energy(q, v, pin.crba(s.model, s.data, q))
         return first, max(e_peak, e)

@@ -36,7 +36,8 @@ class PowerValve:
             by damping injection added to the reference (None, the default: off).
         braking_lookahead: Mode "predictive": check each step against a brake of the
             actuated joints to rest (:mod:`powervalve.valve.braking`). None (the default): on
-            where the potential couples q_a and q_u, the chains that need it. Off saves its
+            where the potential couples q_a and q_u, and wherever ``acceleration_limit`` is
+            given. Off saves its
             cost (about 1–2 ms on an active step of a 6-joint arm) and loses the bound there.
         acceleration_limit: Mode "predictive": the actuators' limits [rad/s², m/s²]: a
             number, ``{joint: value}`` or one per actuated coordinate. The valve then chooses
@@ -125,7 +126,12 @@ class PowerValve:
             self._ev = RobustEvaluator(system, vertices)
         self._shape_q, self._shape_v, self._shape_a = (system.nq,), (system.nv,), (system.n_a,)
         if braking_lookahead is None:
-            braking_lookahead = mode == "predictive" and not self._ev.gravity_separates
+            # on where the potential couples q_a and q_u, and wherever the actuators have
+            # limits: there the valve's choice can saturate, and a chain whose potential
+            # separates can still run away through its velocity coupling
+            braking_lookahead = mode == "predictive" and (
+                not self._ev.gravity_separates or self.acceleration_limit is not None
+            )
         elif braking_lookahead and mode != "predictive":
             raise ValveModeError(
                 "braking_lookahead works with mode 'predictive' only",
