@@ -49,7 +49,7 @@ def test_montecarlo_on_two_processes_gives_one_row_per_plant(tmp_path, client):
         2,
         {"payload": {"mass": mass[2], "com_scale": result.column("payload.com_scale")[2]}},
     )
-    assert row == pytest.approx(result.rows[2], rel=1e-12)
+    assert row[:-1] == pytest.approx(result.rows[2][:-1], rel=1e-12)  # all but its run time
     # the same seed draws the same plants
     again = montecarlo(path, 6, seed=3, client=client)
     np.testing.assert_array_equal(again.column("payload.mass"), mass)
@@ -73,7 +73,7 @@ def test_cli_writes_the_table_and_a_histogram(tmp_path, capsys):
     )
     assert png.read_bytes()[:4] == b"\x89PNG"
     printed = capsys.readouterr().out
-    assert "samples/s" in printed and "held" in printed
+    assert "samples/s" in printed and "held" in printed and "speedup" in printed
 
 
 def test_cli_without_a_box_is_one_line(tmp_path, capsys):

@@ -52,6 +52,12 @@ class MonteCarloResult:
         return len(self.rows) / self.seconds if self.seconds > 0 else math.inf
 
     @property
+    def speedup(self) -> float:
+        """The samples' own run times summed, over the wall time: how many workers' worth
+        of work ran at once (1 worker would take the sum)."""
+        return float(np.sum(self.column("seconds"))) / self.seconds if self.rows else 0.0
+
+    @property
     def held(self) -> int:
         """Samples whose true peak E_u stayed within HOLD_RATIO E_umax."""
         return int(np.sum(self.column("peak_ratio") <= HOLD_RATIO)) if self.rows else 0
@@ -87,9 +93,11 @@ class MonteCarloResult:
                 f"{name}: in {int(np.sum(c > 0))} samples; in {int(np.sum(c[broke] > 0))} of the "
                 f"{int(np.sum(broke))} that broke the bound"
             )
+        one = len(self.rows) / max(float(np.sum(self.column("seconds"))), 1e-12)
         lines.append(
-            f"throughput: {self.samples_per_second:.2f} samples/s on {self.workers} worker(s) "
-            f"({self.samples_per_second / max(self.workers, 1):.2f} per worker)"
+            f"throughput: {self.samples_per_second:.2f} samples/s on {self.workers} worker(s); "
+            f"1 worker: {one:.2f} samples/s (from the samples' own run times); "
+            f"speedup {self.speedup:.2f}x"
         )
         return "\n".join(lines)
 
@@ -123,7 +131,8 @@ def montecarlo(
         ``peak_ratio`` (the plant's true peak E_u over E_umax, on its fine grid),
         ``settle_1`` … (each move's settle time [s], inf when it does not),
         ``final_energy`` [J], ``target_error`` (the largest |q_a − target| at the end),
-        and the counts of ``cannot_hold``, ``unresolved`` and ``recovering`` steps.
+        the counts of ``cannot_hold``, ``unresolved`` and ``recovering`` steps, and
+        ``seconds``, the sample's own run time on its worker.
 
     Raises:
         ScenarioError: The scenario has no ``[uncertainty]`` table.
@@ -159,7 +168,7 @@ def montecarlo(
             cluster.close()
     moves = len(scenario.targets)
     columns = ["sample", *names, "peak_ratio", *[f"settle_{i + 1}" for i in range(moves)],
-               "final_energy", "target_error", *[c.lower() for c in _COUNTED]]  # fmt: skip
+               "final_energy", "target_error", *[c.lower() for c in _COUNTED], "seconds"]  # fmt: skip
     return MonteCarloResult(columns, rows, seconds, n_workers, beyond, failures)
 
 
@@ -225,6 +234,7 @@ def run_sample(
     from .uncertainty import perturbed_system
     from .valve import ValveStatus
 
+    t0 = time.perf_counter()
     system, valve = _prepared(scenario)
     plant = ModelPlant(perturbed_system(system, parameters), scenario.substeps)
     tr = rollout(valve, scenario.reference(system), scenario.initial_configuration(system),
@@ -235,4 +245,5 @@ def run_sample(
     error = float(np.max(np.abs(tr.q[-1][system.sqa] - goal[system.sqa]), initial=0.0))
     counts = [int(np.sum(tr.status == int(ValveStatus[c]))) for c in _COUNTED]
     return [index, *drawn, float(np.max(tr.energy_peak)) / scenario.energy_limit,
-            *move_settle_times(tr, scenario.targets), float(tr.energy[-1]), error, *counts]  # fmt: skip
+            *move_settle_times(tr, scenario.targets), float(tr.energy[-1]), error, *counts,
+            time.perf_counter() - t0]  # fmt: skip
