@@ -349,46 +349,12 @@ def run_bench(json_path: str | None = None, quick: bool = False) -> int:
     rows: list[BenchRow] = []
     for name, system in default_systems():
         rows.extend(bench_system(name, system, number, repeats))
-    print(
-        f"{'robot':<24}{'nv':>4}{'n_u':>4}  {'mode':<11}{'step':<9}{'filter [µs]':>12}{'floor [µs]':>12}{'ratio':>8}"
-    )
-    for r in rows:
-        flag = (
-            "" if r.active == (r.step == "active") or r.mode == "none" else "  (setup check failed)"
-        )
-        print(
-            f"{r.robot:<24}{r.nv:>4}{r.n_u:>4}  {r.mode:<11}{r.step:<9}{r.median_us:>12.2f}{r.floor_us:>12.2f}{r.ratio:>8.2f}{flag}"
-        )
-    print(
-        "floor = crba + computeCoriolisMatrix + computeGeneralizedGravity at the same state; medians of "
-        f"{repeats} x {number} calls"
-    )
-    runs = [
-        bench_run_steps(name, system, duration=0.3 if quick else 2.0)
-        for name, system in default_systems()
-    ]
-    print(
-        f"\n{'steps of a run':<24}{'steps':>6}{'active':>7}{'median [ms]':>13}{'p90 [ms]':>10}{'peak/limit':>12}"
-    )
-    for run in runs:
-        print(
-            f"{run.robot:<24}{run.steps:>6}{run.active:>7}{run.median_ms:>13.3f}{run.p90_ms:>10.3f}{run.peak_ratio:>12.4f}"
-        )
-    print(
-        "(the default valve on a PD move, E_umax a fifth of the unfiltered peak; active: the valve "
-        "changed the reference or E_u was above 0.9 E_umax)"
-    )
+    _print_steps(rows, number, repeats)
+    runs = [bench_run_steps(name, system, duration=0.3 if quick else 2.0)
+            for name, system in default_systems()]  # fmt: skip
+    _print_runs(runs)
     uncertain = bench_uncertainty(number, repeats)
-    print(
-        f"\n{'uncertainty (crane)':<24}{'ranges':>7}{'models':>8}  {'step':<9}{'filter [µs]':>12}{'÷ nominal':>11}"
-    )
-    for u in uncertain:
-        print(
-            f"{'default valve':<24}{u.ranges:>7}{u.models:>8}  {u.step:<9}{u.median_us:>12.2f}{u.ratio:>11.2f}"
-        )
-    print(
-        "(models: the box's vertices, each judging every candidate; ÷ nominal: over the same step without a box)\n"
-    )
+    _print_uncertainty(uncertain)
     sim = bench_simulation(1, duration=1.0) if quick else bench_simulation()
     print(
         f"pv.simulate, paper's scenario ({sim.samples} samples, {sim.substeps} RK4 substeps): "
@@ -396,14 +362,7 @@ def run_bench(json_path: str | None = None, quick: bool = False) -> int:
     )
     full = sim if not quick else bench_simulation(1)  # the ratio is to the whole 20 s scenario
     planning = bench_planning(full.simulate_s, repeats=1 if quick else 3)
-    print(f"\n{'planning (paper crane)':<24}{'objective':<16}{'median [s]':>11}{'move [s]':>10}{'iterations':>12}"
-          f"{'status':>11}{'÷ simulate':>12}")  # fmt: skip
-    for p in planning:
-        print(f"{'move ' + str(p.move):<24}{p.objective:<16}{p.median_s:>11.3f}{p.duration_s:>10.2f}"
-              f"{p.iterations:>12d}{p.status:>11}{p.ratio:>12.2f}")  # fmt: skip
-    print(
-        f"(÷ simulate: over one pv.simulate of the 20 s scenario, {full.simulate_s:.3f} s in this run)"
-    )
+    _print_planning(planning, full.simulate_s)
     if json_path:
         doc = {
             "machine": {"python": platform.python_version(), "platform": platform.platform(),
@@ -417,3 +376,57 @@ def run_bench(json_path: str | None = None, quick: bool = False) -> int:
         write_atomically(json_path, lambda fh: fh.write(json.dumps(doc, indent=2)), mode="w")
         print(f"wrote {json_path}")
     return 0
+
+
+def _print_steps(rows: list[BenchRow], number: int, repeats: int) -> None:
+    print(
+        f"{'robot':<24}{'nv':>4}{'n_u':>4}  {'mode':<11}{'step':<9}{'filter [µs]':>12}{'floor [µs]':>12}{'ratio':>8}"
+    )
+    for r in rows:
+        flag = (
+            "" if r.active == (r.step == "active") or r.mode == "none" else "  (setup check failed)"
+        )
+        print(
+            f"{r.robot:<24}{r.nv:>4}{r.n_u:>4}  {r.mode:<11}{r.step:<9}{r.median_us:>12.2f}"
+            f"{r.floor_us:>12.2f}{r.ratio:>8.2f}{flag}"
+        )
+    print("floor = crba + computeCoriolisMatrix + computeGeneralizedGravity at the same state; medians of "
+          f"{repeats} x {number} calls")  # fmt: skip
+
+
+def _print_runs(runs: list[RunStepsRow]) -> None:
+    print(
+        f"\n{'steps of a run':<24}{'steps':>6}{'active':>7}{'median [ms]':>13}{'p90 [ms]':>10}{'peak/limit':>12}"
+    )
+    for run in runs:
+        print(
+            f"{run.robot:<24}{run.steps:>6}{run.active:>7}{run.median_ms:>13.3f}{run.p90_ms:>10.3f}"
+            f"{run.peak_ratio:>12.4f}"
+        )
+    print("(the default valve on a PD move, E_umax a fifth of the unfiltered peak; active: the valve "
+          "changed the reference or E_u was above 0.9 E_umax)")  # fmt: skip
+
+
+def _print_uncertainty(rows: list[UncertaintyRow]) -> None:
+    print(
+        f"\n{'uncertainty (crane)':<24}{'ranges':>7}{'models':>8}  {'step':<9}{'filter [µs]':>12}{'÷ nominal':>11}"
+    )
+    for u in rows:
+        print(
+            f"{'default valve':<24}{u.ranges:>7}{u.models:>8}  {u.step:<9}{u.median_us:>12.2f}{u.ratio:>11.2f}"
+        )
+    print("(models: the box's vertices, each judging every candidate; ÷ nominal: over the same step "
+          "without a box)\n")  # fmt: skip
+
+
+def _print_planning(planning: list[PlanningRow], simulate_s: float) -> None:
+    print(
+        f"\n{'planning (paper crane)':<24}{'objective':<16}{'median [s]':>11}{'move [s]':>10}{'iterations':>12}"
+        f"{'status':>11}{'÷ simulate':>12}"
+    )
+    for p in planning:
+        print(
+            f"{'move ' + str(p.move):<24}{p.objective:<16}{p.median_s:>11.3f}{p.duration_s:>10.2f}"
+            f"{p.iterations:>12d}{p.status:>11}{p.ratio:>12.2f}"
+        )
+    print(f"(÷ simulate: over one pv.simulate of the 20 s scenario, {simulate_s:.3f} s in this run)")  # fmt: skip

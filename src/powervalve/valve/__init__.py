@@ -22,16 +22,18 @@ Modes
 ``"paper"``
     Eqs. (10)–(11) exactly as published. Needs a square M_ua; where M_ua is singular it
     falls back to the minimum-norm least-squares solution and reports
-    ``ValveStatus.SINGULAR_COUPLING``; where P_u → 0 makes β unbounded it clips |β| at
-    1e6 and reports ``ValveStatus.UNBOUNDED_BETA``.
+    ``ValveStatus.SINGULAR_COUPLING``; where β leaves [0, 1] it reports
+    ``ValveStatus.UNBOUNDED_BETA`` (and where P_u → 0 makes β unbounded it clips |β| at 1e6).
 ``"none"``
     Passes the reference through, and still reports E_u and P_u.
 
 Modules: :mod:`~powervalve.valve.power_valve` (:class:`PowerValve`), :mod:`~powervalve.valve.output`
 (:class:`ValveOutput`, :class:`ValveStatus`), :mod:`~powervalve.valve.paper`,
 :mod:`~powervalve.valve.passthrough`, :mod:`~powervalve.valve.predictive`,
-:mod:`~powervalve.valve.braking`, :mod:`~powervalve.valve.prediction` (the kernel) and
-:mod:`~powervalve.valve.tuning` (the constants).
+:mod:`~powervalve.valve.search` (its candidate search), :mod:`~powervalve.valve.admissible`
+(the ball or the actuators' box), :mod:`~powervalve.valve.braking`,
+:mod:`~powervalve.valve.prediction` (the kernel), :mod:`~powervalve.valve.ensemble` (the
+kernel over an uncertainty box) and :mod:`~powervalve.valve.tuning` (the constants).
 """
 
 from .output import ValveOutput, ValveStatus

@@ -77,35 +77,10 @@ class PowerValve:
         self.dt = check_positive("dt", dt, "s")
         self.recovery_time = check_positive("recovery_time", recovery_time, "s")
         self.shed_time = None if shed_time is None else check_positive("shed_time", shed_time, "s")
-        if shed_time is not None and mode not in (None, "predictive"):
-            raise ValveModeError(
-                "shed_time works with mode 'predictive' only", "shed_time", shed_time
-            )
-        mode = DEFAULT_MODE if mode is None else mode
-        if mode not in MODES:
-            from ..exceptions import did_you_mean
-
-            raise ValveModeError(
-                f"unknown valve mode '{mode}'{did_you_mean(str(mode), MODES)}; "
-                f"modes are: {', '.join(MODES)}",
-                "mode",
-                mode,
-            )
-        if mode == "paper" and system.n_u != system.n_a:
-            raise ValveModeError(
-                "mode 'paper' needs a square M_ua, because eq. (10) inverts it; this system "
-                f"has M_ua of shape ({system.n_u}, {system.n_a}) ({system.n_u} unactuated × "
-                f"{system.n_a} actuated coordinates). Use the default mode 'predictive'.",
-                "mode",
-                mode,
-            )
-        self.mode: str = mode
-        for name, value in (
-            ("acceleration_limit", acceleration_limit),
-            ("velocity_limit", velocity_limit),
-        ):
-            if value is not None and mode != "predictive":
-                raise ValveModeError(f"{name} works with mode 'predictive' only", name, value)
+        self.mode: str = _checked_mode(system, mode)
+        _predictive_only(self.mode, shed_time=shed_time, acceleration_limit=acceleration_limit,
+                         velocity_limit=velocity_limit, uncertainty=uncertainty,
+                         braking_lookahead=braking_lookahead or None)  # fmt: skip
         if velocity_limit is not None and acceleration_limit is None:
             raise ConfigurationError(
                 "velocity_limit needs acceleration_limit (the box it narrows)", "velocity_limit"
@@ -117,10 +92,6 @@ class PowerValve:
         self.uncertainty = None if uncertainty is None else ParameterBox.from_mapping(uncertainty)
         if self.uncertainty is None:
             self._ev = Evaluator(system)
-        elif mode != "predictive":
-            raise ValveModeError(
-                "uncertainty works with mode 'predictive' only", "uncertainty", uncertainty
-            )
         else:
             vertices = [perturbed_system(system, p) for p in self.uncertainty.vertices()]
             self._ev = RobustEvaluator(system, vertices)
@@ -129,31 +100,25 @@ class PowerValve:
             # on where the potential couples q_a and q_u, and wherever the actuators have
             # limits: there the valve's choice can saturate, and a chain whose potential
             # separates can still run away through its velocity coupling
-            braking_lookahead = mode == "predictive" and (
+            braking_lookahead = self.mode == "predictive" and (
                 not self._ev.gravity_separates or self.acceleration_limit is not None
             )
-        elif braking_lookahead and mode != "predictive":
-            raise ValveModeError(
-                "braking_lookahead works with mode 'predictive' only",
-                "braking_lookahead",
-                braking_lookahead,
-            )
         self._strategy: PredictiveValve | PaperValve | PassThrough
-        if mode == "predictive":
+        if self.mode == "predictive":
             self._strategy = PredictiveValve(system, self._ev, self.energy_limit, self.dt,
                                              recovery_time=self.recovery_time, shed_time=self.shed_time,
                                              braking_lookahead=bool(braking_lookahead),
                                              acceleration_limit=self.acceleration_limit,
                                              velocity_limit=self.velocity_limit)  # fmt: skip
-        elif mode == "paper":
+        elif self.mode == "paper":
             self._strategy = PaperValve(self._ev, self.energy_limit, self.dt)
         else:
             self._strategy = PassThrough(self._ev, self.energy_limit, self.dt)
 
     @property
     def braking_lookahead(self) -> bool:
-        """Whether the braking lookahead is on (mode "predictive"; by default exactly where
-        the potential couples q_a and q_u)."""
+        """Whether the braking lookahead is on (mode "predictive"; by default where the
+        potential couples q_a and q_u, and wherever there are acceleration limits)."""
         return isinstance(self._strategy, PredictiveValve) and self._strategy.guard is not None
 
     def __repr__(self) -> str:
@@ -213,3 +178,33 @@ class PowerValve:
         """Forget the braking radius carried between steps (see :mod:`powervalve.braking`).
         :func:`powervalve.rollout` calls it at the start of every run."""
         self._strategy.reset()
+
+
+def _checked_mode(system: UnderactuatedSystem, mode: str | None) -> str:
+    """The mode (None: the default), or a ValveModeError that says why not."""
+    mode = DEFAULT_MODE if mode is None else mode
+    if mode not in MODES:
+        from ..exceptions import did_you_mean
+
+        raise ValveModeError(
+            f"unknown valve mode '{mode}'{did_you_mean(str(mode), MODES)}; "
+            f"modes are: {', '.join(MODES)}",
+            "mode",
+            mode,
+        )
+    if mode == "paper" and system.n_u != system.n_a:
+        raise ValveModeError(
+            "mode 'paper' needs a square M_ua, because eq. (10) inverts it; this system "
+            f"has M_ua of shape ({system.n_u}, {system.n_a}) ({system.n_u} unactuated × "
+            f"{system.n_a} actuated coordinates). Use the default mode 'predictive'.",
+            "mode",
+            mode,
+        )
+    return mode
+
+
+def _predictive_only(mode: str, **options: Any) -> None:
+    """Options that only mode "predictive" has: a ValveModeError for the first one given."""
+    for name, value in options.items():
+        if value is not None and mode != "predictive":
+            raise ValveModeError(f"{name} works with mode 'predictive' only", name, value)
