@@ -115,3 +115,17 @@ def test_mujoco_plant_refuses_what_it_cannot_map(tmp_path):
     no_file = pv.UnderactuatedSystem(floating.model, ["pendulum"])  # built from a pin.Model
     with pytest.raises(pv.ConfigurationError, match="urdf"):
         MujocoPlant(no_file)
+
+
+def test_lagged_actuators_reach_the_first_order_response_exactly():
+    """From rest under a held command c, a first-order lag gives v_a(t) = c (t − τ (1 − e^(−t/τ)))."""
+    scenario, system, _ = _paper()
+    tau, c = 0.03, np.array([0.5, 0.8])
+    plant = ModelPlant(system, 3, Sensors(lag=tau))
+    plant.reset(scenario.initial_configuration(system), np.zeros(system.nv))
+    for _ in range(20):
+        plant.advance(c, 0.005)
+    t = 20 * 0.005
+    np.testing.assert_allclose(
+        plant.state()[1][system.sa], c * (t - tau * (1 - np.exp(-t / tau))), rtol=1e-12
+    )

@@ -153,8 +153,7 @@ class MujocoPlant:
         peak = -math.inf
         for j in range(self.steps):
             if self.sensors is not None and self.sensors.lag is not None:
-                self._actual = self.sensors.lagged(self._actual, a_cmd, m.opt.timestep)
-                a_a = self._actual
+                a_a, self._actual = self.sensors.lagged(self._actual, a_cmd, m.opt.timestep)
             else:
                 a_a = a_cmd
             mj.mj_forward(m, d)

@@ -84,11 +84,16 @@ class Sensors:
             v = v.copy()
         return q, v
 
-    def lagged(self, actual: np.ndarray, command: np.ndarray, h: float) -> np.ndarray:
-        """The actual acceleration after h [s] of the lag (exact for a held command)."""
+    def lagged(
+        self, actual: np.ndarray, command: np.ndarray, h: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(the actual acceleration's mean over the next h [s], its value after h) under the
+        lag, exact for a held command: holding the mean over h gives the exact change of v_a."""
         if self.lag is None:
-            return command
-        return command + (actual - command) * math.exp(-h / self.lag)
+            return command, command
+        decay = math.exp(-h / self.lag)
+        gap = actual - command
+        return command + gap * (self.lag / h * (1.0 - decay)), command + gap * decay
 
 
 class ModelPlant:
@@ -144,8 +149,7 @@ class ModelPlant:
         e_peak = -math.inf
         for j in range(self.substeps):
             if self.sensors is not None and self.sensors.lag is not None:
-                self._actual = self.sensors.lagged(self._actual, a_cmd, h)
-                acc[s.sa] = self._actual
+                acc[s.sa], self._actual = self.sensors.lagged(self._actual, a_cmd, h)
             k1, M1 = accel(q, v)
             if j == 0:
                 first = k1
