@@ -123,7 +123,8 @@ def montecarlo(
         seed: The draw's seed.
         beyond: Draw from the box this many times as wide about its centre (1: the box).
         client: A ``dask.distributed.Client``; None starts a ``LocalCluster`` of ``workers``
-            processes (default: the machine's cores) for this call.
+            processes (default: the machine's cores) for this call. The workers of another
+            cluster need powervalve and the scenario's URDF at the same path.
         progress: Called as ``progress(done, samples)``.
 
     Returns:
@@ -138,8 +139,8 @@ def montecarlo(
         ScenarioError: The scenario has no ``[uncertainty]`` table.
         ConfigurationError: samples < 1, beyond ≤ 0 or workers < 1.
     """
-    if not isinstance(scenario, Scenario):
-        scenario = load_scenario(scenario)
+    if not isinstance(scenario, Scenario):  # absolute paths: workers may run elsewhere
+        scenario = load_scenario(Path(scenario).resolve())
     if scenario.uncertainty is None:
         raise ScenarioError(
             "montecarlo needs an [uncertainty.<link>] table: the box to draw plants from",
