@@ -193,7 +193,7 @@ def _run_all(client: Any, scenario: Scenario, draws: Sequence[dict[str, dict[str
              progress: Callable[[int, int], None] | None) -> tuple[list[list[float]], float, list[str]]:  # fmt: skip
     from dask.distributed import as_completed
 
-    client.run(_prepared, scenario)  # each worker imports and builds once, off the clock
+    client.run(_warm, scenario)  # each worker imports and builds once, off the clock
     shared = client.scatter(scenario, broadcast=True)
     t0 = time.perf_counter()
     futures = [client.submit(run_sample, shared, i, p, pure=False) for i, p in enumerate(draws)]
@@ -212,6 +212,10 @@ def _run_all(client: Any, scenario: Scenario, draws: Sequence[dict[str, dict[str
 
 
 _CACHE: dict[str, Any] = {}
+
+
+def _warm(scenario: Scenario) -> None:
+    _prepared(scenario)
 
 
 def _prepared(scenario: Scenario) -> Any:
