@@ -129,3 +129,19 @@ def test_lagged_actuators_reach_the_first_order_response_exactly():
     np.testing.assert_allclose(
         plant.state()[1][system.sa], c * (t - tau * (1 - np.exp(-t / tau))), rtol=1e-12
     )
+
+
+def test_a_plant_of_another_system_is_a_clear_error(tmp_path):
+    from .conftest import cart_pendulum_urdf, write
+
+    scenario, system, _ = _paper()
+    other = pv.UnderactuatedSystem.from_urdf(write(tmp_path, cart_pendulum_urdf()), ["pendulum"])
+
+    class OtherPlant(ModelPlant):  # a plant of the cart-pendulum, given the crane's valve
+        def reset(self, q, v):
+            super().reset(other.neutral(), np.zeros(other.nv))
+
+    valve = pv.PowerValve(system, scenario.energy_limit, scenario.dt)
+    with pytest.raises(pv.ConfigurationError, match="plant's state does not fit"):
+        pv.rollout(valve, scenario.reference(system), scenario.initial_configuration(system),
+                   duration=0.1, plant=OtherPlant(other))  # fmt: skip

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from . import checks
-from .exceptions import ConfigurationError, NonFiniteError
+from .exceptions import ConfigurationError, NonFiniteError, ShapeError
 from .integrate import DEFAULT_SUBSTEPS
 from .plant import ModelPlant, Plant
 from .references import Reference, as_reference, resolve_targets
@@ -110,6 +110,12 @@ def rollout(
     if plant is None:
         plant = ModelPlant(system, substeps)
     plant.reset(q, v)
+    try:  # a plant of another system: say so before the first sample
+        system.check_state(*plant.state())
+    except ShapeError as exc:
+        raise ConfigurationError(
+            f"the plant's state does not fit the valve's system: {exc}", "plant"
+        ) from None
     record = _Record(system, N, *plant.state())
     record.energy[0] = plant.energy()
     step = _Sampler(valve, ref, plant)
