@@ -144,3 +144,20 @@ def test_robust_valve_holds_the_true_energy_on_every_plant_of_the_box():
     # without the box, the valve of the nominal model breaks the bound on the heavy long rope
     heavy = _closed_loop(scenario, system, {"payload": {"mass": 1.5, "com_scale": 1.2}}, None)
     assert heavy.energy_peak.max() > 1.5 * scenario.energy_limit
+
+
+@pytest.mark.slow
+def test_robust_valve_on_the_hoisting_crane_brakes_every_vertex_model():
+    """Where the potential couples (the hoist), the braking lookahead rolls its brake out on
+    every vertex model too: the heaviest payload holds its own bound."""
+    scenario = pv.load_scenario(ROOT / "examples" / "hoisting_crane.toml")
+    system = scenario.system()
+    box = {"payload": {"mass": (0.5, 1.5)}}
+    heavy = {"payload": {"mass": 1.5}}
+    tr = _closed_loop(scenario, system, heavy, box)
+    assert tr.energy_peak.max() <= 1.001 * scenario.energy_limit
+    np.testing.assert_allclose(tr.q[-1][[0, 1, 4]], 0.0, atol=1e-3)
+    # the nominal valve on the same plant: 1.5 times the nominal run's peak
+    assert (
+        _closed_loop(scenario, system, heavy, None).energy_peak.max() > 1.4 * scenario.energy_limit
+    )

@@ -122,3 +122,23 @@ class BrakingLookahead:
         horizon = min(duration, self.horizon)
         n = min(BRAKE_STEPS, max(1, math.ceil(horizon / h - 1e-9)))
         return self._run(q, v, horizon / n, n, peak, duration <= self.horizon)[2], first
+
+
+class WorstLookahead:
+    """The braking lookahead over an uncertainty box: the same candidate and brake rolled
+    out on each vertex model (:mod:`powervalve.uncertainty`), each judged on its own E_u;
+    the worst peak and the worst E_u after the first sample."""
+
+    def __init__(
+        self, members: list[UnderactuatedSystem], dt: float, limit: np.ndarray | None = None
+    ) -> None:
+        self.members = [BrakingLookahead(m, dt, limit=limit) for m in members]
+
+    def peak(
+        self, q: np.ndarray, v: np.ndarray, a_first: np.ndarray, radius: float
+    ) -> tuple[float, float]:
+        G = first = -math.inf
+        for look in self.members:
+            g, f = look.peak(q, v, a_first, radius)
+            G, first = max(G, g), max(first, f)
+        return G, first

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from ..braking import HORIZON, BrakingLookahead, brake, fitting_radius
+from ..braking import HORIZON, BrakingLookahead, WorstLookahead, brake, fitting_radius
 from ..linalg import norm, solve
 from ..system import UnderactuatedSystem
 from .output import ValveOutput, ValveStatus
@@ -33,10 +33,16 @@ class BrakingGuard:
     """Checks a one-sample choice against the brake that would follow it."""
 
     def __init__(self, system: UnderactuatedSystem, ev: Evaluator, energy_limit: float, dt: float,
-                 acceleration_limit: np.ndarray | None = None) -> None:  # fmt: skip
+                 acceleration_limit: np.ndarray | None = None,
+                 members: list[UnderactuatedSystem] | None = None) -> None:  # fmt: skip
         self.system, self._ev, self.energy_limit, self.dt = system, ev, energy_limit, dt
         self.limit = acceleration_limit  # with limits, every brake stays within them
-        self._lookahead = BrakingLookahead(system, dt, limit=acceleration_limit)
+        # over an uncertainty box, every vertex model rolls the brake out (members)
+        self._lookahead: BrakingLookahead | WorstLookahead = (
+            BrakingLookahead(system, dt, limit=acceleration_limit)
+            if members is None
+            else WorstLookahead(members, dt, limit=acceleration_limit)
+        )
         self._brake_radius: float | None = None
         self._gate = _LookaheadGate()
 

@@ -22,6 +22,7 @@ class RobustEvaluator(Evaluator):
 
     def __init__(self, system: UnderactuatedSystem, members: list[UnderactuatedSystem]) -> None:
         super().__init__(system)
+        self.systems = members
         self.members = [Evaluator(m) for m in members]
         # E_u is bounded by the vertices; the nominal U separates only if every vertex's does
         self.gravity_separates = self.gravity_separates and all(

@@ -50,8 +50,8 @@ class PowerValve:
             lie in this box, ``{link: {"mass": (lo, hi), "com_scale": (lo, hi),
             "inertia_scale": (lo, hi)}}`` or a :class:`powervalve.ParameterBox`
             (docs/design.md §8). E_u is then the largest over the box, and each step costs
-            about 1 + 2^k nominal steps for k uncertain parameters. The braking lookahead
-            still brakes the nominal model.
+            about 1 + 2^k nominal steps for k uncertain parameters; the braking lookahead,
+            where it runs, rolls its brake out on every vertex model.
 
     Raises:
         ConfigurationError: energy_limit or dt is not a positive finite number.

@@ -12,6 +12,7 @@ from ..linalg import norm
 from ..system import UnderactuatedSystem
 from .admissible import Ball, Box, Region
 from .braking import BrakingGuard
+from .ensemble import RobustEvaluator
 from .output import ValveOutput, ValveStatus
 from .prediction import Evaluator, Prediction
 from .search import EXTRACTING, ISOLATING, REFERENCE, Candidate, Predict, first, search
@@ -35,8 +36,9 @@ class PredictiveValve:
         self.system, self._ev, self.energy_limit, self.dt = system, ev, energy_limit, dt
         self.recovery_time, self.shed_time = recovery_time, shed_time
         self.acceleration_limit, self.velocity_limit = acceleration_limit, velocity_limit
+        members = ev.systems if isinstance(ev, RobustEvaluator) else None
         self.guard = (
-            BrakingGuard(system, ev, energy_limit, dt, acceleration_limit)
+            BrakingGuard(system, ev, energy_limit, dt, acceleration_limit, members)
             if braking_lookahead
             else None
         )
