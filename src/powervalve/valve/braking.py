@@ -45,18 +45,15 @@ class BrakingGuard:
         )
         self._brake_radius: float | None = None
         self._gate = _LookaheadGate()
-        self._blend: float | None = None  # the last step's blend toward the brake (warm start)
 
     def reset(self) -> None:
         """Forget the braking radius carried between steps."""
         self._brake_radius = None
         self._gate = _LookaheadGate()
-        self._blend = None
 
     def release(self) -> None:
         """The brake no longer follows from an earlier check (a certified step)."""
         self._brake_radius = None
-        self._blend = None
 
     def check(
         self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, out: ValveOutput, flow: float
@@ -121,20 +118,6 @@ class BrakingGuard:
         w, b, E0 = ev.w, ev.b, out.energy
         v_a = v[self.system.sa]
         a_b = brake(v_a, fitting_radius(v_a, self.limit, radius), self.dt)
-        warm, self._blend = self._blend, None
-        if warm is not None:  # the last step's blend, tried first: one rollout when it holds
-            d = out.acceleration - a_b
-            G_w, first_w = look.peak(q, v, a_b + warm * d, radius)
-            if G_w <= target and G_w >= target - BRAKE_SLACK * (target - E0):
-                self._blend = warm
-                a = a_b + warm * d
-                return out._replace(
-                    acceleration=a,
-                    beta=BRAKE_BETA + warm * (out.beta - BRAKE_BETA),
-                    power=float(w @ a) + b,
-                    active=True,
-                    predicted_peak=max(E0, first_w),
-                )
         G_b, first_b = look.peak(q, v, a_b, radius)
         if G_b > target:
             # the whole ball (with limits: the hardest brake the actuators allow) may still
@@ -178,7 +161,6 @@ class BrakingGuard:
                                    accept=target, done=lambda g: g >= aim, iterations=BRAKE_ITERATIONS)  # fmt: skip
         if first is None:
             first = first_b
-        self._blend = s_lo
         a = a_b + s_lo * d
         P = float(w @ a) + b
         beta = BRAKE_BETA + s_lo * (out.beta - BRAKE_BETA)
