@@ -88,6 +88,8 @@ class MujocoPlant:
             self._joints.append((j.idx_q, j.nq, int(m.jnt_qposadr[k])))
         self._dof_a = self._dof[system.idx_a]
         self._dof_u = self._dof[system.idx_u]
+        a, u = self._dof_a, self._dof_u  # the blocks of MuJoCo's M, indexed once
+        self._ix = {"aa": np.ix_(a, a), "au": np.ix_(a, u), "ua": np.ix_(u, a), "uu": np.ix_(u, u)}
         q_rest = system.neutral()
         self._rest_u = self._to_qpos(q_rest)  # qpos with every unactuated joint at rest
         self._qpos_u = np.array([self._qpos_index(i) for i in system.idx_u])
@@ -136,7 +138,7 @@ class MujocoPlant:
         mj, m, d, r = self._mj, self.model, self.data, self._rest
         mj.mj_fullM(m, d, self._M)
         vu = d.qvel[self._dof_u]
-        kinetic = 0.5 * float(vu @ self._M[np.ix_(self._dof_u, self._dof_u)] @ vu)
+        kinetic = 0.5 * float(vu @ self._M[self._ix["uu"]] @ vu)
         mj.mj_energyPos(m, d)
         r.qpos[:] = d.qpos
         r.qpos[self._qpos_u] = self._rest_u[self._qpos_u]
@@ -148,7 +150,7 @@ class MujocoPlant:
     def advance(self, a_cmd: np.ndarray, dt: float) -> tuple[np.ndarray, float]:
         mj, m, d = self._mj, self.model, self.data
         m.opt.timestep = dt / self.steps
-        a, u, M = self._dof_a, self._dof_u, self._M
+        a, u, M, ix = self._dof_a, self._dof_u, self._M, self._ix
         first = np.empty(0)
         peak = -math.inf
         for j in range(self.steps):
@@ -161,9 +163,9 @@ class MujocoPlant:
                 peak = max(peak, self.energy())
             mj.mj_fullM(m, d, M)
             bias = d.qfrc_bias
-            a_u = -np.linalg.solve(M[np.ix_(u, u)], M[np.ix_(u, a)] @ a_a + bias[u])
+            a_u = -np.linalg.solve(M[ix["uu"]], M[ix["ua"]] @ a_a + bias[u])
             d.qfrc_applied[:] = 0.0
-            d.qfrc_applied[a] = M[np.ix_(a, a)] @ a_a + M[np.ix_(a, u)] @ a_u + bias[a]
+            d.qfrc_applied[a] = M[ix["aa"]] @ a_a + M[ix["au"]] @ a_u + bias[a]
             if j == 0:
                 first = np.empty(self.system.nv)
                 first[self.system.idx_a], first[self.system.idx_u] = a_a, a_u

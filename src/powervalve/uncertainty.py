@@ -163,7 +163,7 @@ def perturbed_model(model: pin.Model, parameters: Mapping[str, Mapping[str, floa
     """
     out = pin.Model(model)
     for link, values in parameters.items():
-        joint, placement, old = _link_inertia(out, link)
+        joint, placement, old, own = _link_inertia(out, link)
         I_c = old.inertia.copy()  # about the centre of mass, in the link's frame
         new = pin.Inertia(
             float(values.get("mass", old.mass)),
@@ -171,7 +171,10 @@ def perturbed_model(model: pin.Model, parameters: Mapping[str, Mapping[str, floa
             I_c * float(values.get("inertia_scale", 1.0)),
         )
         out.inertias[joint] = out.inertias[joint] - placement.act(old) + placement.act(new)
-        _store_frame_inertia(out, link, new)
+        if own is not None:  # a merged link keeps its own inertia in its frame
+            frame = out.frames[own]
+            frame.inertia = new
+            out.frames[own] = frame
     return out
 
 
@@ -182,9 +185,9 @@ def perturbed_system(
     return system.with_model(perturbed_model(system.model, parameters))
 
 
-def _link_inertia(model: pin.Model, link: str) -> tuple[int, pin.SE3, pin.Inertia]:
+def _link_inertia(model: pin.Model, link: str) -> tuple[int, pin.SE3, pin.Inertia, int | None]:
     """(joint, placement of the link in the joint's frame, the link's own inertia in its
-    frame). A link merged into its joint by fixed joints keeps its inertia in its frame
+    frame, the frame that stores it or None for the joint's own body). A link merged into its joint by fixed joints keeps its inertia in its frame
     (or its fixed joint's); the joint's own body is what the joint carries besides them."""
     ids = [i for i, f in enumerate(model.frames) if f.name == link and f.type == pin.FrameType.BODY]
     if not ids:
@@ -206,12 +209,12 @@ def _link_inertia(model: pin.Model, link: str) -> tuple[int, pin.SE3, pin.Inerti
     own = _own_frame(model, ids[0])
     if own is not None:
         g = model.frames[own]
-        return joint, g.placement, g.inertia
+        return joint, g.placement, g.inertia, own
     carried = model.inertias[joint]
     for i, g in enumerate(model.frames):
         if g.parentJoint == joint and i != ids[0] and _has_inertia(g.inertia):
             carried = carried - g.placement.act(g.inertia)
-    return joint, pin.SE3.Identity(), carried
+    return joint, pin.SE3.Identity(), carried, None
 
 
 def _own_frame(model: pin.Model, body: int) -> int | None:
@@ -226,17 +229,6 @@ def _own_frame(model: pin.Model, body: int) -> int | None:
     if parent.type == pin.FrameType.FIXED_JOINT:  # a massless merged link
         return body
     return None
-
-
-def _store_frame_inertia(model: pin.Model, link: str, new: pin.Inertia) -> None:
-    for i, f in enumerate(model.frames):
-        if f.name == link and f.type == pin.FrameType.BODY:
-            own = _own_frame(model, i)
-            if own is not None:
-                frame = model.frames[own]
-                frame.inertia = new
-                model.frames[own] = frame
-            return
 
 
 def _has_inertia(I: pin.Inertia) -> bool:

@@ -33,7 +33,6 @@ class RobustEvaluator(Evaluator):
 
     def evaluate(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray | None = None) -> None:
         super().evaluate(q, v, a_ref)
-        self.nominal_energy = self.E
         for m in self.members:
             m.evaluate(q, v, a_ref)
         self.E = max(m.E for m in self.members)
