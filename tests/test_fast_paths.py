@@ -11,6 +11,7 @@ from powervalve.linalg import negated_solver
 from powervalve.valve import predictive as predictive_mod
 from powervalve.valve import tuning as valve_mod
 from powervalve.valve.paper import solve_coupling as _solve_coupling
+from powervalve.valve.prediction import HEUN, TAYLOR
 
 from .conftest import CRANE_UNACTUATED, CRANE_URDF, cart_pendulum_urdf, random_state, write
 from .test_power_identities import free_flyer_arm_urdf
@@ -34,17 +35,20 @@ def test_valve_evaluation_matches_system_dynamics(tmp_path):
         for _ in range(10):
             q, v = random_state(s, rng)
             dyn = s.dynamics(q, v)
-            ev.evaluate(q, v)
-            assert ev.E == pytest.approx(dyn.energy, rel=1e-10, abs=1e-12)
-            np.testing.assert_allclose(ev.w, dyn.w, rtol=1e-10, atol=1e-12)
-            assert ev.b == pytest.approx(dyn.b, rel=1e-10, abs=1e-12)
-            ev.prepare_prediction()
+            st = ev.evaluate(q, v)
+            assert st.E == pytest.approx(dyn.energy, rel=1e-10, abs=1e-12)
+            np.testing.assert_allclose(st.w, dyn.w, rtol=1e-10, atol=1e-12)
+            assert st.b == pytest.approx(dyn.b, rel=1e-10, abs=1e-12)
+            response = ev.response(st)
             a_a = rng.uniform(-2, 2, s.n_a)
             np.testing.assert_allclose(
-                -(ev.K @ a_a + ev.k), s.unactuated_acceleration(q, v, a_a), rtol=1e-10, atol=1e-10
+                -(response.K @ a_a + response.k),
+                s.unactuated_acceleration(q, v, a_a),
+                rtol=1e-10,
+                atol=1e-10,
             )
             # RNEA polarization against the Coriolis matrix: C_ua v_a
-            np.testing.assert_allclose(ev.C_ua_va, dyn.C_ua @ v[s.idx_a], rtol=1e-10, atol=1e-12)
+            np.testing.assert_allclose(st.C_ua_va, dyn.C_ua @ v[s.idx_a], rtol=1e-10, atol=1e-12)
 
 
 def test_energy_and_power_alone_match_system_dynamics(tmp_path):
@@ -57,10 +61,10 @@ def test_energy_and_power_alone_match_system_dynamics(tmp_path):
             q, v = random_state(s, rng)
             a_a = rng.uniform(-2, 2, s.n_a)
             dyn = s.dynamics(q, v)
-            ev.energy_power(q, v, a_a)
-            assert ev.E == pytest.approx(dyn.energy, rel=1e-10, abs=1e-12)
-            assert ev.P_ref == pytest.approx(s.power(q, v, a_a), rel=1e-10, abs=1e-12)
-            assert ev.P_paper == pytest.approx(ev.P_ref - dyn.gravity_power, rel=1e-10, abs=1e-12)
+            e = ev.energy_power(q, v, a_a)
+            assert e.E == pytest.approx(dyn.energy, rel=1e-10, abs=1e-12)
+            assert e.P_ref == pytest.approx(s.power(q, v, a_a), rel=1e-10, abs=1e-12)
+            assert e.P_paper == pytest.approx(e.P_ref - dyn.gravity_power, rel=1e-10, abs=1e-12)
 
 
 def test_paper_mode_step_is_eq_10(tmp_path):
@@ -127,12 +131,12 @@ def test_prediction_matches_the_dynamics_at_the_predicted_state(tmp_path):
         for k in range(20):
             q, v = random_state(s, rng)
             a_a = rng.uniform(-2, 2, s.n_a)
-            ev.evaluate(q, v)
-            ev.prepare_prediction()
+            st = ev.evaluate(q, v)
+            response = ev.response(st)
             heun = k % 2 == 1
             brake = float(np.linalg.norm(a_a))
-            P0 = float(ev.w @ a_a) + ev.b
-            prediction = ev.predict(a_a, P0, dt, heun=heun, brake=brake)
+            P0 = float(st.w @ a_a) + st.b
+            prediction = ev.predict(st, a_a, P0, dt, response, HEUN if heun else TAYLOR, brake)
             E1 = prediction.f
             acc = s.acceleration(q, v, a_a)
             q1 = pin.integrate(s.model, q, v * dt + acc * (0.5 * dt * dt))
@@ -142,9 +146,9 @@ def test_prediction_matches_the_dynamics_at_the_predicted_state(tmp_path):
                 q1 = pin.integrate(s.model, q, v * dt + dt * dt * (acc / 3 + acc1 / 6))
                 v1 = v + 0.5 * dt * (acc + acc1)
             P1 = s.power(q1, v1, a_a)
-            E1_ref = ev.E + 0.5 * dt * (P0 + P1)
+            E1_ref = st.E + 0.5 * dt * (P0 + P1)
             if P0 > 0.0 > P1:
-                E1_ref = max(E1_ref, ev.E + 0.5 * P0 * (P0 * dt / (P0 - P1)))
+                E1_ref = max(E1_ref, st.E + 0.5 * P0 * (P0 * dt / (P0 - P1)))
             Pg0, Pg1 = s.gravity_power(q, v), s.gravity_power(q1, v1)
             flow = abs(P0 - Pg0) + abs(Pg0) + abs(P1 - Pg1) + abs(Pg1)
             E1_ref += (
@@ -158,7 +162,7 @@ def test_prediction_matches_the_dynamics_at_the_predicted_state(tmp_path):
             # the start-state bound reports the same flow as a prediction whose end equals its
             # start (the kinetic part |P_u − P_g| and |P_g| at both ends)
             a_u = s.unactuated_acceleration(q, v, a_a)
-            _, far_flow = ev.far_bound(a_a, P0, dt, a_u, brake)
+            _, far_flow = ev.far_bound(st, a_a, P0, dt, a_u, brake)
             assert far_flow == pytest.approx(2 * abs(P0 - Pg0) + 2 * abs(Pg0), rel=1e-10, abs=1e-12)
 
 

@@ -13,7 +13,7 @@ from ..braking import HORIZON, BrakingLookahead, WorstLookahead, brake, fitting_
 from ..linalg import norm, solve
 from ..system import UnderactuatedSystem
 from .output import ValveOutput, ValveStatus
-from .prediction import Evaluator
+from .prediction import Evaluator, State
 from .regula_falsi import regula_falsi
 from .tuning import (
     BRAKE_BETA,
@@ -55,14 +55,13 @@ class BrakingGuard:
         """The brake no longer follows from an earlier check (a certified step)."""
         self._brake_radius = None
 
-    def check(
-        self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, out: ValveOutput, flow: float
-    ) -> ValveOutput:
+    def check(self, st: State, a_ref: np.ndarray, out: ValveOutput, flow: float) -> ValveOutput:
         """Where U couples q_a and q_u: keep the state after the sample one from which
         braking v_a to rest holds the bound (:mod:`powervalve.braking`), else blend the
-        one-sample choice toward the brake. ``flow``: the energy flow of the prediction that
-        accepted the reference [W] (for the rough account)."""
+        one-sample choice toward the brake, at the evaluated state ``st``. ``flow``: the energy
+        flow of the prediction that accepted the reference [W] (for the rough account)."""
         ev = self._ev
+        q, v = st.q, st.v
         E0 = out.energy
         T = self.energy_limit * (1.0 - TARGET_MARGIN)
         target = T if E0 <= T else E0
@@ -70,14 +69,14 @@ class BrakingGuard:
         # while |a_iso| can collapse within a few samples), within the ball
         R = math.sqrt(float(a_ref @ a_ref))
         if R == 0.0:
-            R = norm(ev.isolating())
+            R = norm(ev.isolating(st))
         radius = BRAKE_FRACTION * R
         if self._brake_radius is not None:
             # while engaged, keep braking at the radius the last check assumed: then the
             # brake from here is the tail of that check's rollout (recursively safe)
             radius = min(self._brake_radius, R)
         busy = out.active or E0 > T
-        if not busy and self._far(v, out, radius, flow, T):
+        if not busy and self._far(st, out, radius, flow, T):
             self._brake_radius = None
             return out
         if self._gate.skip(radius, busy):
@@ -93,29 +92,30 @@ class BrakingGuard:
             return out
         self._brake_radius = radius
         self._gate.checked(G, target, radius, True)
-        return self._toward_brake(q, v, out, R, radius, G, target, T)
+        return self._toward_brake(st, out, R, radius, G, target, T)
 
-    def _far(self, v: np.ndarray, out: ValveOutput, radius: float, flow: float, T: float) -> bool:
+    def _far(self, st: State, out: ValveOutput, radius: float, flow: float, T: float) -> bool:
         """Far from the limit: STATIC_SAFETY times a rough account of what the brake could
         bring in stays below the target. Its parts: the kick of an instant stop after the
         sample (v_u jumps by M_uu⁻¹ M_ua v_a), P_g kept up for the brake, and the sample's
         energy flow kept up for it."""
-        ev = self._ev
+        ev, v = self._ev, st.v
         sa, su = self.system.sa, self.system.su
         va = v[sa] + out.acceleration * self.dt  # v_a where the brake would start
         speed = math.sqrt(float(va.dot(va)))
         t_brake = min(speed / radius, HORIZON) if radius > 0.0 else HORIZON
-        y = ev.M_ua.dot(va)
-        kick = float(v[su].dot(y)) + 0.5 * float(y.dot(solve(ev.M[ev.ix_uu], y)))
-        rough = max(kick, 0.0) + abs(ev.Pg) * t_brake + 0.5 * flow * (self.dt + t_brake)
+        y = st.M_ua.dot(va)
+        kick = float(v[su].dot(y)) + 0.5 * float(y.dot(solve(st.M[ev.ix_uu], y)))
+        rough = max(kick, 0.0) + abs(st.Pg) * t_brake + 0.5 * flow * (self.dt + t_brake)
         return out.predicted_peak + STATIC_SAFETY * rough <= T
 
-    def _toward_brake(self, q: np.ndarray, v: np.ndarray, out: ValveOutput, R: float, radius: float, G: float,
-                      target: float, T: float) -> ValveOutput:  # fmt: skip
+    def _toward_brake(self, st: State, out: ValveOutput, R: float, radius: float, G: float, target: float,
+                      T: float) -> ValveOutput:  # fmt: skip
         """The one-sample choice fails the check (peak G > target): blend it toward the
         brake, or, where even the brake fails, take whichever peaks lower and report it."""
         ev, look = self._ev, self._lookahead
-        w, b, E0 = ev.w, ev.b, out.energy
+        q, v = st.q, st.v
+        w, b, E0 = st.w, st.b, out.energy
         v_a = v[self.system.sa]
         a_b = brake(v_a, fitting_radius(v_a, self.limit, radius), self.dt)
         G_b, first_b = look.peak(q, v, a_b, radius)
@@ -123,7 +123,7 @@ class BrakingGuard:
             # the whole ball (with limits: the hardest brake the actuators allow) may still
             # brake hard enough
             R_ball = (
-                max(R, norm(ev.isolating()))
+                max(R, norm(ev.isolating(st)))
                 if self.limit is None
                 else fitting_radius(v_a, self.limit, math.inf)
             )

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..system import UnderactuatedSystem
-from .prediction import Evaluator, Prediction
+from .prediction import TAYLOR, Evaluator, Prediction, Response, State
 
 
 class RobustEvaluator(Evaluator):
@@ -31,38 +31,40 @@ class RobustEvaluator(Evaluator):
         for m in self.members:
             m.gravity_separates = self.gravity_separates
 
-    def evaluate(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray | None = None) -> None:
-        super().evaluate(q, v, a_ref)
-        for m in self.members:
-            m.evaluate(q, v, a_ref)
-        self.E = max(m.E for m in self.members)
+    def evaluate(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray | None = None) -> State:
+        """The nominal state, with E_u the largest vertex energy and the vertices' states."""
+        nominal = super().evaluate(q, v, a_ref)
+        states = tuple(m.evaluate(q, v, a_ref) for m in self.members)
+        return nominal._replace(E=max(st.E for st in states), members=states)
 
-    def prepare_prediction(self) -> None:
-        super().prepare_prediction()
-        for m in self.members:
-            m.prepare_prediction()
+    def response(self, st: State) -> Response:
+        nominal = super().response(st)
+        return nominal._replace(
+            members=tuple(m.response(ms) for m, ms in zip(self.members, st.members, strict=True))
+        )
 
-    def far_bound(
-        self, a_a: np.ndarray, P0: float, dt: float, a_u: np.ndarray, brake: float = 0.0
-    ) -> tuple[float, float]:
+    def far_bound(self, st: State, a_a: np.ndarray, P0: float, dt: float, a_u: np.ndarray,
+                  brake: float = 0.0) -> tuple[float, float]:  # fmt: skip
         bound = flow = -np.inf
-        for m in self.members:
-            b, f = m.far_bound(a_a, _power(m, a_a), dt, m.unactuated(a_a), brake)
+        for m, ms in zip(self.members, st.members, strict=True):
+            b, f = m.far_bound(ms, a_a, _power(ms, a_a), dt, m.unactuated(ms, a_a), brake)
             bound, flow = max(bound, b), max(flow, f)
         return bound, flow
 
-    def predict(self, a_a: np.ndarray, P0: float, dt: float, a_u: np.ndarray | None = None,
-                heun: bool = False, brake: float = 0.0) -> Prediction:  # fmt: skip
+    def predict(self, st: State, a_a: np.ndarray, P0: float, dt: float,
+                a_u: np.ndarray | Response, method: str = TAYLOR,
+                brake: float = 0.0) -> Prediction:  # fmt: skip
         """The largest of the members' predictions (``P0`` and ``a_u``, the nominal model's,
-        are recomputed for each member)."""
+        are recomputed for each member: from its own :class:`Response` when ``a_u`` is one)."""
         f = peak = flow = -np.inf
-        for m in self.members:
-            p = m.predict(a_a, _power(m, a_a), dt, None if m.K is not None else m.unactuated(a_a),
-                          heun, brake)  # fmt: skip
+        responses = a_u.members if isinstance(a_u, Response) else (None,) * len(self.members)
+        for m, ms, mr in zip(self.members, st.members, responses, strict=True):
+            p = m.predict(ms, a_a, _power(ms, a_a), dt, m.unactuated(ms, a_a) if mr is None else mr,
+                          method, brake)  # fmt: skip
             f, peak, flow = max(f, p.f), max(peak, p.peak), max(flow, p.flow)
         return Prediction(f, peak, flow)
 
 
-def _power(m: Evaluator, a_a: np.ndarray) -> float:
-    """P_u(a_a) = wᵀ a_a + b of an evaluated member."""
-    return float(m.w @ a_a) + m.b
+def _power(st: State, a_a: np.ndarray) -> float:
+    """P_u(a_a) = wᵀ a_a + b at an evaluated member state."""
+    return float(st.w @ a_a) + st.b

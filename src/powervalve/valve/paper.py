@@ -20,13 +20,13 @@ class PaperValve(Strategy):
         self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, certified: bool = False
     ) -> ValveOutput:
         ev = self._ev
-        ev.energy_power(q, v, a_ref)
-        E = ev.E
+        e = ev.energy_power(q, v, a_ref)
+        E = e.E
         P_max = (self.energy_limit - E) / self.dt  # eq. (11)
         # eq. (9): the paper's P_u = v_uᵀ F_u (it has no gravity-coupling term P_g)
-        P_paper = ev.P_paper
+        P_paper = e.P_paper
         if not P_paper > P_max:  # eq. (10), "otherwise" branch
-            return ValveOutput(a_ref.copy(), 1.0, ev.P_ref, P_max, E, False, ev.P_ref)
+            return ValveOutput(a_ref.copy(), 1.0, e.P_ref, P_max, E, False, e.P_ref)
         status = ValveStatus.OK
         if abs(P_max) < PAPER_BETA_CLIP * abs(P_paper):
             beta = P_max / P_paper  # eq. (10)
@@ -37,15 +37,15 @@ class PaperValve(Strategy):
             status = ValveStatus.UNBOUNDED_BETA
         # eq. (10): a = β a_ref + (β − 1) M_ua⁻¹ C_ua v_a = a_ref + (β − 1) M_ua⁻¹ r_u, with
         # r_u = M_ua a_ref + C_ua v_a from the RNEA passes; then P_u = β P_paper + P_g
-        a = solve_coupling(pin.crba(ev.model, ev.data, q)[ev.ix_ua], ev.r[ev.su], a_ref, beta - 1.0)
+        a = solve_coupling(pin.crba(ev.model, ev.data, q)[ev.ix_ua], e.r[ev.su], a_ref, beta - 1.0)
         if a is not None:
-            return ValveOutput(a, beta, beta * P_paper + ev.Pg, P_max, E, True, ev.P_ref, status)
-        ev.blocks()  # singular M_ua: the least-squares M_ua⁺ C_ua v_a in eq. (10)
-        x = np.linalg.lstsq(ev.M_ua, ev.C_ua_va, rcond=1e-10)[0]
+            return ValveOutput(a, beta, beta * P_paper + e.Pg, P_max, E, True, e.P_ref, status)
+        st = ev.blocks(e)  # singular M_ua: the least-squares M_ua⁺ C_ua v_a in eq. (10)
+        x = np.linalg.lstsq(st.M_ua, st.C_ua_va, rcond=1e-10)[0]
         status = ValveStatus.SINGULAR_COUPLING  # the one status: the graver of the two
         a = beta * a_ref + (beta - 1.0) * x
-        P = float(ev.w.dot(a)) + ev.b
-        return ValveOutput(a, beta, P, P_max, E, True, ev.P_ref, status)
+        P = float(st.w.dot(a)) + st.b
+        return ValveOutput(a, beta, P, P_max, E, True, e.P_ref, status)
 
 
 def solve_coupling(

@@ -25,9 +25,6 @@ class PassThrough(Strategy):
     def step(
         self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, certified: bool = False
     ) -> ValveOutput:
-        ev = self._ev
-        ev.energy_power(q, v, a_ref)
-        P = ev.P_ref
-        return ValveOutput(
-            a_ref.copy(), 1.0, P, (self.energy_limit - ev.E) / self.dt, ev.E, False, P
-        )
+        e = self._ev.energy_power(q, v, a_ref)
+        P = e.P_ref
+        return ValveOutput(a_ref.copy(), 1.0, P, (self.energy_limit - e.E) / self.dt, e.E, False, P)

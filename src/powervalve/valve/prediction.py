@@ -37,8 +37,70 @@ class Prediction(NamedTuple):
     the scale of the prediction's error."""
 
 
+class Energetics(NamedTuple):
+    """E_u and P_u of the reference at one state (:meth:`Evaluator.energy_power`): what
+    modes "paper" and "none" need."""
+
+    q: np.ndarray
+    v: np.ndarray
+    a_ref: np.ndarray | None
+    E: float
+    """E_u [J] (over an uncertainty box: the largest vertex energy)."""
+    Pg: float
+    """P_g = v_aᵀ Δg_a [W] (zero where U separates)."""
+    P_ref: float
+    """P_u of the reference [W] (of a_a = 0 when a_ref is None)."""
+    P_paper: float
+    """P_ref − P_g: eq. (9) as published [W]."""
+    r: np.ndarray
+    """M_:a a_ref + C(q, v) [v_a; 0] (all rows; its u-rows are M_ua a_ref + C_ua v_a)."""
+    dga: np.ndarray | None
+    """Δg_a = g_a(q) − g_a(q_a, q_u⁰) where U couples, else None."""
+
+
+class State(NamedTuple):
+    """Everything the default valve's step reads at the evaluated state
+    (:meth:`Evaluator.evaluate`): :class:`Energetics` and the blocks from the CRBA."""
+
+    q: np.ndarray
+    v: np.ndarray
+    a_ref: np.ndarray | None
+    E: float
+    Pg: float
+    P_ref: float
+    P_paper: float
+    r: np.ndarray
+    dga: np.ndarray | None
+    M: np.ndarray
+    """M(q) (its upper triangle at least holds the full blocks the valve reads)."""
+    M_ua: np.ndarray
+    C_ua_va: np.ndarray
+    """C_ua v_a."""
+    w: np.ndarray
+    """P_u = wᵀ a_a + b: w = −M_uaᵀ v_u."""
+    b: float
+    """b = −v_uᵀ C_ua v_a + P_g."""
+    members: tuple[State, ...] = ()
+    """Over an uncertainty box: the state of each vertex model (:mod:`.ensemble`)."""
+
+
+class Response(NamedTuple):
+    """Eq. (7) at a state as an affine map, for many a_a: a_u = −(K a_a + k),
+    K = M_uu⁻¹ M_ua, k = M_uu⁻¹ nle_u (:meth:`Evaluator.response`)."""
+
+    K: np.ndarray
+    k: np.ndarray
+    members: tuple[Response, ...] = ()
+    """Over an uncertainty box: the map of each vertex model."""
+
+
+#: How :meth:`Evaluator.predict` gets the end state: a second-order Taylor step, or Heun's.
+TAYLOR, HEUN = "taylor", "heun"
+
+
 class Evaluator:
-    """Per-state work of the valve, on preallocated buffers (the hot path).
+    """Per-state work of the valve, on preallocated buffers (the hot path). Its results are
+    returned (:class:`State`, :class:`Energetics`, :class:`Prediction`), never stored.
 
     O(n) formulation: besides one CRBA for the blocks M_ua and M_uu, it needs
     only RNEA passes, never the O(n²) Coriolis matrix. Write y = [v_a; 0], z = [0; v_u]
@@ -53,6 +115,7 @@ class Evaluator:
 
     def __init__(self, system: UnderactuatedSystem) -> None:
         s = system
+        self.system = s
         self.model, self.data = s.model, s.data
         self.sa, self.su = s.sa, s.su
         self.ix_ua, self.ix_uu, self.ix_aa = s.ix_ua, s.ix_uu, s.ix_aa
@@ -64,17 +127,10 @@ class Evaluator:
         self._zeros = np.zeros(nv)
         self._acc = np.zeros(nv)  # [a_a; a_u]
         self._acc_a = np.zeros(nv)  # [a_a; 0]
-        self._rest = s._rest_scratch  # (q_a, q_u⁰) in the system's scratch buffer
-        # Where U separates, U(q) − U(q_a, q_u⁰) = U(q_a*, q_u) − U(q_a*, q_u⁰) for one fixed
-        # q_a* (the neutral one): one potential-energy pass instead of two.
-        self._squ = s.squ
-        self._q_fixed_a = s.rest_configuration(pin.neutral(s.model))  # (q_a*, ·)
-        self._U_fixed_rest = float(pin.computePotentialEnergy(s.model, s.data, self._q_fixed_a))
+        self._energy = s.energy_from  # E_u from its kinetic part
         self._gravity_difference = s.gravity_difference  # Δg_a(q); used only where U couples
         self.gravity_separates = s.gravity_separates
         self._response = s.unactuated_response  # eq. (7)
-        self.K: np.ndarray | None = None
-        self.a_ref: np.ndarray | None = None
 
     def _coupling(
         self, q: np.ndarray, v: np.ndarray, acc_a: np.ndarray
@@ -87,110 +143,87 @@ class Evaluator:
         r -= pin.rnea(m, d, q, half_z, self._zeros)
         return half_z, r
 
-    def evaluate(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray | None = None) -> None:
-        """E_u at (q, v), and P_u of the reference a_ref (zeros when None), with the blocks.
+    def _gravity(self, q: np.ndarray, v: np.ndarray) -> tuple[float, np.ndarray | None]:
+        """(P_g, Δg_a) where U couples: P_g = v_aᵀ Δg_a, Δg_a = g_a(q) − g_a(q_a, q_u⁰) (two
+        gravity passes)."""
+        dga = self._gravity_difference(q)
+        return float(v[self.sa].dot(dga)), dga
 
-        Sets ``E``, ``Pg``, ``P_ref`` = P_u(a_ref) and ``P_paper`` = P_ref − P_g (eq. 9 as
-        published) from two RNEA passes, the CRBA (for ``M_ua``, ``w``, ``b`` and
-        ``C_ua_va``, see :meth:`blocks`) and one potential-energy pass (plus two gravity
-        passes when U couples q_a and q_u). :meth:`energy_power` does without the CRBA.
+    def evaluate(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray | None = None) -> State:
+        """E_u at (q, v), P_u of the reference a_ref (zeros when None), and the blocks.
+
+        Two RNEA passes, the CRBA and two potential-energy passes (plus two gravity passes
+        where U couples q_a and q_u). :meth:`energy_power` does without the CRBA.
         """
-        m, d = self.model, self.data
-        self.q, self.v = q, v
         if a_ref is None:
             acc = self._zeros
         else:
             acc = self._acc_a
             acc[self.sa] = a_ref
-        self.a_ref = a_ref
         half_z, r = self._coupling(q, v, acc)  # r = M_:a a_ref + C(q, v) y
-        self.r = r
-        self.P_paper = P_paper = -2.0 * float(half_z.dot(r))
-        self.Pg = Pg = 0.0 if self.gravity_separates else self._gravity(q, v)
-        self.P_ref = P_paper + Pg
-        # eq. (3) generalised: E_u = ½ v_uᵀ M_uu v_u + U(q) − U(q_a, q_u⁰)
-        self.blocks()
-        U = pin.computePotentialEnergy(m, d)  # from the placements the CRBA just left
-        self.E = self._kinetic + U - pin.computePotentialEnergy(m, d, self._rest(q))
+        P_paper = -2.0 * float(half_z.dot(r))
+        Pg, dga = (0.0, None) if self.gravity_separates else self._gravity(q, v)
+        # the WORLD convention leaves the joint placements at q in data (same cost, same M)
+        M = pin.crba(self.model, self.data, q, _WORLD)
+        M_ua, C_ua_va, w, b, kinetic = self._blocks(M, v, r, a_ref, Pg)
+        E = self._energy(kinetic, q, placed=True)  # eq. (3) generalised
+        return State(q, v, a_ref, E, Pg, P_paper + Pg, P_paper, r, dga, M, M_ua, C_ua_va, w, b)
 
-    def _gravity(self, q: np.ndarray, v: np.ndarray) -> float:
-        """P_g = v_aᵀ Δg_a at the evaluated state, Δg_a = g_a(q) − g_a(q_a, q_u⁰) kept as ``dga``."""
-        self.dga = dga = self._gravity_difference(q)
-        return float(v[self.sa].dot(dga))
+    def _blocks(self, M: np.ndarray, v: np.ndarray, r: np.ndarray, a_ref: np.ndarray | None,
+                Pg: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float]:  # fmt: skip
+        """(M_ua, C_ua v_a, w, b, T_u): P_u = wᵀ a_a + b with w = −M_uaᵀ v_u,
+        b = −v_uᵀ C_ua v_a + P_g, and T_u = ½ v_uᵀ M_uu v_u."""
+        su = self.su
+        M_ua = M[self.ix_ua]
+        vu = v[su]
+        Cy = r[su]
+        if a_ref is not None:
+            Cy = Cy - M_ua @ a_ref
+        y = vu.dot(M[su])  # one product gives v_uᵀ M_ua (at sa) and v_uᵀ M_uu (at su)
+        return M_ua, Cy, -y[self.sa], Pg - float(vu.dot(Cy)), 0.5 * float(y[su].dot(vu))
 
-    def energy_power(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray) -> None:
+    def energy_power(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray) -> Energetics:
         """E_u and P_u(a_ref) alone, without the CRBA (modes "paper" and "none").
 
-        The same ``E``, ``Pg``, ``P_ref``, ``P_paper`` and ``r`` as :meth:`evaluate`, with
-        fewer passes and no CRBA: the kinetic energy T(½ z) = ¼ T_u comes from the body
-        velocities that the second RNEA pass leaves in ``data``, and where U separates the
-        potential part needs one pass (see ``_q_fixed_a``). :meth:`blocks` can follow.
+        The kinetic energy T(½ z) = ¼ T_u comes from the body velocities that the second
+        RNEA pass leaves in ``data``, and where U separates the potential part needs one
+        pass; :meth:`blocks` can follow.
         """
-        m, d = self.model, self.data
-        self.q, self.v, self.a_ref = q, v, a_ref
         acc = self._acc_a
         acc[self.sa] = a_ref
         half_z, r = self._coupling(q, v, acc)  # its last pass leaves the velocities of ½ z
-        self.r = r
-        self.P_paper = P = -2.0 * float(half_z.dot(r))
-        kinetic = 4.0 * pin.computeKineticEnergy(m, d)
-        if self.gravity_separates:
-            self.Pg = 0.0
-            self.P_ref = P
-            qf = self._q_fixed_a
-            qf[self._squ] = q[self._squ]
-            self.E = kinetic + pin.computePotentialEnergy(m, d, qf) - self._U_fixed_rest
-        else:
-            self.Pg = Pg = self._gravity(q, v)
-            self.P_ref = P + Pg
-            U = pin.computePotentialEnergy(m, d, q)
-            self.E = kinetic + U - pin.computePotentialEnergy(m, d, self._rest(q))
+        P_paper = -2.0 * float(half_z.dot(r))
+        kinetic = 4.0 * pin.computeKineticEnergy(self.model, self.data)
+        Pg, dga = (0.0, None) if self.gravity_separates else self._gravity(q, v)
+        E = self._energy(kinetic, q, one_pass=True)
+        return Energetics(q, v, a_ref, E, Pg, P_paper + Pg, P_paper, r, dga)
 
-    def blocks(self) -> None:
-        """The CRBA and what follows from it at the evaluated state: ``M``, ``M_ua``,
-        ``C_ua_va``, and P_u = wᵀ a_a + b with w = −M_uaᵀ v_u, b = −v_uᵀ C_ua v_a + P_g."""
-        su = self.su
-        # the WORLD convention leaves the joint placements at q in data (same cost, same M)
-        M = pin.crba(self.model, self.data, self.q, _WORLD)
-        self.M = M
-        self.M_ua = M_ua = M[self.ix_ua]
-        self.K = None
-        vu = self.v[su]
-        Cy = self.r[su]
-        if self.a_ref is not None:
-            Cy = Cy - M_ua @ self.a_ref
-        self.C_ua_va = Cy
-        y = vu.dot(M[su])  # one product gives v_uᵀ M_ua (at sa) and v_uᵀ M_uu (at su)
-        self._kinetic = 0.5 * y[su].dot(vu)
-        self.w = -y[self.sa]
-        self.b = self.Pg - float(vu.dot(Cy))
+    def blocks(self, e: Energetics) -> State:
+        """The :class:`State` of an :class:`Energetics`: the CRBA and what follows from it."""
+        M = pin.crba(self.model, self.data, e.q)
+        M_ua, C_ua_va, w, b, _ = self._blocks(M, e.v, e.r, e.a_ref, e.Pg)
+        return State(*e, M, M_ua, C_ua_va, w, b)
 
-    def unactuated(self, a_a: np.ndarray) -> np.ndarray:
-        """a_u = −M_uu⁻¹ (M_ua a_a + nle_u) (eq. 7) for one a_a: one RNEA pass."""
+    def unactuated(self, st: State, a_a: np.ndarray) -> np.ndarray:
+        """a_u = −M_uu⁻¹ (M_ua a_a + nle_u) (eq. 7) at the state for one a_a: one RNEA pass."""
         acc = self._acc_a
         acc[self.sa] = a_a
-        return self._response(self.q, self.v, acc, self.M)[0]
+        return self._response(st.q, st.v, acc, st.M)[0]
 
-    def prepare_prediction(self) -> None:
-        """For many a_a: a_u(a_a) = −(K a_a + k), K = M_uu⁻¹ M_ua, k = M_uu⁻¹ nle_u (eq. 7);
-        once per evaluated state."""
-        if self.K is not None:
-            return
-        nle_u = pin.rnea(self.model, self.data, self.q, self.v, self._zeros)[self.su]
-        sol = solve(self.M[self.ix_uu], np.column_stack((self.M_ua, nle_u)))
-        self.K = sol[:, :-1]
-        self.k = sol[:, -1]
+    def response(self, st: State) -> Response:
+        """Eq. (7) at the state as an affine map in a_a (for many a_a): one RNEA pass and a
+        solve with n_a + 1 right-hand sides."""
+        nle_u = pin.rnea(self.model, self.data, st.q, st.v, self._zeros)[self.su]
+        sol = solve(st.M[self.ix_uu], np.column_stack((st.M_ua, nle_u)))
+        return Response(sol[:, :-1], sol[:, -1])
 
-    def isolating(self) -> np.ndarray:
+    def isolating(self, st: State) -> np.ndarray:
         """a_iso: M_ua a = −C_ua v_a (F_u = 0), damped least squares."""
-        M = self.M
-        return isolating_solution(
-            self.M_ua, self.C_ua_va, coupling_scale(M[self.ix_uu], M[self.ix_aa])
-        )
+        M = st.M
+        return isolating_solution(st.M_ua, st.C_ua_va, coupling_scale(M[self.ix_uu], M[self.ix_aa]))
 
-    def far_bound(
-        self, a_a: np.ndarray, P0: float, dt: float, a_u: np.ndarray, brake: float = 0.0
-    ) -> tuple[float, float]:
+    def far_bound(self, st: State, a_a: np.ndarray, P0: float, dt: float, a_u: np.ndarray,
+                  brake: float = 0.0) -> tuple[float, float]:  # fmt: skip
         """An upper bound on E_u over the coming sample under constant a_a, from the start
         state alone (no end state): |P_u| ≤ |v_u| |r_u| + |P_g| with r_u = M_ua a_a + C_ua v_a
         (Cauchy–Schwarz), v_u grown by dt |a_u| and P_g by dt |a_aᵀ Δg_a|; FAR_SAFETY times
@@ -199,31 +232,32 @@ class Evaluator:
         :meth:`predict` would give it with P_u(dt) = P_u(0) (the braking lookahead's rough
         account uses it)."""
         # r_u: the evaluated one when a_a is the evaluated reference
-        r_u = self.r[self.su] if a_a is self.a_ref else self.C_ua_va + self.M_ua @ a_a
-        vu = self.v[self.su]
+        r_u = st.r[self.su] if a_a is st.a_ref else st.C_ua_va + st.M_ua @ a_a
+        vu = st.v[self.su]
         speed = math.sqrt(float(vu.dot(vu))) + dt * math.sqrt(float(a_u.dot(a_u)))
         flow = speed * math.sqrt(float(r_u.dot(r_u)))
         reserve = 0.0
-        if not self.gravity_separates:
-            Pg_bound = abs(self.Pg) + dt * abs(float(a_a.dot(self.dga)))
+        Pg = st.Pg
+        if st.dga is not None:
+            Pg_bound = abs(Pg) + dt * abs(float(a_a.dot(st.dga)))
             flow += Pg_bound
             if brake > 0.0:
-                va = self.v[self.sa] + a_a * dt
+                va = st.v[self.sa] + a_a * dt
                 reserve = (
                     BRAKING_RESERVE * Pg_bound * min(math.sqrt(float(va.dot(va))) / brake, HORIZON)
                 )
-        Pg = self.Pg
-        return self.E + FAR_SAFETY * dt * flow + reserve, energy_flow(P0 - Pg, Pg, P0 - Pg, Pg)
+        return st.E + FAR_SAFETY * dt * flow + reserve, energy_flow(P0 - Pg, Pg, P0 - Pg, Pg)
 
-    def predict(self, a_a: np.ndarray, P0: float, dt: float, a_u: np.ndarray | None = None,
-                heun: bool = False, brake: float = 0.0) -> Prediction:  # fmt: skip
-        """Predicted E_u over [0, dt] under constant a_a.
+    def predict(self, st: State, a_a: np.ndarray, P0: float, dt: float,
+                a_u: np.ndarray | Response, method: str = TAYLOR,
+                brake: float = 0.0) -> Prediction:  # fmt: skip
+        """Predicted E_u over [0, dt] under constant a_a, from the state ``st``.
 
-        The state x1 at dt comes from a second-order Taylor step (a_u from eq. 7, given or
-        from :meth:`prepare_prediction`), or with ``heun`` from a Heun step (a_u again at the
-        Taylor end state: error O(dt³) in v instead of O(dt²), one CRBA and one RNEA more);
-        where U couples, ``brake`` > 0 (|a_ref|) adds the braking reserve (BRAKING_RESERVE).
-        P_u(dt) is evaluated there exactly, and
+        The state x1 at dt comes from a second-order Taylor step (a_u from eq. 7: given, or
+        from the state's :class:`Response`), or with ``method`` HEUN from a Heun step (a_u
+        again at the Taylor end state: error O(dt³) in v instead of O(dt²), one CRBA and one
+        RNEA more); where U couples, ``brake`` > 0 (|a_ref|) adds the braking reserve
+        (BRAKING_RESERVE). P_u(dt) is evaluated there exactly, and
         E_u(dt) = E0 + ½ dt (P0 + P1) (trapezoid rule, error O(dt³)). P_u(τ) is taken
         linear in between, so E_u(τ) is the quadratic with E(0) = E0, Ė(0) = P0,
         Ė(dt) = P1. ``peak`` is its largest value on [0, dt]; ``f`` the same without the
@@ -232,31 +266,32 @@ class Evaluator:
         sa, su, m = self.sa, self.su, self.model
         acc = self._acc
         acc[sa] = a_a
-        acc[su] = -(self.K @ a_a + self.k) if a_u is None else a_u
-        v = self.v
-        q1 = pin.integrate(m, self.q, (v + acc * (0.5 * dt)) * dt)
+        acc[su] = -(a_u.K @ a_a + a_u.k) if isinstance(a_u, Response) else a_u
+        v = st.v
+        q1 = pin.integrate(m, st.q, (v + acc * (0.5 * dt)) * dt)
         v1 = v + acc * dt
         acc_a = self._acc_a
         acc_a[sa] = a_a
-        if heun:
+        if method == HEUN:
             # Heun: a_u again at the Taylor end state, then the end state under a constant jerk
             acc1 = acc.copy()
             acc1[su] = self._response(q1, v1, acc_a)[0]
-            q1 = pin.integrate(m, self.q, (v + acc * (dt / 3.0) + acc1 * (dt / 6.0)) * dt)
+            q1 = pin.integrate(m, st.q, (v + acc * (dt / 3.0) + acc1 * (dt / 6.0)) * dt)
             v1 = v + (acc + acc1) * (0.5 * dt)
         half_z, r = self._coupling(q1, v1, acc_a)
         # eq. (9) at x1: P_u = −v_uᵀ (M_ua a_a + C_ua v_a) + P_g
         P1 = -2.0 * float(half_z.dot(r))
         reserve = 0.0
         Pg1 = 0.0
-        if not self.gravity_separates:
+        if st.dga is not None:
             Pg1 = float(v1[sa].dot(self._gravity_difference(q1)))
             if Pg1 > 0.0 and brake > 0.0:
                 t_brake = min(norm(v1[sa]) / brake, HORIZON)
                 reserve = BRAKING_RESERVE * Pg1 * t_brake
-        flow = energy_flow(P0 - self.Pg, self.Pg, P1, Pg1)  # P1: the kinetic part, so far
+        Pg0 = st.Pg
+        flow = energy_flow(P0 - Pg0, Pg0, P1, Pg1)  # P1: the kinetic part, so far
         P1 += Pg1
-        E0 = self.E
+        E0 = st.E
         E1 = E0 + 0.5 * dt * (P0 + P1)
         f = E1
         if P0 > 0.0 > P1:  # interior maximum of the quadratic, where P_u crosses zero

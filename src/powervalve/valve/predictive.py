@@ -14,7 +14,7 @@ from .admissible import Ball, Box, Region
 from .braking import BrakingGuard
 from .ensemble import RobustEvaluator
 from .output import ValveOutput, ValveStatus
-from .prediction import Evaluator, Prediction
+from .prediction import HEUN, TAYLOR, Evaluator, Prediction, Response, State
 from .search import EXTRACTING, ISOLATING, REFERENCE, Candidate, Predict, first, search
 from .tuning import (
     FAR_FRACTION,
@@ -58,52 +58,53 @@ class PredictiveValve:
         if not math.isfinite(float(a_ref.dot(a_ref)) + float(q.dot(q))):
             self.system.check_state(q, v)
             self.system.check_actuated(a_ref)
+        st = self._ev.evaluate(q, v, a_ref)
         if certified:
             if self.guard is not None:
                 self.guard.release()
-            return self.one_sample(q, v, a_ref, braking_reserve=False)[0]
-        out, flow = self.one_sample(q, v, a_ref)
+            return self.one_sample(st, a_ref, braking_reserve=False)[0]
+        out, flow = self.one_sample(st, a_ref)
         if self.guard is None:
             return out
-        return self.guard.check(q, v, a_ref, out, flow)
+        return self.guard.check(st, a_ref, out, flow)
 
-    def one_sample(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray,
+    def one_sample(self, st: State, a_ref: np.ndarray,
                    braking_reserve: bool = True) -> tuple[ValveOutput, float]:  # fmt: skip
-        """The one-sample valve (docs/design.md §4), and the energy flow [W] of the
+        """The one-sample valve (docs/design.md §4) at the evaluated state, and the energy flow [W] of the
         prediction that decided an accepted reference (the braking guard's rough account).
         ``braking_reserve``: where U couples, count what P_g > 0 would still bring in while
         a brake follows (a certified step knows what follows instead)."""
         ev = self._ev
-        ev.evaluate(q, v, a_ref)
-        E0, dt = ev.E, self.dt
+        E0, dt = st.E, self.dt
         P_max = (self.energy_limit - E0) / dt  # eq. (11), reported for comparison
         T = self.energy_limit * (1.0 - TARGET_MARGIN)
-        P_user = ev.P_ref
+        P_user = st.P_ref
         a_user = a_ref
         clipped = False
         if self.acceleration_limit is not None:  # the box of the actuators' limits
             box = self._box = Box.at(
-                self.acceleration_limit, v[self.system.sa], dt, self.velocity_limit
+                self.acceleration_limit, st.v[self.system.sa], dt, self.velocity_limit
             )
             if not box.contains(a_ref):  # the reference asks for more than the actuators give
                 a_ref = box.pull_in(a_ref)
                 clipped = True
         if self.shed_time is None and E0 <= T:  # no damping injection
-            P_ref = P_user if not clipped else float(ev.w @ a_ref) + ev.b
+            P_ref = P_user if not clipped else float(st.w @ a_ref) + st.b
             shed, a_iso = clipped, None
+            response = None
         else:
-            a_ref, P_ref, shed, a_iso = self._damped(a_ref, E0, T)
+            a_ref, P_ref, shed, a_iso, response = self._damped(st, a_ref, E0, T)
             shed = shed or clipped
         brake = norm(a_ref) if braking_reserve and not ev.gravity_separates else 0.0
-        a_u = ev.unactuated(a_ref)
+        a_u = ev.unactuated(st, a_ref)
         # Far below the limit: a bound from the sample's start state instead of a prediction
         if E0 < FAR_FRACTION * T:
-            far, flow = ev.far_bound(a_ref, P_ref, dt, a_u, brake)
+            far, flow = ev.far_bound(st, a_ref, P_ref, dt, a_u, brake)
             if far <= FAR_FRACTION * T:
                 return ValveOutput(
                     a_ref.copy(), 1.0, P_ref, P_max, E0, shed, P_user, ValveStatus.OK, far
                 ), flow
-        taylor = ev.predict(a_ref, P_ref, dt, a_u, False, brake)
+        taylor = ev.predict(st, a_ref, P_ref, dt, a_u, TAYLOR, brake)
         # Clearly inside: even an error of half the energy that flows over the sample (the
         # Taylor end state errs by O(dt²) in v) would keep E_u below the target.
         if taylor.f + HEUN_FRACTION * dt * taylor.flow <= T:
@@ -111,11 +112,12 @@ class PredictiveValve:
             return ValveOutput(
                 a_ref.copy(), 1.0, P_ref, P_max, E0, shed, P_user, status, taylor.peak
             ), taylor.flow
-        ev.prepare_prediction()  # the search predicts many candidates
+        if response is None:
+            response = ev.response(st)  # the search predicts many candidates
         exact = ev.predict
 
         def predict(a: np.ndarray, P: float, dt: float) -> Prediction:  # near the limit: Heun
-            return exact(a, P, dt, None, True, brake)
+            return exact(st, a, P, dt, response, HEUN, brake)
 
         ref = predict(a_ref, P_ref, dt)
         # Taylor and Heun disagree by a good part of the limit: the sample is too long for
@@ -127,40 +129,42 @@ class PredictiveValve:
                 a_ref.copy(), 1.0, P_ref, P_max, E0, shed, P_user, holding, ref.peak
             ), ref.flow
         out = self._searched(
-            predict, a_user, a_ref, P_ref, ref, a_iso, E0, T, P_max, P_user, holding
+            predict, st, a_user, a_ref, P_ref, ref, a_iso, T, P_max, P_user, holding
         )
         return out, ref.flow
 
     def _damped(
-        self, a_ref: np.ndarray, E0: float, T: float
-    ) -> tuple[np.ndarray, float, bool, np.ndarray | None]:
+        self, st: State, a_ref: np.ndarray, E0: float, T: float
+    ) -> tuple[np.ndarray, float, bool, np.ndarray | None, Response | None]:
         """Damping injection a_ref − κ w lowers P_u by κ |w|², κ = 1 / (τ tr(M_uu⁻¹ M_ua M_uaᵀ)),
         so that the scale does not depend on the masses; no frequency is needed. Above the
         limit it is how the valve comes down (τ = recovery_time); below it, only with the
-        shedding option (τ = shed_time). Returns (a_ref, P_ref, shed, a_iso if computed)."""
+        shedding option (τ = shed_time). Returns (a_ref, P_ref, shed, a_iso if computed, the
+        state's eq. (7) map if computed)."""
         ev = self._ev
-        w, b = ev.w, ev.b
-        P_ref = P_user = ev.P_ref
+        w, b = st.w, st.b
+        P_ref = P_user = st.P_ref
         shed = False
         tau = self.shed_time
         if E0 > T:
             tau = self.recovery_time if tau is None else min(tau, self.recovery_time)
-        a_iso = None
+        a_iso: np.ndarray | None = None
+        response: Response | None = None
         if tau is not None:
-            ev.prepare_prediction()
-            gain = float(np.sum(ev.K * ev.M_ua))
+            response = ev.response(st)
+            gain = float(np.sum(response.K * st.M_ua))
             ww = float(w @ w)
             if gain > 0.0 and ww > 0.0:
                 kappa = 1.0 / (tau * gain)
                 if self._box is not None:  # with limits: the box bounds the injection
                     a_ref = self._box.pull_in(a_ref - w * kappa)
                     P_ref = float(w @ a_ref) + b
-                    return a_ref, P_ref, P_ref != P_user, None
+                    return a_ref, P_ref, P_ref != P_user, None, response
                 if self.shed_time is None:
                     # recovery alone keeps to the ball max(|a_ref|, |a_iso|): the largest
                     # κ' ≤ κ with |a_ref − κ' w| ≤ R (the larger root of |a_ref − κ w| = R).
                     # The shedding option, which the user asks for, is not bounded so.
-                    a_iso = ev.isolating()
+                    a_iso = ev.isolating(st)
                     R2 = max(float(a_ref @ a_ref), float(a_iso @ a_iso))
                     aw = float(a_ref @ w)
                     kappa = min(
@@ -170,17 +174,17 @@ class PredictiveValve:
                 a_ref = a_ref - w * kappa
                 P_ref = float(w @ a_ref) + b
                 shed = P_ref != P_user
-        return a_ref, P_ref, shed, a_iso
+        return a_ref, P_ref, shed, a_iso, response
 
-    def _searched(self, predict: Predict, a_user: np.ndarray, a_ref: np.ndarray, P_ref: float, ref: Prediction,
-                  a_iso: np.ndarray | None, E0: float, T: float, P_max: float, P_user: float,
+    def _searched(self, predict: Predict, st: State, a_user: np.ndarray, a_ref: np.ndarray, P_ref: float,
+                  ref: Prediction, a_iso: np.ndarray | None, T: float, P_max: float, P_user: float,
                   holding: ValveStatus) -> ValveOutput:  # fmt: skip
         """The reference would break the bound: the candidate nearest it that fits (see
         :func:`~powervalve.valve.search.search`), else the lowest prediction, reported."""
-        ev, dt = self._ev, self.dt
-        w, b = ev.w, ev.b
+        ev, dt, E0 = self._ev, self.dt, st.E
+        w, b = st.w, st.b
         if a_iso is None:
-            a_iso = ev.isolating()  # F_u = 0 (least squares, minimum norm)
+            a_iso = ev.isolating(st)  # F_u = 0 (least squares, minimum norm)
         region: Region
         if self._box is not None:  # with limits: the box
             region = self._box
@@ -202,7 +206,7 @@ class PredictiveValve:
             P_ext = float(w @ a_ext) + b
             ext = predict(a_ext, P_ext, dt)
             cands.append(Candidate(ext.f, -1.0, a_ext, P_ext, ext.peak, EXTRACTING))
-        found = search(predict, ev, a_ref, cands, region, target, dt)
+        found = search(predict, st, a_ref, cands, region, target, dt)
         if found is not None:
             return ValveOutput(
                 np.array(found.a, dtype=float),

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..linalg import norm
 from .admissible import Region
-from .prediction import Evaluator, Prediction
+from .prediction import Prediction, State
 from .regula_falsi import regula_falsi
 from .tuning import INSIDE_FRACTION, PROJECTION_MARGIN, PROJECTION_STEP, SPAN_TOLERANCE
 
@@ -41,7 +41,7 @@ def first(c: Candidate) -> float:
     return c.f
 
 
-def search(predict: Predict, ev: Evaluator, a_ref: np.ndarray, cands: list[Candidate], region: Region,
+def search(predict: Predict, st: State, a_ref: np.ndarray, cands: list[Candidate], region: Region,
             target: float, dt: float) -> Candidate | None:  # fmt: skip
     """The acceleration nearest the reference whose prediction f fits under ``target``.
 
@@ -57,15 +57,15 @@ def search(predict: Predict, ev: Evaluator, a_ref: np.ndarray, cands: list[Candi
     if ref.f <= target:  # above the limit, the reference itself already comes down
         return ref
     if iso.f <= target:
-        s_, a, P, pk = _largest_feasible(predict, ev.E, iso, ref, target, dt)
+        s_, a, P, pk = _largest_feasible(predict, st.E, iso, ref, target, dt)
         return Candidate(target, s_, a, P, pk)
     if len(cands) > 2 and cands[2].kind == EXTRACTING:
         ext = cands[2]
         if ext.f <= target:
-            s_, a, P, pk = _largest_feasible(predict, ev.E, ext, iso, target, dt)
+            s_, a, P, pk = _largest_feasible(predict, st.E, ext, iso, target, dt)
             return Candidate(target, -(1.0 - s_), a, P, pk)
     if region.radius > 0.0:
-        best = _project(predict, ev, a_ref, region, target, dt, min(cands, key=first))
+        best = _project(predict, st, a_ref, region, target, dt, min(cands, key=first))
         if best.f <= target:
             return best
         cands.append(best)
@@ -94,7 +94,7 @@ def _largest_feasible(predict: Predict, E0: float, lo: Candidate, hi: Candidate,
     return s, lo.a + s * d, lo.P + s * dP, pk
 
 
-def _project(predict: Predict, ev: Evaluator, a_ref: np.ndarray, region: Region, target: float, dt: float,
+def _project(predict: Predict, st: State, a_ref: np.ndarray, region: Region, target: float, dt: float,
              best: Candidate, iterations: int = 4) -> Candidate:  # fmt: skip
     """Gauss-Newton projection of a_ref onto {a : f(a) ≤ target, a in the region}.
 
@@ -102,7 +102,7 @@ def _project(predict: Predict, ev: Evaluator, a_ref: np.ndarray, region: Region,
     onto that half-space, then onto the ball; repeats. Returns the feasible point nearest
     a_ref that was found, else the point with the lowest f.
     """
-    w, b = ev.w, ev.b
+    w, b = st.w, st.b
     n = a_ref.size
     a = np.array(best.a, dtype=float)
     f = best.f
