@@ -12,6 +12,7 @@ import numpy as np
 from ..braking import HORIZON, BrakingLookahead, WorstLookahead, brake, fitting_radius
 from ..linalg import norm, solve
 from ..system import UnderactuatedSystem
+from .admissible import Box
 from .output import ValveOutput, ValveStatus
 from .prediction import Evaluator, State
 from .regula_falsi import regula_falsi
@@ -55,11 +56,13 @@ class BrakingGuard:
         """The brake no longer follows from an earlier check (a certified step)."""
         self._brake_radius = None
 
-    def check(self, st: State, a_ref: np.ndarray, out: ValveOutput, flow: float) -> ValveOutput:
+    def check(self, st: State, a_ref: np.ndarray, out: ValveOutput, flow: float,
+              box: Box | None = None) -> ValveOutput:  # fmt: skip
         """Where U couples q_a and q_u: keep the state after the sample one from which
         braking v_a to rest holds the bound (:mod:`powervalve.braking`), else blend the
         one-sample choice toward the brake, at the evaluated state ``st``. ``flow``: the energy
-        flow of the prediction that accepted the reference [W] (for the rough account)."""
+        flow of the prediction that accepted the reference [W] (for the rough account);
+        ``box``: the step's admissible box, with limits."""
         ev = self._ev
         q, v = st.q, st.v
         E0 = out.energy
@@ -73,7 +76,9 @@ class BrakingGuard:
         radius = BRAKE_FRACTION * R
         if self._brake_radius is not None:
             # while engaged, keep braking at the radius the last check assumed: then the
-            # brake from here is the tail of that check's rollout (recursively safe)
+            # brake from here is the tail of that check's rollout (recursively safe); never
+            # above the reference's magnitude (a harder brake than the reference asks for is
+            # tried only where this one fails, see _toward_brake)
             radius = min(self._brake_radius, R)
         busy = out.active or E0 > T
         if not busy and self._far(st, out, radius, flow, T):
@@ -92,7 +97,7 @@ class BrakingGuard:
             return out
         self._brake_radius = radius
         self._gate.checked(G, target, radius, True)
-        return self._toward_brake(st, out, R, radius, G, target, T)
+        return self._toward_brake(st, out, R, radius, G, target, T, box)
 
     def _far(self, st: State, out: ValveOutput, radius: float, flow: float, T: float) -> bool:
         """Far from the limit: STATIC_SAFETY times a rough account of what the brake could
@@ -103,6 +108,7 @@ class BrakingGuard:
         sa, su = self.system.sa, self.system.su
         va = v[sa] + out.acceleration * self.dt  # v_a where the brake would start
         speed = math.sqrt(float(va.dot(va)))
+        radius = fitting_radius(va, self.limit, radius)  # the brake's own deceleration
         t_brake = min(speed / radius, HORIZON) if radius > 0.0 else HORIZON
         y = st.M_ua.dot(va)
         kick = float(v[su].dot(y)) + 0.5 * float(y.dot(solve(st.M[ev.ix_uu], y)))
@@ -110,7 +116,7 @@ class BrakingGuard:
         return out.predicted_peak + STATIC_SAFETY * rough <= T
 
     def _toward_brake(self, st: State, out: ValveOutput, R: float, radius: float, G: float, target: float,
-                      T: float) -> ValveOutput:  # fmt: skip
+                      T: float, box: Box | None) -> ValveOutput:  # fmt: skip
         """The one-sample choice fails the check (peak G > target): blend it toward the
         brake, or, where even the brake fails, take whichever peaks lower and report it."""
         ev, look = self._ev, self._lookahead
@@ -133,6 +139,21 @@ class BrakingGuard:
                 if G_hard < G_b:
                     radius, a_b, G_b, first_b = R_ball, a_hard, G_hard, first_hard
                     self._brake_radius = radius
+        if G_b > target and self.limit is not None:
+            # with limits any admissible first sample may precede the hardest brake: the
+            # one-sample choice itself, or the box's vertex with the lowest P_u (it extracts
+            # the most over the sample), may hold where braking from now on does not
+            G_h, _ = look.peak(q, v, out.acceleration, math.inf)
+            if G_h <= target:
+                self._brake_radius = math.inf
+                return out
+            if box is not None:
+                a_ext = box.lowest(w)
+                G_e, first_e = look.peak(q, v, a_ext, math.inf)
+                if G_e < G_b:
+                    a_b, G_b, first_b = a_ext, G_e, first_e
+                    radius = self._brake_radius = math.inf
+                    G = G_h  # the one-sample choice with the same brake after it
         if G_b > target:
             # even braking now cannot hold the bound: brake or go on, whichever peaks lower;
             # report it unless that peak is within the prediction's tolerance
@@ -187,7 +208,9 @@ class _LookaheadGate:
 
     def skip(self, radius: float, busy: bool) -> bool:
         self.gap += 1
-        if busy or self.left <= 0 or not abs(radius - self.radius) <= RADIUS_DRIFT * self.radius:
+        if busy or self.left <= 0 or not math.isfinite(radius):
+            return False
+        if not abs(radius - self.radius) <= RADIUS_DRIFT * self.radius:
             return False
         self.left -= 1
         return True

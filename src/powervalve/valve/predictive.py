@@ -66,7 +66,7 @@ class PredictiveValve:
         out, flow = self.one_sample(st, a_ref)
         if self.guard is None:
             return out
-        return self.guard.check(st, a_ref, out, flow)
+        return self.guard.check(st, a_ref, out, flow, self._box)
 
     def one_sample(self, st: State, a_ref: np.ndarray,
                    braking_reserve: bool = True) -> tuple[ValveOutput, float]:  # fmt: skip
