@@ -145,3 +145,19 @@ def test_a_valve_with_limits_never_runs_the_chain_away():
     loose = pv.PowerValve(system, limit, 0.002, acceleration_limit=box, braking_lookahead=False)
     ran = pv.rollout(loose, ref(), q0, duration=8.0)
     assert ran.energy_peak.max() > 10 * free.energy_peak.max()
+
+
+def test_where_every_brake_fails_a_first_sample_that_extracts_can_still_hold():
+    """A chain whose potential couples q_a and q_u (tests/data/limited_chain_21.toml): at
+    t = 3.38 s every brake from the state the valve reaches fails (the hardest one within the
+    limits lifts E_u to 1.006 E_umax within one sample), while one sample at the box's
+    lowest-P_u vertex, then the hardest brake, holds. Braking from there ran over the bound."""
+    sc = pv.load_scenario(ROOT / "tests" / "data" / "limited_chain_21.toml")
+    system = sc.system()
+    tr = pv.simulate(sc)
+    assert tr.energy_peak.max() <= sc.energy_limit * (1 + 1e-3)
+    limit = np.array([sc.acceleration_limit[j] for j in system.actuated])
+    assert np.all(np.abs(tr.a[:, system.idx_a]) <= limit * (1 + 1e-12))
+    # the step where the brakes fail is reported, and no later one
+    cannot = np.nonzero(tr.status == int(pv.ValveStatus.CANNOT_HOLD))[0]
+    assert cannot.size <= 1

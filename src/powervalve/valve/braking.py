@@ -6,6 +6,7 @@ blend toward the brake where the one-sample choice fails. The rollout itself is
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -74,6 +75,7 @@ class BrakingGuard:
         if R == 0.0:
             R = norm(ev.isolating(st))
         radius = BRAKE_FRACTION * R
+        carried = self._brake_radius  # the radius the last check engaged, if any
         if self._brake_radius is not None:
             # while engaged, keep braking at the radius the last check assumed: then the
             # brake from here is the tail of that check's rollout (recursively safe); never
@@ -97,7 +99,7 @@ class BrakingGuard:
             return out
         self._brake_radius = radius
         self._gate.checked(G, target, radius, True)
-        return self._toward_brake(st, out, R, radius, G, target, T, box)
+        return self._toward_brake(st, out, R, radius, G, target, T, box, carried)
 
     def _far(self, st: State, out: ValveOutput, radius: float, flow: float, T: float) -> bool:
         """Far from the limit: STATIC_SAFETY times a rough account of what the brake could
@@ -116,78 +118,120 @@ class BrakingGuard:
         return out.predicted_peak + STATIC_SAFETY * rough <= T
 
     def _toward_brake(self, st: State, out: ValveOutput, R: float, radius: float, G: float, target: float,
-                      T: float, box: Box | None) -> ValveOutput:  # fmt: skip
+                      T: float, box: Box | None, carried: float | None) -> ValveOutput:  # fmt: skip
         """The one-sample choice fails the check (peak G > target): blend it toward the
         brake, or, where even the brake fails, take whichever peaks lower and report it."""
-        ev, look = self._ev, self._lookahead
+        look = self._lookahead
         q, v = st.q, st.v
-        w, b, E0 = st.w, st.b, out.energy
         v_a = v[self.system.sa]
         a_b = brake(v_a, fitting_radius(v_a, self.limit, radius), self.dt)
-        G_b, first_b = look.peak(q, v, a_b, radius)
-        if G_b > target:
-            # the whole ball (with limits: the hardest brake the actuators allow) may still
-            # brake hard enough
-            R_ball = (
-                max(R, norm(ev.isolating(st)))
-                if self.limit is None
-                else fitting_radius(v_a, self.limit, math.inf)
-            )
-            if R_ball > radius * WHOLE_BALL_GAIN:
-                a_hard = brake(v_a, R_ball, self.dt)
-                G_hard, first_hard = look.peak(q, v, a_hard, R_ball)
-                if G_hard < G_b:
-                    radius, a_b, G_b, first_b = R_ball, a_hard, G_hard, first_hard
-                    self._brake_radius = radius
-        if G_b > target and self.limit is not None:
-            # with limits any admissible first sample may precede the hardest brake: the
-            # one-sample choice itself, or the box's vertex with the lowest P_u (it extracts
-            # the most over the sample), may hold where braking from now on does not
-            G_h, _ = look.peak(q, v, out.acceleration, math.inf)
-            if G_h <= target:
-                self._brake_radius = math.inf
-                return out
-            if box is not None:
-                a_ext = box.lowest(w)
-                G_e, first_e = look.peak(q, v, a_ext, math.inf)
-                if G_e < G_b:
-                    a_b, G_b, first_b = a_ext, G_e, first_e
-                    radius = self._brake_radius = math.inf
-                    G = G_h  # the one-sample choice with the same brake after it
-        if G_b > target:
-            # even braking now cannot hold the bound: brake or go on, whichever peaks lower;
-            # report it unless that peak is within the prediction's tolerance
-            status = (
-                out.status
-                if min(G, G_b) <= target + PREDICTION_TOLERANCE * T
-                else ValveStatus.CANNOT_HOLD
-            )
-            if G < G_b:
-                return out._replace(status=status)
-            P = float(w @ a_b) + b
-            return out._replace(
-                acceleration=a_b,
-                beta=BRAKE_BETA,
-                power=P,
-                active=True,
-                status=status,
-                predicted_peak=max(E0, first_b),
-            )
+        backup = _Backup(a_b, radius, *look.peak(q, v, a_b, radius))
+        if backup.G > target:
+            harder = self._harder(st, out, R, backup, target, box, carried)
+            if harder is None:
+                return out  # the one-sample choice holds with the hardest brake after it
+            backup, G_choice = harder
+            if G_choice is not None:
+                G = G_choice
+        if backup.G > target:
+            return self._least_bad(st, out, backup, G, target, T)
         # regula falsi on s in a_b + s (a − a_b): G(0) = G_b ≤ target < G(1) = G, nearly
         # affine in s (s moves only the first sample), aiming a little below the target:
         # the next sample's check then has room for what this one's rollout missed
+        a_b, radius, G_b = backup.a, backup.radius, backup.G
         aim = target - BRAKE_SLACK * (target - G_b)
         d = out.acceleration - a_b
         s_lo, first = regula_falsi(lambda s: look.peak(q, v, a_b + s * d, radius), G_b, G, aim=aim,
                                    accept=target, done=lambda g: g >= aim, iterations=BRAKE_ITERATIONS)  # fmt: skip
         if first is None:
-            first = first_b
+            first = backup.first
         a = a_b + s_lo * d
-        P = float(w @ a) + b
+        P = float(st.w @ a) + st.b
         beta = BRAKE_BETA + s_lo * (out.beta - BRAKE_BETA)
         return out._replace(
-            acceleration=a, beta=beta, power=P, active=True, predicted_peak=max(E0, first)
+            acceleration=a, beta=beta, power=P, active=True, predicted_peak=max(out.energy, first)
         )
+
+    def _harder(self, st: State, out: ValveOutput, R: float, backup: _Backup, target: float,
+                box: Box | None, carried: float | None) -> tuple[_Backup, float | None] | None:  # fmt: skip
+        """The brake at the check's radius fails: try harder ones, the lowest kept (and
+        carried to the next step). Returns None where the one-sample choice holds with the
+        hardest brake after it, else (the best backup, the one-sample choice's peak when
+        that changed)."""
+        ev, look = self._ev, self._lookahead
+        q, v, limit = st.q, st.v, self.limit
+        v_a = v[self.system.sa]
+        # the whole ball (with limits: the hardest brake the actuators allow)
+        R_ball = (
+            max(R, norm(ev.isolating(st)))
+            if limit is None
+            else fitting_radius(v_a, limit, math.inf)
+        )
+        if R_ball > backup.radius * WHOLE_BALL_GAIN:
+            backup = self._lower(st, backup, R_ball)
+        if limit is None or backup.G <= target:
+            return backup, None
+        if carried is not None and carried > backup.radius:
+            # the brake the last check engaged, where the reference has since shrunk below
+            # it: from a state that check certified, it is the tail of that check's rollout
+            backup = self._lower(st, backup, carried)
+            if backup.G <= target:
+                return backup, None
+        # with limits any admissible first sample may precede the hardest brake: the
+        # one-sample choice itself, or the box's vertex with the lowest P_u (it extracts the
+        # most over the sample), may hold where braking from now on does not
+        G_h, _ = look.peak(q, v, out.acceleration, math.inf)
+        if G_h <= target:
+            self._brake_radius = math.inf
+            return None
+        if box is not None:
+            a_ext = box.lowest(st.w)
+            tried = _Backup(a_ext, math.inf, *look.peak(q, v, a_ext, math.inf))
+            if tried.G < backup.G:
+                self._brake_radius = math.inf
+                return tried, G_h  # the one-sample choice with the same brake after it
+        return backup, None
+
+    def _lower(self, st: State, backup: _Backup, radius: float) -> _Backup:
+        """The brake at ``radius`` where it peaks lower than ``backup`` (and carried to the
+        next step then), else ``backup``."""
+        v_a = st.v[self.system.sa]
+        a = brake(v_a, fitting_radius(v_a, self.limit, radius), self.dt)
+        tried = _Backup(a, radius, *self._lookahead.peak(st.q, st.v, a, radius))
+        if tried.G < backup.G:
+            self._brake_radius = radius
+            return tried
+        return backup
+
+    def _least_bad(self, st: State, out: ValveOutput, backup: _Backup, G: float, target: float,
+                   T: float) -> ValveOutput:  # fmt: skip
+        """Even braking now cannot hold the bound: brake or go on, whichever peaks lower;
+        reported unless that peak is within the prediction's tolerance."""
+        status = (
+            out.status
+            if min(G, backup.G) <= target + PREDICTION_TOLERANCE * T
+            else ValveStatus.CANNOT_HOLD
+        )
+        if G < backup.G:
+            return out._replace(status=status)
+        return out._replace(
+            acceleration=backup.a,
+            beta=BRAKE_BETA,
+            power=float(st.w @ backup.a) + st.b,
+            active=True,
+            status=status,
+            predicted_peak=max(out.energy, backup.first),
+        )
+
+
+class _Backup(NamedTuple):
+    """A backup the guard rolled out: the first sample's acceleration, the brake's radius
+    after it, the rollout's peak and E_u after the first sample."""
+
+    a: np.ndarray
+    radius: float
+    G: float
+    first: float
 
 
 class _LookaheadGate:
