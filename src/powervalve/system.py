@@ -386,29 +386,31 @@ class UnderactuatedSystem:
         vu = v[self.su]
         return self.energy_from(0.5 * float(vu.dot(M[self.ix_uu].dot(vu))), q)
 
-    def energy_from(self, kinetic: float, q: np.ndarray, *, placed: bool = False,
-                    one_pass: bool = False) -> float:  # fmt: skip
+    def energy_from(self, kinetic: float, q: np.ndarray, placed: bool = False) -> float:
         """E_u [J] = kinetic + U(q) − U(q_a, q_u⁰) from its kinetic part ½ v_uᵀ M_uu v_u:
         the one place E_u's potential part is computed (the valve's fast paths get the
-        kinetic part from the blocks they already have).
+        kinetic part from the blocks they already have; :meth:`energy_from_separated` is its
+        one-pass form where U separates).
 
         Args:
             placed: ``self.data`` already holds the joint placements at q (as a CRBA in the
                 WORLD convention leaves them): U(q) without a kinematics pass.
-            one_pass: Where U separates (:attr:`gravity_separates`), use
-                U(q) − U(q_a, q_u⁰) = U(q_a*, q_u) − U(q_a*, q_u⁰) for one fixed q_a* (the
-                neutral one): one potential-energy pass instead of two.
         """
         m, d = self.model, self.data
-        if one_pass and self.gravity_separates:
-            if self._fixed is None:
-                qf = self.rest_configuration(pin.neutral(m))
-                self._fixed = qf, float(pin.computePotentialEnergy(m, d, qf))
-            qf, U_rest = self._fixed
-            qf[self.squ] = q[self.squ]
-            return kinetic + pin.computePotentialEnergy(m, d, qf) - U_rest
         U = pin.computePotentialEnergy(m, d) if placed else pin.computePotentialEnergy(m, d, q)
         return kinetic + U - pin.computePotentialEnergy(m, d, self._rest_scratch(q))
+
+    def energy_from_separated(self, kinetic: float, q: np.ndarray) -> float:
+        """:meth:`energy_from` where U separates (:attr:`gravity_separates`; not checked
+        here): U(q) − U(q_a, q_u⁰) = U(q_a*, q_u) − U(q_a*, q_u⁰) for one fixed q_a* (the
+        neutral one), one potential-energy pass instead of two."""
+        m, d = self.model, self.data
+        if self._fixed is None:
+            qf = self.rest_configuration(pin.neutral(m))
+            self._fixed = qf, float(pin.computePotentialEnergy(m, d, qf))
+        qf, U_rest = self._fixed
+        qf[self.squ] = q[self.squ]
+        return kinetic + pin.computePotentialEnergy(m, d, qf) - U_rest
 
     def gravity_difference(self, q: FloatArray, g: FloatArray | None = None) -> np.ndarray:
         """Δg_a = g_a(q) − g_a(q_a, q_u⁰) (zero when U separates), from g = g(q) if given."""

@@ -128,6 +128,8 @@ class Evaluator:
         self._acc = np.zeros(nv)  # [a_a; a_u]
         self._acc_a = np.zeros(nv)  # [a_a; 0]
         self._energy = s.energy_from  # E_u from its kinetic part
+        # ... in one potential-energy pass where U separates (modes "paper" and "none")
+        self._energy_alone = s.energy_from_separated if s.gravity_separates else s.energy_from
         self._gravity_difference = s.gravity_difference  # Δg_a(q); used only where U couples
         self.gravity_separates = s.gravity_separates
         self._response = s.unactuated_response  # eq. (7)
@@ -166,7 +168,7 @@ class Evaluator:
         # the WORLD convention leaves the joint placements at q in data (same cost, same M)
         M = pin.crba(self.model, self.data, q, _WORLD)
         M_ua, C_ua_va, w, b, kinetic = self._blocks(M, v, r, a_ref, Pg)
-        E = self._energy(kinetic, q, placed=True)  # eq. (3) generalised
+        E = self._energy(kinetic, q, True)  # eq. (3) generalised, from the CRBA's placements
         return State(q, v, a_ref, E, Pg, P_paper + Pg, P_paper, r, dga, M, M_ua, C_ua_va, w, b)
 
     def _blocks(self, M: np.ndarray, v: np.ndarray, r: np.ndarray, a_ref: np.ndarray | None,
@@ -195,7 +197,7 @@ class Evaluator:
         P_paper = -2.0 * float(half_z.dot(r))
         kinetic = 4.0 * pin.computeKineticEnergy(self.model, self.data)
         Pg, dga = (0.0, None) if self.gravity_separates else self._gravity(q, v)
-        E = self._energy(kinetic, q, one_pass=True)
+        E = self._energy_alone(kinetic, q)
         return Energetics(q, v, a_ref, E, Pg, P_paper + Pg, P_paper, r, dga)
 
     def blocks(self, e: Energetics) -> State:
