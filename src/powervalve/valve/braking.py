@@ -123,9 +123,7 @@ class BrakingGuard:
         brake, or, where even the brake fails, take whichever peaks lower and report it."""
         look = self._lookahead
         q, v = st.q, st.v
-        v_a = v[self.system.sa]
-        a_b = brake(v_a, fitting_radius(v_a, self.limit, radius), self.dt)
-        backup = _Backup(a_b, radius, *look.peak(q, v, a_b, radius))
+        backup = self._braking(st, radius)
         if backup.G > target:
             harder = self._harder(st, out, R, backup, target, box, carried)
             if harder is None:
@@ -192,12 +190,16 @@ class BrakingGuard:
                 return tried, G_h  # the one-sample choice with the same brake after it
         return backup, None
 
+    def _braking(self, st: State, radius: float) -> _Backup:
+        """The brake from now at ``radius`` (within the limits), rolled out."""
+        v_a = st.v[self.system.sa]
+        a = brake(v_a, fitting_radius(v_a, self.limit, radius), self.dt)
+        return _Backup(a, radius, *self._lookahead.peak(st.q, st.v, a, radius))
+
     def _lower(self, st: State, backup: _Backup, radius: float) -> _Backup:
         """The brake at ``radius`` where it peaks lower than ``backup`` (and carried to the
         next step then), else ``backup``."""
-        v_a = st.v[self.system.sa]
-        a = brake(v_a, fitting_radius(v_a, self.limit, radius), self.dt)
-        tried = _Backup(a, radius, *self._lookahead.peak(st.q, st.v, a, radius))
+        tried = self._braking(st, radius)
         if tried.G < backup.G:
             self._brake_radius = radius
             return tried

@@ -115,7 +115,6 @@ class Evaluator:
 
     def __init__(self, system: UnderactuatedSystem) -> None:
         s = system
-        self.system = s
         self.model, self.data = s.model, s.data
         self.sa, self.su = s.sa, s.su
         self.ix_ua, self.ix_uu, self.ix_aa = s.ix_ua, s.ix_uu, s.ix_aa
