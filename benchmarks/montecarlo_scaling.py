@@ -12,7 +12,7 @@ import os
 import platform
 from pathlib import Path
 
-from powervalve.montecarlo import montecarlo
+from powervalve.apps.montecarlo import montecarlo
 
 ROOT = Path(__file__).resolve().parents[1]
 

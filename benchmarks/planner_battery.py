@@ -37,7 +37,7 @@ def start_of(scenario: pv.Scenario, system: pv.UnderactuatedSystem) -> dict[str,
 def rest_energy(scenario: pv.Scenario, system: pv.UnderactuatedSystem) -> float:
     """E_u of the rest posture at the last target (the stable equilibrium there)."""
     from powervalve.plan.equilibrium import rest_posture
-    from powervalve.references import resolve_targets
+    from powervalve.sim.references import resolve_targets
 
     q_last = resolve_targets(system, scenario.targets, scenario.initial_configuration(system))[-1][
         1

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 import powervalve as pv
-from powervalve.integrate import held_acceleration, rk4_step
+from powervalve.model.integrate import held_acceleration, rk4_step
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))

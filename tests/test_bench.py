@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 import powervalve as pv
-from powervalve.bench import bench_system, run_bench
+from powervalve.apps.bench import bench_system, run_bench
 
 from .conftest import CRANE_UNACTUATED, CRANE_URDF
 
@@ -23,7 +23,7 @@ def test_bench_rows_on_the_crane():
 
 
 def test_bench_cli_writes_json(tmp_path, monkeypatch, capsys):
-    import powervalve.bench as bench
+    import powervalve.apps.bench as bench
 
     crane = pv.UnderactuatedSystem.from_urdf(CRANE_URDF, CRANE_UNACTUATED)
     monkeypatch.setattr(bench, "default_systems", lambda: [("crane", crane)])

@@ -1,4 +1,4 @@
-"""The braking lookahead (powervalve.braking): its backup policy, its rollout against an
+"""The braking lookahead (powervalve.valve.lookahead): its backup policy, its rollout against an
 independent simulation, the physics it rests on, and what it buys on chains whose
 potential couples q_a and q_u."""
 
@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 import powervalve as pv
-from powervalve import braking, isolation
-from powervalve.braking import BrakingLookahead, brake, brake_samples
+from powervalve.model import isolation
+from powervalve.valve import lookahead as braking
+from powervalve.valve.lookahead import BrakingLookahead, brake, brake_samples
 
 from .conftest import ROOT
 
@@ -48,7 +49,7 @@ def test_energy_is_conserved_once_the_actuated_joints_rest():
     v = np.zeros(system.nv)
     v[system.idx_u] = 1.5
     tr = pv.rollout(valve, lambda t, qa, va: np.zeros(1), q, v, duration=2.0, substeps=4)
-    assert valve._ev.gravity_separates is False
+    assert valve.kernel.gravity_separates is False
     swing = np.ptp(tr.energy) / (np.abs(tr.energy).max())
     assert swing < 1e-6
     # and it is not conserved when the shoulder moves (the test can fail)
@@ -154,7 +155,7 @@ def test_the_braking_radius_carries_over_and_reset_forgets_it():
     valve = pv.PowerValve(system, sc.energy_limit, sc.dt)
     for k in range(len(tr.beta)):  # replay the run's states through the valve
         state = tr.q[k], tr.v[k], tr.a_ref[k]
-        engaged = valve._strategy.guard._brake_radius is not None
+        engaged = valve.strategy.guard.engaged_radius is not None
         carried = valve.filter(*state)
         if engaged:
             fresh = pv.PowerValve(system, sc.energy_limit, sc.dt).filter(*state)

@@ -8,14 +8,14 @@ import sys
 import numpy as np
 import pytest
 
-from powervalve.cli import main
+from powervalve.apps.cli import main
 
 from .conftest import CRANE_URDF, PAPER_TOML
 
 
 def run_cli(*args, cwd=None):
     return subprocess.run(
-        [sys.executable, "-m", "powervalve.cli", *map(str, args)],
+        [sys.executable, "-m", "powervalve.apps.cli", *map(str, args)],
         capture_output=True, text=True, cwd=cwd, timeout=600,
     )  # fmt: skip
 
@@ -120,7 +120,8 @@ def test_demo_writes_its_files(tmp_path):
 
 def test_planned_scenario_that_cannot_be_planned_is_one_line(tmp_path):
     sc = short_scenario(tmp_path, **{"energy_limit = 0.025": "energy_limit = 1e-9",
-                                     "[reference]": '[limits]\nacceleration = 0.8\n[reference]\ntype = "planned"\nobjective = "fixed_horizon"\nhorizon = 0.5'})  # fmt: skip
+                                     "[reference]": '[limits]\nacceleration = 0.8\n[reference]\ntype = "planned"\nobjective = "fixed_horizon"\nhorizon = 0.5',
+                                     'mode = "paper"': 'mode = "predictive"'})  # fmt: skip
     r = run_cli("run", sc)
     assert r.returncode == 1
     assert (

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 import powervalve as pv
-from powervalve import braking
-from powervalve.linalg import negated_solver
-from powervalve.valve import predictive as predictive_mod
+from powervalve.model.linalg import negated_solver
+from powervalve.valve import lookahead as braking
 from powervalve.valve import tuning as valve_mod
-from powervalve.valve.paper import solve_coupling as _solve_coupling
-from powervalve.valve.prediction import HEUN, TAYLOR
+from powervalve.valve.kernel import HEUN, TAYLOR
+from powervalve.valve.modes import predictive as predictive_mod
+from powervalve.valve.modes.paper import solve_coupling as _solve_coupling
 
 from .conftest import CRANE_UNACTUATED, CRANE_URDF, cart_pendulum_urdf, random_state, write
 from .test_power_identities import free_flyer_arm_urdf
@@ -31,7 +31,7 @@ def systems(tmp_path):
 def test_valve_evaluation_matches_system_dynamics(tmp_path):
     rng = np.random.default_rng(7)
     for s in systems(tmp_path):
-        ev = pv.PowerValve(s, 1.0, 0.005)._ev
+        ev = pv.PowerValve(s, 1.0, 0.005).kernel
         for _ in range(10):
             q, v = random_state(s, rng)
             dyn = s.dynamics(q, v)
@@ -56,7 +56,7 @@ def test_energy_and_power_alone_match_system_dynamics(tmp_path):
     RNEA pass leaves, U from one pass where it separates; against CRBA + Coriolis matrix."""
     rng = np.random.default_rng(17)
     for s in systems(tmp_path):
-        ev = pv.PowerValve(s, 1.0, 0.005, mode="none")._ev
+        ev = pv.PowerValve(s, 1.0, 0.005, mode="none").kernel
         for _ in range(10):
             q, v = random_state(s, rng)
             a_a = rng.uniform(-2, 2, s.n_a)
@@ -127,7 +127,7 @@ def test_prediction_matches_the_dynamics_at_the_predicted_state(tmp_path):
     rng = np.random.default_rng(9)
     dt = 0.005
     for s in systems(tmp_path):
-        ev = pv.PowerValve(s, 1.0, dt)._ev
+        ev = pv.PowerValve(s, 1.0, dt).kernel
         for k in range(20):
             q, v = random_state(s, rng)
             a_a = rng.uniform(-2, 2, s.n_a)
@@ -206,7 +206,7 @@ def test_default_substeps_agree_with_a_fine_integration():
 
 
 def test_gufunc_solve_matches_numpy_and_raises_on_singular():
-    from powervalve.linalg import solve
+    from powervalve.model.linalg import solve
 
     rng = np.random.default_rng(10)
     for n in (1, 2, 6):
@@ -220,7 +220,7 @@ def test_gufunc_solve_matches_numpy_and_raises_on_singular():
 def test_isolating_solution_uses_the_smaller_system_and_agrees():
     """Wide M_ua (n_a > n_u, e.g. a free-flyer base): the n_u × n_u form equals the
     n_a × n_a damped least squares."""
-    from powervalve.isolation import ISOLATION_DAMPING, isolating_solution
+    from powervalve.model.isolation import ISOLATION_DAMPING, isolating_solution
 
     rng = np.random.default_rng(11)
     for n_u, n_a in ((1, 3), (2, 5), (6, 32), (3, 3), (4, 2)):

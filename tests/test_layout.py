@@ -1,10 +1,12 @@
-"""The package's layout: no import cycles (lazy imports inside functions included), and
-one copy of the bundled data."""
+"""The package's layout: packages in layers along the data flow, no import cycles (lazy
+imports inside functions included), small modules and functions, distinct module names,
+and one copy of the bundled data."""
 
 from __future__ import annotations
 
 import ast
 import os
+import sys
 from pathlib import Path
 
 import powervalve
@@ -83,6 +85,84 @@ def test_no_import_cycles():
         if m not in state:
             visit(m, [m])
     assert not cycles, cycles
+
+
+#: The ladder: a module imports only from lower rungs (and its own package). valve and plan
+#: share a rung and import neither each other. exceptions, extras and resources are leaves
+#: that every layer may use (and version); the package's own __init__ re-exports, and is the top.
+RUNGS = {"model": 1, "valve": 2, "plan": 2, "sim": 3, "apps": 4}
+LEAVES = {
+    "powervalve.exceptions",
+    "powervalve.extras",
+    "powervalve.resources",
+    "powervalve.version",
+}
+
+
+def _layer(module: str) -> str:
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else ""
+
+
+def test_arrows_go_down_the_ladder_only():
+    wrong = []
+    for path in PACKAGE.rglob("*.py"):
+        name = _module_name(path)
+        if name == "powervalve":
+            continue
+        if name in LEAVES:
+            deps = _imports(path) - {"powervalve"}
+            wrong += [f"{name} -> {d}" for d in deps if d not in LEAVES]
+            continue
+        layer = _layer(name)
+        assert layer in RUNGS, f"{name} lies outside the packages {sorted(RUNGS)}"
+        for dep in _imports(path):
+            if dep in LEAVES or _layer(dep) == layer:
+                continue
+            if dep == "powervalve" or RUNGS.get(_layer(dep), 99) >= RUNGS[layer]:
+                wrong.append(f"{name} -> {dep}")
+    assert not wrong, wrong
+
+
+def test_every_package_says_what_it_owns():
+    for init in PACKAGE.rglob("__init__.py"):
+        doc = ast.get_docstring(ast.parse(init.read_text()))
+        assert doc and len(doc) > 80, init
+
+
+def test_modules_and_functions_stay_small():
+    big, long = [], []
+    for path in PACKAGE.rglob("*.py"):
+        text = path.read_text()
+        if text.count("\n") > 350:
+            big.append(f"{path.name}: {text.count(chr(10))} lines")
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                body = node.body
+                if isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
+                    body = body[1:]
+                if body and body[-1].end_lineno - body[0].lineno + 1 > 50:  # type: ignore[operator]
+                    long.append(f"{path.name}:{node.lineno} {node.name}")
+    assert not big and not long, (big, long)
+
+
+def test_module_names_are_distinct_and_shadow_no_standard_module():
+    names = [p.stem for p in PACKAGE.rglob("*.py") if p.stem != "__init__"]
+    assert len(names) == len(set(names)), sorted(n for n in names if names.count(n) > 1)
+    assert not set(names) & set(sys.stdlib_module_names), set(names) & set(sys.stdlib_module_names)
+
+
+def test_the_core_imports_no_extra():
+    """Filtering needs only the core: importing powervalve loads no optional dependency."""
+    import subprocess
+
+    code = (
+        "import sys, powervalve as pv; pv.PowerValve; "
+        "print(' '.join(m for m in ('crocoddyl', 'mim_solvers', 'dask', 'matplotlib', 'meshcat', "
+        "'mujoco', 'tqdm') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == ""
 
 
 def test_bundled_data_is_one_copy():

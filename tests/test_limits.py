@@ -54,11 +54,18 @@ def test_bad_limits_are_clear_errors(crane):
         pv.PowerValve(crane, 0.025, 0.005, velocity_limit=1.0)
 
 
-def test_scenario_limits_reach_the_default_valve_only():
+def test_scenario_limits_reach_the_default_valve_and_no_mode_drops_them(caplog):
     scenario = pv.load_scenario(ROOT / "examples" / "tower_crane_planned.toml")
     system = scenario.system()
     np.testing.assert_array_equal(scenario.valve(system).acceleration_limit, [0.873, 0.8])
-    assert scenario.valve(system, "paper").acceleration_limit is None
+    with pytest.raises(
+        pv.ValveModeError, match=r"mode 'paper' would ignore \[limits\]; mode 'predictive'"
+    ):
+        scenario.valve(system, "paper")
+    with caplog.at_level("WARNING", logger="powervalve"):
+        baseline = scenario.valve(system, "none")  # the unfiltered baseline: said, not refused
+    assert baseline.acceleration_limit is None
+    assert "[limits] do not apply to the unfiltered run (mode 'none')" in caplog.text
 
 
 def test_recovery_from_16_times_the_limit_does_not_stall():

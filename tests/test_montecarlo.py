@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import powervalve as pv
-from powervalve.cli import main
-from powervalve.montecarlo import montecarlo, run_sample
+from powervalve.apps.cli import main
+from powervalve.apps.montecarlo import montecarlo, run_sample
 
 from .conftest import ROOT
 

@@ -10,8 +10,8 @@ import pinocchio as pin
 import pytest
 
 import powervalve as pv
-from powervalve import metrics
-from powervalve.plan.model import HeldAccelerationModel, TargetAtRestModel
+from powervalve.plan.action_models import HeldAccelerationModel, TargetAtRestModel
+from powervalve.sim import metrics
 
 from .conftest import CRANE_UNACTUATED, CRANE_URDF, ROOT, cart_pendulum_urdf, random_state, write
 
@@ -217,7 +217,7 @@ def test_bad_requests_raise(crane):
         pv.plan_move(crane, q0, None, MOVE_1, horizon=0.0, **kw)
     with pytest.raises(pv.PlanError, match="horizon must be a positive"):
         pv.plan_move(crane, q0, None, MOVE_1, horizon=-1.0, **kw)
-    with pytest.raises(pv.PlanError, match="needs an acceleration limit"):
+    with pytest.raises(pv.PlanError, match=r"needs \[limits\] acceleration"):
         pv.plan_move(crane, q0, None, MOVE_1, energy_limit=0.025, acceleration_limit=None)
     with pytest.raises(pv.ConfigurationError, match="acceleration_limit must be positive"):
         pv.plan_move(
@@ -232,7 +232,9 @@ def test_bad_requests_raise(crane):
         pv.plan_move(crane, q0, None, MOVE_1, energy_limit=0.0, acceleration_limit=LIMITS)
     with pytest.raises(pv.UnknownJointError, match="did you mean 'trolley'"):
         pv.plan_move(crane, q0, None, {"trolly": 0.5}, **kw)
-    with pytest.raises(pv.UnknownJointError):
+    with pytest.raises(
+        pv.JointError, match="'swing_radial' is unactuated and cannot have a target"
+    ):
         pv.plan_move(crane, q0, None, {"swing_radial": 0.1}, **kw)
     with pytest.raises(pv.ConfigurationError, match="no value for actuated joint"):
         pv.plan_move(crane, q0, None, MOVE_1, energy_limit=0.025, acceleration_limit={"slew": 1.0})
@@ -340,25 +342,19 @@ def test_certified_plan_on_a_coupled_chain():
     assert max(settle) < 1.77  # the default valve alone: 1.77 s and 11.30 s
 
 
-def test_rollout_takes_the_system_from_the_valve_and_the_old_form_warns(crane):
+def test_rollout_takes_the_system_from_the_valve(crane):
     q0 = crane.configuration({"trolley": 0.1})
     valve = pv.PowerValve(crane, 0.025, 0.005)
-    new = pv.rollout(valve, lambda t, qa, va: np.array([0.1, 0.2]), q0, duration=0.2)
-    with pytest.warns(DeprecationWarning, match="takes the system from the valve"):
-        old = pv.rollout(crane, valve, lambda t, qa, va: np.array([0.1, 0.2]), q0, duration=0.2)
-    np.testing.assert_array_equal(new.q, old.q)
-    other = pv.UnderactuatedSystem.from_urdf(CRANE_URDF, CRANE_UNACTUATED)
-    with (
-        pytest.warns(DeprecationWarning),
-        pytest.raises(pv.ConfigurationError, match="another system"),
-    ):
-        pv.rollout(other, valve, lambda t, qa, va: np.zeros(2), q0, duration=0.2)
+    tr = pv.rollout(valve, lambda t, qa, va: np.array([0.1, 0.2]), q0, duration=0.2)
+    assert tr.q.shape == (41, crane.nq)
+    with pytest.raises(pv.ConfigurationError, match="rollout's first argument is the valve"):
+        pv.rollout(crane, valve, lambda t, qa, va: np.zeros(2), q0, duration=0.2)  # the old form
 
 
 def test_an_error_inside_the_model_is_a_plan_error_not_an_abort(crane, monkeypatch):
     """crocoddyl calls the model from C++, where an escaping exception would abort the
     process: the model records it and the planner raises it as a PlanError."""
-    from powervalve.plan.model import HeldAccelerationModel
+    from powervalve.plan.action_models import HeldAccelerationModel
 
     def broken(self, data, x, u):
         raise ZeroDivisionError("a bug in the derivatives")

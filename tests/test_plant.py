@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import powervalve as pv
-from powervalve.plant import ModelPlant, Sensors
-from powervalve.uncertainty import perturbed_system
+from powervalve.model.uncertainty import perturbed_system
+from powervalve.sim.plants import ModelPlant, Sensors
 
 from .conftest import CRANE_UNACTUATED, CRANE_URDF, PAPER_TOML
 
@@ -76,7 +76,7 @@ mujoco = pytest.importorskip("mujoco", reason="the [mujoco] extra is not install
 
 
 def test_mujoco_energy_matches_pinocchio_at_random_states():
-    from powervalve.mujoco_plant import MujocoPlant
+    from powervalve.sim.mujoco_plant import MujocoPlant
 
     system = pv.UnderactuatedSystem.from_urdf(CRANE_URDF, CRANE_UNACTUATED)
     plant = MujocoPlant(system)
@@ -92,7 +92,7 @@ def test_mujoco_energy_matches_pinocchio_at_random_states():
 
 def test_mujoco_plant_matches_the_pinocchio_plant_under_the_default_valve():
     """The issue's target: the nominal crane's peak E_u to 1e-3 relative."""
-    from powervalve.mujoco_plant import MujocoPlant
+    from powervalve.sim.mujoco_plant import MujocoPlant
 
     scenario, system, duration = _paper()
     pin_run = _run(scenario, system, duration)
@@ -104,7 +104,7 @@ def test_mujoco_plant_matches_the_pinocchio_plant_under_the_default_valve():
 
 
 def test_mujoco_plant_refuses_what_it_cannot_map(tmp_path):
-    from powervalve.mujoco_plant import MujocoPlant
+    from powervalve.sim.mujoco_plant import MujocoPlant
 
     from .conftest import cart_pendulum_urdf, write
 

@@ -6,7 +6,7 @@ import matplotlib
 import numpy as np
 
 import powervalve as pv
-from powervalve.plot import coordinate_series, figure, figure2
+from powervalve.apps.plot import coordinate_series, figure, figure2
 
 from .conftest import cart_pendulum_urdf, write
 

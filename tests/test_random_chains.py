@@ -88,7 +88,7 @@ def test_default_valve_holds_or_reports_on_random_chains(chain):
     tr = pv.rollout(valve, ref, system.neutral(), duration=2.5, substeps=4)
     for arr in (tr.q, tr.v, tr.a, tr.energy, tr.energy_peak, tr.power, tr.beta):
         assert np.all(np.isfinite(arr))
-    separable = valve._ev.gravity_separates
+    separable = valve.kernel.gravity_separates
     silent = unreported_excursions(tr.energy_peak, tr.status, limit)
     over = tr.energy_peak > limit * (1 + 1e-3) + 1e-12
     event(

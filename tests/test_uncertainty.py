@@ -8,8 +8,8 @@ import pinocchio as pin
 import pytest
 
 import powervalve as pv
-from powervalve.plant import ModelPlant
-from powervalve.uncertainty import ParameterBox, UncertaintyError, perturbed_system
+from powervalve.model.uncertainty import ParameterBox, UncertaintyError, perturbed_system
+from powervalve.sim.plants import ModelPlant
 
 from .conftest import CRANE_UNACTUATED, CRANE_URDF, ROOT, write
 

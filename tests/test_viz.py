@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 
 import powervalve as pv
-from powervalve import robots, viz
+from powervalve.apps import viz
+from powervalve.model import robots
 
 from .conftest import CRANE_UNACTUATED, CRANE_URDF, PAPER_TOML, cart_pendulum_urdf, write
 
@@ -179,7 +180,7 @@ def _listening(pids: list[int]) -> list[str]:
 def _view_process(tmp_path, short_runs, *extra):
     system, runs = short_runs
     runs["valve"].save(tmp_path / "r.npz")
-    proc = subprocess.Popen([sys.executable, "-m", "powervalve.cli", "view", str(tmp_path / "r.npz"), *extra],
+    proc = subprocess.Popen([sys.executable, "-m", "powervalve.apps.cli", "view", str(tmp_path / "r.npz"), *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
     line = proc.stdout.readline()
     assert "serving the animation" in line, (
@@ -227,7 +228,7 @@ def test_live_viewer_returns_its_url(short_runs, capsys):
 
 def test_inspect_lists_joints_links_and_suggests(tmp_path):
     r = subprocess.run(
-        [sys.executable, "-m", "powervalve.cli", "inspect", str(CRANE_URDF)],
+        [sys.executable, "-m", "powervalve.apps.cli", "inspect", str(CRANE_URDF)],
         capture_output=True,
         text=True,
         timeout=120,
@@ -243,7 +244,7 @@ def test_inspect_lists_joints_links_and_suggests(tmp_path):
         '<robot name="r"><link name="a"/><joint name="j" type="revolute"><parent link="a"/><child link="nope"/><axis xyz="0 0 1"/><limit effort="1" velocity="1" lower="-1" upper="1"/></joint></robot>',
     )
     r = subprocess.run(
-        [sys.executable, "-m", "powervalve.cli", "inspect", str(broken)],
+        [sys.executable, "-m", "powervalve.apps.cli", "inspect", str(broken)],
         capture_output=True,
         text=True,
         timeout=120,

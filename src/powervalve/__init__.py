@@ -9,12 +9,14 @@ Systems With Unactuated Mechanical Energy Limits: A Power Regulation Perspective
     out = valve.filter(q, v, a_ref)
 """
 
-from . import urdf
+from typing import TYPE_CHECKING
+
 from .exceptions import (
     ConfigurationError,
     FixedJointError,
     JointError,
     MimicJointError,
+    MissingExtraError,
     ModelError,
     NonFiniteError,
     OutputError,
@@ -28,40 +30,63 @@ from .exceptions import (
     URDFError,
     ValveModeError,
 )
-from .montecarlo import MonteCarloResult, montecarlo
-from .mujoco_plant import MujocoPlant
-from .plant import ModelPlant, Plant, Sensors
-from .references import CallableReference, PDReference, Reference, SampledReference
-from .scenario import Scenario, load_scenario, parse_scenario
-from .simulate import rollout, simulate
-from .system import PartitionedDynamics, UnderactuatedSystem
-from .trajectory import Trajectory
-from .uncertainty import ParameterBox, UncertaintyError, perturbed_system
-from .valve import DEFAULT_MODE, MODES, PowerValve, ValveOutput, ValveStatus
+from .model import urdf
+from .model.analysis import PartitionedDynamics
+from .model.system import UnderactuatedSystem
+from .model.uncertainty import ParameterBox, UncertaintyError, perturbed_system
+from .sim.plants import ModelPlant, Plant, Sensors
+from .sim.references import (
+    BaseReference,
+    CallableReference,
+    PDReference,
+    Reference,
+    SampledReference,
+)
+from .sim.rollout import rollout
+from .sim.run import simulate
+from .sim.scenario import Scenario
+from .sim.scenario_file import load_scenario, parse_scenario
+from .sim.trajectory import Trajectory
+from .valve import DEFAULT_MODE, MODES, PowerValve, ValveMode, ValveOutput, ValveStatus
+from .version import __version__
 
-__version__ = "0.1.0"
+if TYPE_CHECKING:
+    from .apps.montecarlo import MonteCarloResult, montecarlo
+    from .plan.planner import plan_move
+    from .plan.result import Plan, PlanStatus
+    from .plan.tracking import PlanReference
+    from .sim.mujoco_plant import MujocoPlant
+    from .sim.planned_reference import PlannedReference
 
-#: The move planner's names, imported on first use: crocoddyl takes about a second to
-#: import, and filtering alone does not need it.
-_PLANNER = ("Plan", "PlanReference", "PlanStatus", "PlannedReference", "plan_move")
+#: Names whose modules need an extra (crocoddyl, MuJoCo, Dask) or are slow to import: each
+#: is imported on first use, so that filtering alone needs only the core.
+_LAZY = {
+    "Plan": "powervalve.plan.result", "PlanReference": "powervalve.plan.tracking",
+    "PlanStatus": "powervalve.plan.result", "plan_move": "powervalve.plan.planner",
+    "PlannedReference": "powervalve.sim.planned_reference",
+    "MujocoPlant": "powervalve.sim.mujoco_plant",
+    "MonteCarloResult": "powervalve.apps.montecarlo", "montecarlo": "powervalve.apps.montecarlo",
+}  # fmt: skip
 
 
 def __getattr__(name: str) -> object:
-    if name in _PLANNER:
-        from . import plan
+    if name in _LAZY:
+        import importlib
 
-        return getattr(plan, name)
+        return getattr(importlib.import_module(_LAZY[name]), name)
     raise AttributeError(f"module 'powervalve' has no attribute '{name}'")
 
 
 __all__ = [
     "DEFAULT_MODE",
     "MODES",
+    "BaseReference",
     "CallableReference",
     "ConfigurationError",
     "FixedJointError",
     "JointError",
     "MimicJointError",
+    "MissingExtraError",
     "ModelError",
     "ModelPlant",
     "MonteCarloResult",
@@ -92,6 +117,7 @@ __all__ = [
     "UncertaintyError",
     "UnderactuatedSystem",
     "UnknownJointError",
+    "ValveMode",
     "ValveModeError",
     "ValveOutput",
     "ValveStatus",

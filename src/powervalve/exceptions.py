@@ -199,3 +199,18 @@ def check_positive(name: str, value: object, unit: str) -> float:
             f"{name} must be positive and finite [{unit}], got {value!r}", name, value
         )
     return x
+
+
+class MissingExtraError(PowerValveError):
+    """A part of powervalve needs an optional dependency that is not installed.
+
+    Attributes:
+        extra: The extra that brings it (``pip install 'powervalve[extra]'``).
+        module: The missing module.
+    """
+
+    def __init__(self, extra: str, module: str, what: str) -> None:
+        super().__init__(
+            f"{what} needs {module}, which is not installed: pip install 'powervalve[{extra}]'"
+        )
+        self.extra, self.module = extra, module

@@ -1,23 +1,47 @@
 """The move planner: minimum-time or fixed-horizon moves to a target at rest under the
-energy bound and the actuators' limits (crocoddyl + mim-solvers' constrained SQP).
+energy bound and the actuators' limits (crocoddyl + mim-solvers' constrained SQP; the
+``[plan]`` extra).
 
     plan = pv.plan_move(system, q0, v0, {"slew": 0.44, "trolley": 0.5},
                         energy_limit=0.025, acceleration_limit={"slew": 0.873, "trolley": 0.8})
-    trajectory = pv.rollout(valve, plan.reference(), q0)
+    trajectory = pv.rollout(valve, plan.reference(), q0, duration=5.0)
 
-Modules: :mod:`~powervalve.plan.model` (the crocoddyl action models and their
+It owns one move's optimal control problem and its solution. Along the data flow:
+:mod:`~powervalve.plan.planner` (:func:`plan_move`), :mod:`~powervalve.plan.objectives`
+(what a plan optimises: :class:`~powervalve.plan.objectives.Objective`, minimum time and
+fixed horizon), :mod:`~powervalve.plan.move_problem` (one move's problem, solved for a node
+count), :mod:`~powervalve.plan.action_models` (the crocoddyl action models and their
 derivatives), :mod:`~powervalve.plan.equilibrium` (the rest posture a move ends in),
-:mod:`~powervalve.plan.problem` (one move's problem, solved for a node count, checked on
-the fine grid), :mod:`~powervalve.plan.search` (minimum time), :mod:`~powervalve.plan.planner`
-(:func:`plan_move`), :mod:`~powervalve.plan.reference` (a plan as a reference),
-:mod:`~powervalve.plan.planned` (a reference that plans each move),
-:mod:`~powervalve.plan.result` and :mod:`~powervalve.plan.tuning`.
+:mod:`~powervalve.plan.resimulation` (the fine-grid run that decides feasibility),
+:mod:`~powervalve.plan.result` (:class:`Plan`), :mod:`~powervalve.plan.tracking` (a plan
+as a reference) and :mod:`~powervalve.plan.planner_tuning`. It depends on :mod:`powervalve.model`
+only. crocoddyl is imported on first use of a name that needs it.
 """
 
-from .planned import PlannedReference
-from .planner import plan_move
-from .problem import MoveProblem
-from .reference import PlanReference
-from .result import Plan, PlanStatus
+from __future__ import annotations
 
-__all__ = ["MoveProblem", "Plan", "PlanReference", "PlanStatus", "PlannedReference", "plan_move"]
+import importlib
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .move_problem import MoveProblem
+    from .objectives import FixedHorizon, MinimumTime, Objective
+    from .planner import plan_move
+    from .result import Plan, PlanStatus
+    from .tracking import PlanReference
+
+_HOMES = {
+    "FixedHorizon": "objectives", "MinimumTime": "objectives", "MoveProblem": "move_problem",
+    "Objective": "objectives", "Plan": "result", "PlanReference": "tracking",
+    "PlanStatus": "result", "plan_move": "planner",
+}  # fmt: skip
+
+
+def __getattr__(name: str) -> object:
+    if name in _HOMES:
+        return getattr(importlib.import_module(f"{__name__}.{_HOMES[name]}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+__all__ = ["FixedHorizon", "MinimumTime", "MoveProblem", "Objective", "Plan", "PlanReference",
+           "PlanStatus", "plan_move"]  # fmt: skip

@@ -14,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import PlanError
-from ..system import UnderactuatedSystem
+from ..model.system import UnderactuatedSystem
 
 #: Newton steps for g_u = 0, and the residual [N, N m] relative to the gravity scale.
 NEWTON_STEPS = 50

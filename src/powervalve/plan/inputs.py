@@ -8,8 +8,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import PlanError
-from ..limits import Limit, checked_limit
-from ..system import UnderactuatedSystem
+from ..model.limits import Limit, checked_limit
+from ..model.system import UnderactuatedSystem
 
 __all__ = ["Limit", "check_within_limits", "checked_limit", "fastest_period"]
 

@@ -1,27 +1,25 @@
 """Plan one move: from a measured state to a target at rest, under the energy bound and
 the actuators' limits, in minimum time or over a fixed horizon.
 
-The problem (:mod:`powervalve.plan.problem`) is a crocoddyl shooting problem of held
-actuated accelerations, solved by mim-solvers' CSQP; minimum time is the search of
-:mod:`powervalve.plan.search`. Every plan is re-simulated on the fine grid by
-:func:`powervalve.rollout`, and is only called feasible when that re-simulation keeps
-E_u ≤ E_umax and ends at the target at rest.
+The problem (:mod:`powervalve.plan.move_problem`) is a crocoddyl shooting problem of held
+actuated accelerations, solved by mim-solvers' CSQP; the objective
+(:mod:`powervalve.plan.objectives`) sets its horizon: minimum time is a search over it.
+Every plan is run on the fine grid (:mod:`powervalve.plan.resimulation`), and is only
+called feasible when that run keeps E_u ≤ E_umax and ends at the target at rest.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from ..exceptions import PlanError
-from ..system import UnderactuatedSystem
-from .problem import Limit, MoveProblem
+from ..model.system import UnderactuatedSystem
+from .move_problem import Limit, MoveProblem
+from .objectives import Objective, objective_for
+from .planner_tuning import ENERGY_MARGIN
 from .result import Plan
-from .search import minimum_time
-from .tuning import ENERGY_MARGIN, FIXED_ITERATIONS
 
 
 def plan_move(
@@ -39,6 +37,10 @@ def plan_move(
     substeps: int = 3,
     margin: float = ENERGY_MARGIN,
     max_horizon: float | None = None,
+    objective: Objective | None = None,
+    initial_guess: Plan | None = None,
+    max_iterations: int | None = None,
+    verbose: bool = False,
 ) -> Plan:
     """Plan a move from (q0, v0) to ``target`` at rest, with E_u ≤ energy_limit throughout.
 
@@ -61,9 +63,17 @@ def plan_move(
         max_horizon: Minimum time: the longest move the search tries [s] before it reports
             ``PlanStatus.INFEASIBLE`` (default: 20 times the limits' own lower bound, at most
             120 s).
+        objective: An :class:`~powervalve.plan.objectives.Objective` instead of
+            ``horizon`` / ``max_horizon`` / ``max_iterations`` (which then go unused).
+        initial_guess: A previous :class:`Plan` to start from (a warm start: its
+            accelerations, stretched to the horizon tried), instead of a quintic.
+        max_iterations: SQP iterations at most per solve (default: 100 for a fixed
+            horizon, 30 for each horizon the minimum-time search tries).
+        verbose: Print the solver's iterations (mim-solvers' callbacks).
 
     Returns:
-        A :class:`Plan`; ``plan.status`` says whether it is feasible.
+        Plan: The plan; ``plan.status`` says whether it is feasible, ``plan.problem`` and
+            ``plan.solver`` are crocoddyl's problem and the solver that made it.
 
     Raises:
         PlanError: A bad request: horizon ≤ 0, minimum time without an acceleration limit,
@@ -71,19 +81,13 @@ def plan_move(
         ConfigurationError: A non-positive limit or period, a bad joint name or shape.
     """
     t_start = time.perf_counter()
+    goal = (
+        objective if objective is not None else objective_for(horizon, max_horizon, max_iterations)
+    )
     problem = MoveProblem(system, q0, v0, target, energy_limit=energy_limit,
                           acceleration_limit=acceleration_limit, velocity_limit=velocity_limit,
                           sample_dt=sample_dt, node_dt=node_dt, substeps=substeps, margin=margin)  # fmt: skip
-    if horizon is None:
-        if problem.acceleration_limit is None:
-            raise PlanError(
-                "a minimum-time plan needs an acceleration limit ([limits] acceleration)"
-            )
-        result = minimum_time(problem, max_horizon)
-    else:
-        h = float(horizon)
-        if not math.isfinite(h) or h <= 0.0:
-            raise PlanError(f"the horizon must be a positive finite time [s], got {horizon!r}")
-        nodes = max(1, math.ceil(h / problem.node_dt - 1e-9))
-        result = problem.solve(nodes, problem.initial_guess(nodes), FIXED_ITERATIONS)
+    goal.check(problem.acceleration_limit, goal.horizon)
+    problem.seed, problem.verbose = initial_guess, bool(verbose)
+    result = goal.solve(problem)
     return problem.to_plan(result, time.perf_counter() - t_start)

@@ -1,20 +1,22 @@
-"""What planning a move gives: a :class:`Plan` and its :class:`PlanStatus`."""
+"""What planning a move gives: a :class:`Plan` and its :class:`PlanStatus`; an
+:class:`Attempt` is one solve on the way."""
 
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..exceptions import PlanError
-from ..references import Gains
-from ..system import UnderactuatedSystem
-from ..trajectory import Trajectory
+from ..model.joint_values import Gains
+from ..model.system import UnderactuatedSystem
+from .resimulation import FineGridRun
 
 if TYPE_CHECKING:
-    from .reference import PlanReference
+    from .tracking import PlanReference
 
 
 class PlanStatus(enum.Enum):
@@ -36,7 +38,8 @@ class Plan:
 
     Attributes:
         t: Node times [s], (N+1,).
-        q, v: Planned states at the nodes, (N+1, nq), (N+1, nv).
+        q: Planned configurations at the nodes, (N+1, nq).
+        v: Planned velocities at the nodes, (N+1, nv).
         a: Actuated accelerations held over each node interval, (N, n_a) [m/s², rad/s²].
         energy: E_u at the nodes [J], (N+1,).
         duration: N · node_dt [s].
@@ -48,7 +51,7 @@ class Plan:
         residual_energy: E_u at the end less the rest posture's [J].
         goal: The rest posture the move ends in, (nq,).
         sample_dt: The valve's sampling period [s]; node_dt is a whole number of it.
-        resimulated: The fine-grid re-simulation (:func:`powervalve.rollout`).
+        resimulated: The fine-grid run that decided feasibility (:class:`~powervalve.plan.resimulation.FineGridRun`).
     """
 
     t: np.ndarray
@@ -65,8 +68,13 @@ class Plan:
     residual_energy: float
     goal: np.ndarray
     sample_dt: float
-    resimulated: Trajectory = field(repr=False)
+    resimulated: FineGridRun = field(repr=False)
     system: UnderactuatedSystem = field(repr=False)
+    problem: Any = field(default=None, repr=False)
+    """The crocoddyl ``ShootingProblem`` of the solve that gave this plan (its running models
+    are :class:`~powervalve.plan.action_models.HeldAccelerationModel`)."""
+    solver: Any = field(default=None, repr=False)
+    """The mim-solvers ``SolverCSQP`` that solved it (``solver.xs``, ``solver.us``, ...)."""
 
     @property
     def feasible(self) -> bool:
@@ -89,8 +97,24 @@ class Plan:
         Raises:
             PlanError: The plan is not feasible.
         """
-        from .reference import PlanReference
+        from .tracking import PlanReference
 
         if not self.feasible:
             raise PlanError(f"the plan is not feasible ({self.status.value})", self.status)
         return PlanReference(self, start_time, kp, kd)
+
+
+@dataclass
+class Attempt:
+    """One solve of the problem for a node count: the accelerations and how it ended."""
+
+    nodes: int
+    us: list[np.ndarray]
+    status: PlanStatus
+    iterations: int
+    trajectory: FineGridRun | None = None
+    residual: float = math.inf
+    problem: Any = None
+    """The crocoddyl ShootingProblem of this solve."""
+    solver: Any = None
+    """The mim-solvers SolverCSQP that solved it."""

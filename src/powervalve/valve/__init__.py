@@ -14,7 +14,7 @@ Modes
     lies in the ball of radius max(‖a_ref‖, ‖a_iso‖), on any chain (M_ua singular or not
     square). Above E_umax it never lets E_u rise, and damping injection on the time scale
     recovery_time brings it down. Where the potential couples q_a and q_u, a braking
-    lookahead (:mod:`powervalve.valve.braking`) also checks that braking the actuated joints to
+    lookahead (:mod:`powervalve.valve.guard`) also checks that braking the actuated joints to
     rest after the sample would keep the bound, and blends toward that brake where it
     would not. Where nothing fits it applies the lowest prediction and reports
     ``ValveStatus.CANNOT_HOLD``; where the motion is too fast for the sampling period to
@@ -27,17 +27,24 @@ Modes
 ``"none"``
     Passes the reference through, and still reports E_u and P_u.
 
-Modules: :mod:`~powervalve.valve.power_valve` (:class:`PowerValve`), :mod:`~powervalve.valve.output`
-(:class:`ValveOutput`, :class:`ValveStatus`), :mod:`~powervalve.valve.paper`,
-:mod:`~powervalve.valve.passthrough`, :mod:`~powervalve.valve.predictive`,
-:mod:`~powervalve.valve.search` (its candidate search), :mod:`~powervalve.valve.admissible`
-(the ball or the actuators' box), :mod:`~powervalve.valve.braking`,
-:mod:`~powervalve.valve.prediction` (the kernel), :mod:`~powervalve.valve.ensemble` (the
-kernel over an uncertainty box) and :mod:`~powervalve.valve.tuning` (the constants).
+Each mode is a :class:`~powervalve.valve.modes.base.ValveMode` in its own file under
+:mod:`powervalve.valve.modes`; a new mode is one new file there.
+
+The package, along the data flow of a step: :mod:`~powervalve.valve.power_valve` (the
+facade, :class:`PowerValve`), :mod:`~powervalve.valve.modes` (one file per mode),
+:mod:`~powervalve.valve.kernel` (E_u, P_u, eq. 7 and the one-sample prediction at a state),
+:mod:`~powervalve.valve.robust_kernel` (the kernel over an uncertainty box's vertex models),
+:mod:`~powervalve.valve.candidates` (the predictive mode's candidate search),
+:mod:`~powervalve.valve.admissible` (the ball or the actuators' box),
+:mod:`~powervalve.valve.guard` (the braking guard) and :mod:`~powervalve.valve.lookahead`
+(its rollout of a brake to rest), :mod:`~powervalve.valve.output` (:class:`ValveOutput`,
+:class:`ValveStatus`) and :mod:`~powervalve.valve.tuning` (the constants, each with its
+reason). It depends on :mod:`powervalve.model` only.
 """
 
+from .modes import MODES, ValveMode
 from .output import ValveOutput, ValveStatus
 from .power_valve import PowerValve
-from .tuning import DEFAULT_MODE, MODES
+from .tuning import DEFAULT_MODE
 
-__all__ = ["DEFAULT_MODE", "MODES", "PowerValve", "ValveOutput", "ValveStatus"]
+__all__ = ["DEFAULT_MODE", "MODES", "PowerValve", "ValveMode", "ValveOutput", "ValveStatus"]

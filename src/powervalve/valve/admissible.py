@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from ..linalg import norm
+from ..model.linalg import norm
 
 
 class Ball:

@@ -10,16 +10,14 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ConfigurationError, NonFiniteError, ValveModeError, check_positive
-from ..limits import Limit, checked_limit
-from ..system import UnderactuatedSystem
-from ..uncertainty import ParameterBox, perturbed_system
-from .ensemble import RobustEvaluator
+from ..model.limits import Limit, checked_limit
+from ..model.system import UnderactuatedSystem
+from ..model.uncertainty import ParameterBox, perturbed_system
+from .kernel import Evaluator
+from .modes import ValveMode, ValveSettings, honouring, mode_class
 from .output import ValveOutput
-from .paper import PaperValve
-from .passthrough import PassThrough
-from .prediction import Evaluator
-from .predictive import PredictiveValve
-from .tuning import DEFAULT_MODE, MODES
+from .robust_kernel import RobustEvaluator
+from .tuning import DEFAULT_MODE
 
 
 class PowerValve:
@@ -35,7 +33,7 @@ class PowerValve:
         shed_time: Mode "predictive": also shed unactuated energy, on this time scale [s],
             by damping injection added to the reference (None, the default: off).
         braking_lookahead: Mode "predictive": check each step against a brake of the
-            actuated joints to rest (:mod:`powervalve.valve.braking`). None (the default): on
+            actuated joints to rest (:mod:`powervalve.valve.guard`). None (the default): on
             where the potential couples q_a and q_u, and wherever ``acceleration_limit`` is
             given. Off saves its
             cost (about 1–2 ms on an active step of a 6-joint arm) and loses the bound there.
@@ -52,6 +50,10 @@ class PowerValve:
             (docs/design.md §8). E_u is then the largest over the box, and each step costs
             about 1 + 2^k nominal steps for k uncertain parameters; the braking lookahead,
             where it runs, rolls its brake out on every vertex model.
+
+        energy_reference: Where E_u's potential is measured from, "rest" or "equilibrium"
+            (:class:`powervalve.UnderactuatedSystem`); None (the default): the system's. A
+            reference other than the system's makes ``valve.system`` a copy with it.
 
     Raises:
         ConfigurationError: energy_limit or dt is not a positive finite number.
@@ -71,16 +73,21 @@ class PowerValve:
         acceleration_limit: Limit | None = None,
         velocity_limit: Limit | None = None,
         uncertainty: Mapping[str, Any] | ParameterBox | None = None,
+        energy_reference: str | None = None,
     ) -> None:
+        if energy_reference is not None and energy_reference != system.energy_reference:
+            system = system.with_energy_reference(energy_reference)
         self.system = system
         self.energy_limit = check_positive("energy_limit", energy_limit, "J")
         self.dt = check_positive("dt", dt, "s")
         self.recovery_time = check_positive("recovery_time", recovery_time, "s")
         self.shed_time = None if shed_time is None else check_positive("shed_time", shed_time, "s")
-        self.mode: str = _checked_mode(system, mode)
-        _predictive_only(self.mode, shed_time=shed_time, acceleration_limit=acceleration_limit,
-                         velocity_limit=velocity_limit, uncertainty=uncertainty,
-                         braking_lookahead=braking_lookahead or None)  # fmt: skip
+        self.mode: str = DEFAULT_MODE if mode is None else mode
+        kind = mode_class(self.mode)
+        kind.check_system(system)
+        _honoured(kind, shed_time=shed_time, acceleration_limit=acceleration_limit,
+                  velocity_limit=velocity_limit, uncertainty=uncertainty,
+                  braking_lookahead=braking_lookahead or None)  # fmt: skip
         if velocity_limit is not None and acceleration_limit is None:
             raise ConfigurationError(
                 "velocity_limit needs acceleration_limit (the box it narrows)", "velocity_limit"
@@ -96,30 +103,29 @@ class PowerValve:
             vertices = [perturbed_system(system, p) for p in self.uncertainty.vertices()]
             self._ev = RobustEvaluator(system, vertices)
         self._shape_q, self._shape_v, self._shape_a = (system.nq,), (system.nv,), (system.n_a,)
-        if braking_lookahead is None:
-            # on where the potential couples q_a and q_u, and wherever the actuators have
-            # limits: there the valve's choice can saturate, and a chain whose potential
-            # separates can still run away through its velocity coupling
-            braking_lookahead = self.mode == "predictive" and (
-                not self._ev.gravity_separates or self.acceleration_limit is not None
-            )
-        self._strategy: PredictiveValve | PaperValve | PassThrough
-        if self.mode == "predictive":
-            self._strategy = PredictiveValve(system, self._ev, self.energy_limit, self.dt,
-                                             recovery_time=self.recovery_time, shed_time=self.shed_time,
-                                             braking_lookahead=bool(braking_lookahead),
-                                             acceleration_limit=self.acceleration_limit,
-                                             velocity_limit=self.velocity_limit)  # fmt: skip
-        elif self.mode == "paper":
-            self._strategy = PaperValve(self._ev, self.energy_limit, self.dt)
-        else:
-            self._strategy = PassThrough(self._ev, self.energy_limit, self.dt)
+        settings = ValveSettings(system=system, energy_limit=self.energy_limit, dt=self.dt,
+                                 recovery_time=self.recovery_time, shed_time=self.shed_time,
+                                 braking_lookahead=braking_lookahead,
+                                 acceleration_limit=self.acceleration_limit,
+                                 velocity_limit=self.velocity_limit)  # fmt: skip
+        self._mode: ValveMode = kind(self._ev, settings)
+
+    @property
+    def kernel(self) -> Evaluator:
+        """The valve's kernel (:class:`~powervalve.valve.kernel.Evaluator`, or the robust
+        one over an uncertainty box): E_u, P_u and eq. (7) at a state."""
+        return self._ev
+
+    @property
+    def strategy(self) -> ValveMode:
+        """The mode's object (:class:`~powervalve.valve.modes.base.ValveMode`)."""
+        return self._mode
 
     @property
     def braking_lookahead(self) -> bool:
         """Whether the braking lookahead is on (mode "predictive"; by default where the
         potential couples q_a and q_u, and wherever there are acceleration limits)."""
-        return isinstance(self._strategy, PredictiveValve) and self._strategy.guard is not None
+        return self._mode.braking_lookahead
 
     def __repr__(self) -> str:
         return (
@@ -158,7 +164,7 @@ class PowerValve:
         if not math.isfinite(v.dot(v)):
             self.system.check_state(q, v)
         try:
-            out = self._strategy.step(q, v, a_ref, certified)
+            out = self._mode.step(q, v, a_ref, certified)
         except np.linalg.LinAlgError:
             self.system.check_state(q, v)
             self.system.check_actuated(a_ref)
@@ -175,36 +181,16 @@ class PowerValve:
         return out
 
     def reset(self) -> None:
-        """Forget the braking radius carried between steps (see :mod:`powervalve.braking`).
-        :func:`powervalve.rollout` calls it at the start of every run."""
-        self._strategy.reset()
+        """Forget what the mode carries between samples (the braking radius of
+        :mod:`powervalve.valve.guard`). :func:`powervalve.rollout` calls it at the start of
+        every run."""
+        self._mode.reset()
 
 
-def _checked_mode(system: UnderactuatedSystem, mode: str | None) -> str:
-    """The mode (None: the default), or a ValveModeError that says why not."""
-    mode = DEFAULT_MODE if mode is None else mode
-    if mode not in MODES:
-        from ..exceptions import did_you_mean
-
-        raise ValveModeError(
-            f"unknown valve mode '{mode}'{did_you_mean(str(mode), MODES)}; "
-            f"modes are: {', '.join(MODES)}",
-            "mode",
-            mode,
-        )
-    if mode == "paper" and system.n_u != system.n_a:
-        raise ValveModeError(
-            "mode 'paper' needs a square M_ua, because eq. (10) inverts it; this system "
-            f"has M_ua of shape ({system.n_u}, {system.n_a}) ({system.n_u} unactuated × "
-            f"{system.n_a} actuated coordinates). Use the default mode 'predictive'.",
-            "mode",
-            mode,
-        )
-    return mode
-
-
-def _predictive_only(mode: str, **options: Any) -> None:
-    """Options that only mode "predictive" has: a ValveModeError for the first one given."""
+def _honoured(kind: type[ValveMode], **options: Any) -> None:
+    """A ValveModeError for the first option given that the mode does not honour, naming
+    the modes that do."""
     for name, value in options.items():
-        if value is not None and mode != "predictive":
-            raise ValveModeError(f"{name} works with mode 'predictive' only", name, value)
+        if value is not None and name not in kind.options:
+            modes = " or ".join(f"'{m}'" for m in honouring(name))
+            raise ValveModeError(f"{name} works with mode {modes} only", name, value)

@@ -53,7 +53,6 @@ BRAKE_BETA = -2.0
 #: with v_u and P_g to first order in dt) stays below FAR_FRACTION of the target.
 FAR_SAFETY = 4.0
 FAR_FRACTION = 0.5
-MODES = ("predictive", "paper", "none")
 #: Mode "paper": |beta| is clipped here, so that eq. (10) stays finite as P_u → 0.
 PAPER_BETA_CLIP = 1e6
 #: Mode "paper" treats M_ua as singular below this reciprocal condition number.

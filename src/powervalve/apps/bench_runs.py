@@ -1,0 +1,162 @@
+"""Whole runs for ``powervalve bench``: the steps of a closed loop on each robot
+(:func:`bench_run_steps`), the paper's scenario (:func:`bench_simulation`) and the
+planner's moves (:func:`bench_planning`)."""
+
+from __future__ import annotations
+
+import statistics
+import time
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from ..model.system import UnderactuatedSystem
+from ..resources import bundled_scenario
+from ..valve import PowerValve
+
+
+@dataclass(frozen=True)
+class RunStepsRow:
+    """The default valve's steps over a run: PD moves of every one-coordinate actuated joint
+    by up to 0.5 (rad or m) from the neutral pose, E_umax a fifth of the unfiltered peak."""
+
+    robot: str
+    steps: int
+    active: int
+    """Steps where the valve was active or E_u was above 0.9 E_umax (it looks ahead)."""
+    median_ms: float
+    p90_ms: float
+    peak_ratio: float
+
+
+def bench_run_steps(name: str, system: UnderactuatedSystem, duration: float = 2.0, dt: float = 0.005,
+                    seed: int = 0) -> RunStepsRow:  # fmt: skip
+    """Each filter call of a run timed; the median and p90 of the active ones."""
+    from ..sim.references import PDReference
+    from ..sim.rollout import rollout
+
+    rng = np.random.default_rng(seed)
+    q0, m = system.neutral(), system.model
+    goal = {}
+    for j in system.actuated:
+        jm = m.joints[m.getJointId(j)]
+        if jm.nv == 1 and jm.nq == 1:
+            goal[j] = float(q0[jm.idx_q] + rng.uniform(-0.5, 0.5))
+
+    def reference() -> PDReference:
+        return PDReference(system, [(0.0, goal)], 8.0, 5.0, start=q0)
+
+    free = rollout(PowerValve(system, 1.0, dt, mode="none"), reference(), q0, duration=duration)
+    limit = max(float(np.max(free.energy_peak)), 1e-9) / 5.0
+    valve = PowerValve(system, limit, dt)
+    filter_step = valve.filter
+    times: list[float] = []
+    busy: list[bool] = []
+
+    def timed(q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, *, certified: bool = False) -> Any:
+        t0 = time.perf_counter()
+        out = filter_step(q, v, a_ref, certified=certified)
+        times.append(time.perf_counter() - t0)
+        busy.append(out.active or out.energy > 0.9 * limit)
+        return out
+
+    valve.filter = timed  # type: ignore[method-assign]
+    tr = rollout(valve, reference(), q0, duration=duration)
+    t = np.array(times)[np.array(busy)] * 1e3 if any(busy) else np.zeros(1)
+    return RunStepsRow(name, len(times), int(sum(busy)), float(np.median(t)),
+                       float(np.percentile(t, 90)), float(np.max(tr.energy_peak)) / limit)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class SimulationRow:
+    """``pv.simulate`` of the paper's scenario against bare ``pin.aba`` calls on the crane."""
+
+    samples: int
+    substeps: int
+    simulate_s: float
+    aba_calls: int
+    aba_s: float
+    ratio: float
+
+
+def bench_simulation(repeats: int = 3, duration: float | None = None) -> SimulationRow:
+    """The paper's scenario through ``pv.simulate`` (its valve, 3 RK4 substeps: four
+    dynamics evaluations per substep) against 20 ``pin.aba`` calls per sample (80,000 for
+    the 4000 samples), each timed as the median of ``repeats`` runs."""
+    from ..sim.run import simulate
+    from ..sim.scenario_file import load_scenario
+
+    sc = load_scenario(bundled_scenario())
+    if duration is not None:
+        sc = replace(sc, duration=duration)
+    system = sc.system()
+    m, d = system.model, system.data
+    samples = int(round(sc.duration / sc.dt))
+    calls = 20 * samples
+    q, v, tau = system.neutral(), np.full(m.nv, 0.1), np.zeros(m.nv)
+    aba = pin.aba
+
+    def run_aba() -> None:
+        for _ in range(calls):
+            aba(m, d, q, v, tau)
+
+    sim_t, aba_t = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        tr = simulate(sc)
+        sim_t.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        run_aba()
+        aba_t.append(time.perf_counter() - t0)
+    ts, ta = statistics.median(sim_t), statistics.median(aba_t)
+    return SimulationRow(samples, tr.substeps, ts, calls, ta, ts / ta)
+
+
+@dataclass(frozen=True)
+class PlanningRow:
+    """Planning one move of the paper's scenario (:func:`powervalve.plan_move`)."""
+
+    move: int
+    objective: str
+    """"fixed horizon" (3.2 s) or "minimum time"."""
+    median_s: float
+    duration_s: float
+    iterations: int
+    status: str
+    ratio: float
+    """median_s over one ``pv.simulate`` of the paper's scenario, measured in the same run."""
+
+
+#: The paper's PD's own peak accelerations (slew, trolley), the planner's limits here.
+PAPER_LIMITS = {"slew": 0.873, "trolley": 0.8}
+
+
+def bench_planning(simulate_s: float, repeats: int = 3) -> list[PlanningRow]:
+    """Each move of the paper's scenario planned from rest, with a fixed 3.2 s horizon and
+    in minimum time under PAPER_LIMITS; medians of ``repeats`` plans (after a warm-up)."""
+    from ..plan import plan_move
+    from ..sim.scenario_file import load_scenario
+
+    sc = load_scenario(bundled_scenario())
+    system = sc.system()
+    q = sc.initial_configuration(system)
+    rows = []
+    for k, (_, goal) in enumerate(sc.targets):
+        for objective, horizon in (("fixed horizon", 3.2), ("minimum time", None)):
+
+            def plan(horizon: float | None = horizon, q: np.ndarray = q, goal: dict = goal):  # type: ignore[type-arg]
+                return plan_move(system, q, None, goal, energy_limit=sc.energy_limit,
+                                 acceleration_limit=PAPER_LIMITS, horizon=horizon, sample_dt=sc.dt)  # fmt: skip
+
+            p = plan()  # warm-up
+            times = [plan().solve_time for _ in range(repeats)]
+            t = statistics.median(times)
+            rows.append(
+                PlanningRow(
+                    k + 1, objective, t, p.duration, p.iterations, p.status.value, t / simulate_s
+                )
+            )
+        q = p.goal
+    return rows

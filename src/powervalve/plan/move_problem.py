@@ -1,0 +1,301 @@
+"""One move's optimal control problem, built apart from being solved.
+
+:meth:`MoveProblem.build_problem` builds
+a crocoddyl shooting problem of :class:`~powervalve.plan.action_models.HeldAccelerationModel`
+nodes, each holding a_a for ``node_dt`` (a whole number of valve samples, so that the
+plan sampled at the valve's rate is exactly the plan), integrated with RK4, and a
+:class:`~powervalve.plan.action_models.TargetAtRestModel` terminal node; mim-solvers' CSQP
+solves it (:meth:`MoveProblem.solve`).
+
+Every plan is re-simulated on the simulator's fine grid (:mod:`powervalve.plan.resimulation`:
+held a_a per sample, RK4 substeps, E_u on every substep), and is only called feasible when
+that re-simulation keeps E_u ≤ E_umax and ends at the target at rest.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from ..exceptions import ConfigurationError, PlanError, check_positive
+from ..model.joint_values import set_actuated
+from ..model.system import UnderactuatedSystem
+from .action_models import HeldAccelerationModel, TargetAtRestModel
+from .backend import crocoddyl, mim_solvers
+from .equilibrium import rest_posture
+from .inputs import Limit, check_within_limits, checked_limit, fastest_period
+from .planner_tuning import (
+    CHUNK,
+    CONTROL_WEIGHT,
+    FILTER_LINE_SEARCH,
+    MAX_NODE_DT,
+    MIN_BOUND_FRACTION,
+    NODES_PER_PERIOD,
+    POSITION_TOLERANCE,
+    QP_TOLERANCE,
+    RESIDUAL_FRACTION,
+    STALL,
+    TERMINAL_SLACK,
+    TERMINATION_TOLERANCE,
+)
+from .resimulation import FineGridRun, resimulate
+from .result import Attempt, Plan, PlanStatus
+
+_log = logging.getLogger("powervalve.plan")
+
+
+class MoveProblem:
+    """One move's problem: its models, their solution for a node count, and the checks."""
+
+    def __init__(self, system: UnderactuatedSystem, q0: np.ndarray, v0: np.ndarray | None,
+                 target: Mapping[str, float | Sequence[float]] | np.ndarray, *, energy_limit: float,
+                 acceleration_limit: Limit | None, velocity_limit: Limit | None, sample_dt: float,
+                 node_dt: float | None, substeps: int, margin: float) -> None:  # fmt: skip
+        self.system = system
+        q0, v0 = system.check_state(q0, np.zeros(system.nv) if v0 is None else v0)
+        self.q0, self.v0 = q0.copy(), v0.copy()
+        self.energy_limit = check_positive("energy_limit", energy_limit, "J")
+        self.sample_dt = check_positive("sample_dt", sample_dt, "s")
+        if not (isinstance(substeps, int) and substeps >= 1):
+            raise ConfigurationError(
+                f"substeps must be an integer ≥ 1, got {substeps!r}", "substeps", substeps
+            )
+        self.substeps = substeps
+        if not (0.0 <= float(margin) < 1.0):
+            raise ConfigurationError(f"margin must lie in [0, 1), got {margin!r}", "margin", margin)
+        self.margin = float(margin)
+        self.acceleration_limit = checked_limit(
+            system, acceleration_limit, "acceleration_limit", "m/s² or rad/s²"
+        )
+        self.velocity_limit = checked_limit(
+            system, velocity_limit, "velocity_limit", "m/s or rad/s"
+        )
+        if isinstance(target, np.ndarray):
+            q_target = system.check_state(target, np.zeros(system.nv))[0]
+        else:
+            q_target = set_actuated(system, q0.copy(), target, "target")
+        check_within_limits(system, q_target)
+        self.goal, held = rest_posture(system, q_target)
+        self.goal_energy = system.energy(self.goal, np.zeros(system.nv))
+        self.travel = np.abs(pin.difference(system.model, q0, self.goal)[system.sa])
+        self.node_dt = self._node_spacing(node_dt)
+        self.state = crocoddyl.StateMultibody(system.model)
+        self.terminal = TargetAtRestModel(
+            system,
+            self.state,
+            self.goal,
+            held,
+            self.goal_energy,
+            TERMINAL_SLACK * self.energy_limit,
+        )
+        self._terminal_rk = crocoddyl.IntegratedActionModelRK(
+            self.terminal, crocoddyl.RKType.four, 0.0
+        )
+        scale = (
+            self.acceleration_limit if self.acceleration_limit is not None else np.ones(system.n_a)
+        )
+        self._scale = scale
+        self._running: dict[float, HeldAccelerationModel] = {}
+        self.x0 = np.concatenate([self.q0, self.v0])
+        self.seed: Plan | None = None
+        """A previous plan to start from (``plan_move(..., initial_guess=...)``)."""
+        self.verbose = False
+        """Print the solver's iterations (mim-solvers' callbacks)."""
+
+    # ------------------------------------------------------------------ building
+    def _node_spacing(self, node_dt: float | None) -> float:
+        dt = self.sample_dt
+        if node_dt is not None:
+            return max(1, round(check_positive("node_dt", node_dt, "s") / dt)) * dt
+        period = fastest_period(self.system, self.goal)
+        return max(1, math.floor(min(period / NODES_PER_PERIOD, MAX_NODE_DT) / dt + 1e-9)) * dt
+
+    def running_model(self, bound: float) -> HeldAccelerationModel:
+        if bound not in self._running:
+            self._running[bound] = HeldAccelerationModel(self.system, self.state, bound, self.acceleration_limit,
+                                                         self.velocity_limit, self._scale, CONTROL_WEIGHT)  # fmt: skip
+        return self._running[bound]
+
+    def build_problem(self, nodes: int, bound: float) -> crocoddyl.ShootingProblem:
+        run = crocoddyl.IntegratedActionModelRK(
+            self.running_model(bound), crocoddyl.RKType.four, self.node_dt
+        )
+        return crocoddyl.ShootingProblem(self.x0, [run] * nodes, self._terminal_rk)
+
+    def initial_guess(self, nodes: int) -> list[np.ndarray]:
+        """The seed plan's accelerations stretched to ``nodes`` nodes, where one was given
+        (``plan_move(..., initial_guess=plan)``); else a quintic from (q0, v0) to the goal at
+        rest in the actuated joints, its accelerations at the nodes (clipped to the limits)."""
+        if self.seed is not None and len(self.seed.a):
+            return self._stretched(self.seed.a, self.seed.duration / (nodes * self.node_dt), nodes)
+        T = nodes * self.node_dt
+        s = self.system
+        delta = pin.difference(s.model, self.q0, self.goal)[s.sa]
+        v0 = self.v0[s.sa] * T
+        # q(τ) = v0 τ + c3 τ³ + c4 τ⁴ + c5 τ⁵ with q(1) = Δ, q'(1) = q''(1) = 0, q''(0) = 0
+        A = np.array([[1.0, 1.0, 1.0], [3.0, 4.0, 5.0], [6.0, 12.0, 20.0]])
+        c = np.linalg.solve(A, np.vstack([delta - v0, -v0, np.zeros_like(v0)]))
+        tau = (np.arange(nodes) + 0.5) / nodes
+        acc = (
+            6.0 * np.outer(tau, c[0])
+            + 12.0 * np.outer(tau**2, c[1])
+            + 20.0 * np.outer(tau**3, c[2])
+        ) / T**2
+        if self.acceleration_limit is not None:
+            acc = np.clip(acc, -self.acceleration_limit, self.acceleration_limit)
+        return [a.copy() for a in acc]
+
+    def rescaled(self, attempt: Attempt, nodes: int) -> list[np.ndarray]:
+        """An attempt's accelerations stretched in time to ``nodes`` nodes."""
+        return self._stretched(np.array(attempt.us), attempt.nodes / nodes, nodes)
+
+    def _stretched(self, old: np.ndarray, ratio: float, nodes: int) -> list[np.ndarray]:
+        """Accelerations held over len(old) equal intervals, stretched in time to ``nodes``
+        nodes: ``ratio`` is the old duration over the new one (the accelerations scale by its
+        square, so that the same path is travelled)."""
+        n_old = old.shape[0]
+        src = (np.arange(nodes) + 0.5) * (n_old / nodes) - 0.5
+        out = np.stack(
+            [np.interp(src, np.arange(n_old), old[:, j]) for j in range(old.shape[1])], axis=1
+        )
+        out *= ratio**2
+        if self.acceleration_limit is not None:
+            out = np.clip(out, -self.acceleration_limit, self.acceleration_limit)
+        return [a.copy() for a in out]
+
+    # ------------------------------------------------------------------ solving
+    def solve(self, nodes: int, guess: list[np.ndarray], iterations: int) -> Attempt:
+        """Solve with N = ``nodes`` in chunks of CHUNK iterations, checking the plan after
+        each (:meth:`check`); stop when it converges, when the solver makes no progress
+        (a chunk that takes no step, or leaves the violation above STALL times the last
+        chunk's), or after ``iterations``. Where the nodes hold the bound but the fine
+        grid exceeds E_umax between them, lower the nodes' bound and go on."""
+        bound = self.energy_limit * (1.0 - self.margin)
+        floor = self.energy_limit * MIN_BOUND_FRACTION
+        attempt = Attempt(nodes, guess, PlanStatus.ITERATION_LIMIT, 0)
+        solver, problem = self._solver(nodes, bound)
+        xs, us = list(problem.rollout(guess)), list(guess)
+        total, last = 0, math.inf
+        while total < iterations:
+            t0 = time.perf_counter()
+            solver.solve(xs, us, min(CHUNK, iterations - total), False)
+            done = int(solver.iter)
+            total += done
+            error = self.running_model(bound).error or self.terminal.error
+            if error is not None:
+                raise PlanError(
+                    f"the planner's model failed: {type(error).__name__}: {error}",
+                    PlanStatus.FAILED,
+                )
+            us = [np.array(u, dtype=float) for u in solver.us]
+            if not all(np.all(np.isfinite(u)) for u in us):
+                return Attempt(nodes, guess, PlanStatus.FAILED, total)
+            if self.acceleration_limit is not None:
+                us = [np.clip(u, -self.acceleration_limit, self.acceleration_limit) for u in us]
+            violation = float(solver.constraint_norm) + float(solver.gap_norm)
+            attempt = self.check(
+                Attempt(
+                    nodes, us, PlanStatus.ITERATION_LIMIT, total, problem=problem, solver=solver
+                ),
+                problem,
+                bound,
+            )
+            _log.debug("N=%d bound=%.6g: %d iterations in %.3f s, violation %.3g, %s", nodes, bound, done,
+                       time.perf_counter() - t0, violation, attempt.status.value)  # fmt: skip
+            if attempt.status is PlanStatus.CONVERGED:
+                return attempt
+            tr = attempt.trajectory
+            if tr is not None:  # nodes and target fine, the fine grid over the bound
+                bound -= 2.0 * (tr.peak_energy - self.energy_limit * (1.0 - 0.5 * self.margin))
+                if bound < floor:
+                    return attempt
+                solver, problem = self._solver(nodes, bound)
+                xs, last = list(problem.rollout(us)), math.inf
+                continue
+            if done == 0 or violation > STALL * last:
+                break
+            last = violation
+            xs = list(solver.xs)
+        attempt.iterations = total
+        return attempt
+
+    def _solver(
+        self, nodes: int, bound: float
+    ) -> tuple[mim_solvers.SolverCSQP, crocoddyl.ShootingProblem]:
+        problem = self.build_problem(nodes, bound)
+        solver = mim_solvers.SolverCSQP(problem)
+        solver.use_filter_line_search = FILTER_LINE_SEARCH
+        solver.termination_tolerance = TERMINATION_TOLERANCE
+        solver.eps_abs = solver.eps_rel = QP_TOLERANCE
+        solver.with_callbacks = self.verbose
+        return solver, problem
+
+    def check(self, attempt: Attempt, problem: crocoddyl.ShootingProblem, bound: float) -> Attempt:
+        """Converged when the plan ends at the target at rest and keeps E_u within E_umax
+        (less half the margin): first on the nodes (cheap: their E_u within ``bound``),
+        then re-simulated on the fine grid, which decides. ``attempt.trajectory`` is set
+        only where the nodes pass."""
+        s = self.system
+        xs = problem.rollout(attempt.us)
+        if not self._at_target(xs[-1][: s.nq], xs[-1][s.nq :], attempt.nodes * self.node_dt):
+            return attempt
+        tolerance = bound + RESIDUAL_FRACTION * self.energy_limit
+        if any(s.energy(x[: s.nq], x[s.nq :]) > tolerance for x in xs):
+            return attempt
+        tr = self.resimulate(attempt.us)
+        if tr is None:
+            return attempt
+        attempt.trajectory = tr
+        attempt.residual = float(tr.energy[-1]) - self.goal_energy
+        within = tr.peak_energy <= self.energy_limit * (1.0 - 0.5 * self.margin)
+        if not self._at_target(tr.q[-1], tr.v[-1], tr.t[-1]):
+            attempt.trajectory = None  # the nodes' model and the fine grid disagree
+        elif within:
+            attempt.status = PlanStatus.CONVERGED
+        return attempt
+
+    def _at_target(self, q: np.ndarray, v: np.ndarray, duration: float) -> bool:
+        """At the goal at rest: actuated joints within POSITION_TOLERANCE of the travel
+        (speeds likewise, per duration), E_u within RESIDUAL_FRACTION of E_umax above the
+        rest posture's."""
+        s = self.system
+        scale = POSITION_TOLERANCE * np.maximum(self.travel, 1e-3)
+        err = np.abs(pin.difference(s.model, self.goal, q)[s.sa])
+        if not (
+            np.all(err <= scale)
+            and np.all(np.abs(v[s.sa]) <= scale / max(duration, self.sample_dt))
+        ):
+            return False
+        return s.energy(q, v) - self.goal_energy <= RESIDUAL_FRACTION * self.energy_limit
+
+    def resimulate(self, us: list[np.ndarray]) -> FineGridRun | None:
+        """The plan on the fine grid, a_a held per sample (None where it diverges)."""
+        per = int(round(self.node_dt / self.sample_dt))
+        return resimulate(self.system, self.q0, self.v0, np.repeat(np.array(us), per, axis=0),
+                          self.sample_dt, self.substeps, self.energy_limit)  # fmt: skip
+
+    # ------------------------------------------------------------------ result
+    def to_plan(self, attempt: Attempt, elapsed: float) -> Plan:
+        s = self.system
+        N = len(attempt.us)
+        if N:
+            problem = self.build_problem(N, self.energy_limit)
+            xs = np.array(problem.rollout(attempt.us))
+        else:
+            xs = self.x0[None, :]
+        q, v = xs[:, : s.nq], xs[:, s.nq :]
+        energy = np.array([s.energy(qk, vk) for qk, vk in zip(q, v, strict=True)])
+        tr = attempt.trajectory
+        return Plan(
+            t=np.arange(N + 1) * self.node_dt, q=q, v=v, a=np.array(attempt.us).reshape(N, s.n_a),
+            energy=energy, duration=N * self.node_dt, status=attempt.status,
+            iterations=attempt.iterations, solve_time=elapsed, energy_limit=self.energy_limit,
+            energy_peak=tr.peak_energy if tr is not None else math.nan,
+            residual_energy=attempt.residual, goal=self.goal.copy(), sample_dt=self.sample_dt,
+            resimulated=tr, system=s, problem=attempt.problem, solver=attempt.solver,  # type: ignore[arg-type]
+        )  # fmt: skip

@@ -1,0 +1,199 @@
+"""What a move's plan optimises: the :class:`Objective` extension point, and its two
+objectives, :class:`MinimumTime` and :class:`FixedHorizon`.
+
+An objective decides how many nodes the move's problem (:class:`MoveProblem`) gets and
+solves it; a new objective is a subclass with a ``name`` (defining it registers it, and the
+scenario's ``reference.objective`` comes from the registry).
+
+Minimum time is the fewest nodes for which the move's problem is feasible. The acceleration (and velocity) limits alone bound the move's duration from below, joint by
+joint; the search starts a little above that bound, grows the horizon until a plan is
+feasible, then bisects between the last infeasible and the first feasible node count,
+warm-starting each try from the best plan stretched in time.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+
+from ..exceptions import PlanError
+from .planner_tuning import (
+    FIXED_ITERATIONS,
+    GROWTH,
+    MAX_HORIZON,
+    MAX_HORIZON_FACTOR,
+    POSITION_TOLERANCE,
+    SEARCH_ITERATIONS,
+)
+from .result import Attempt, PlanStatus
+
+if TYPE_CHECKING:
+    from .move_problem import MoveProblem
+
+
+class Objective(ABC):
+    """How a move is planned: the horizon, and the solve.
+
+    Class attributes:
+        name: The objective's name (a scenario's ``reference.objective``); defining a
+            subclass with a name registers it.
+        needs_acceleration_limit: Planning needs the actuators' acceleration limits.
+        needs_horizon: The objective takes the move's duration (``horizon`` [s]).
+    """
+
+    name: ClassVar[str] = ""
+    needs_acceleration_limit: ClassVar[bool] = False
+    needs_horizon: ClassVar[bool] = False
+    horizon: float | None = None
+    """The move's duration [s], for objectives that take one."""
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if cls.name:
+            OBJECTIVES[cls.name] = cls
+
+    @classmethod
+    def check(cls, acceleration_limit: object, horizon: float | None = None) -> None:
+        """Raise :class:`PlanError` where the request cannot be planned this way."""
+        if cls.needs_acceleration_limit and acceleration_limit is None:
+            raise PlanError(
+                f"a {cls.name.replace('_', '-')} plan needs [limits] acceleration (the "
+                "acceleration_limit: a number, or one per actuated joint)"
+            )
+        if cls.needs_horizon and horizon is None:
+            raise PlanError(f"a {cls.name.replace('_', '-')} plan needs a horizon [s]")
+
+    @abstractmethod
+    def solve(self, problem: MoveProblem) -> Attempt:
+        """Plan the move: the best attempt found."""
+
+
+#: The registered objectives by name.
+OBJECTIVES: dict[str, type[Objective]] = {}
+
+
+class MinimumTime(Objective):
+    """The shortest horizon (to within one node) whose plan is feasible: the search below.
+
+    Args:
+        max_horizon: The longest move tried [s] (default: MAX_HORIZON_FACTOR times the
+            limits' own lower bound, at most MAX_HORIZON).
+        iterations: SQP iterations at most, for each horizon tried.
+    """
+
+    name = "minimum_time"
+    needs_acceleration_limit = True
+
+    def __init__(
+        self, max_horizon: float | None = None, iterations: int = SEARCH_ITERATIONS
+    ) -> None:
+        self.max_horizon, self.iterations = max_horizon, int(iterations)
+
+    def solve(self, problem: MoveProblem) -> Attempt:
+        return minimum_time(problem, self.max_horizon, self.iterations)
+
+
+class FixedHorizon(Objective):
+    """A move of a given duration, rounded up to whole nodes.
+
+    Args:
+        horizon: The move's duration [s], positive and finite.
+        iterations: SQP iterations at most.
+    """
+
+    name = "fixed_horizon"
+    needs_horizon = True
+
+    def __init__(self, horizon: float, iterations: int = FIXED_ITERATIONS) -> None:
+        h = float(horizon)
+        if not math.isfinite(h) or h <= 0.0:
+            raise PlanError(f"the horizon must be a positive finite time [s], got {horizon!r}")
+        self.horizon, self.iterations, self._h = h, int(iterations), h
+
+    def solve(self, problem: MoveProblem) -> Attempt:
+        nodes = max(1, math.ceil(self._h / problem.node_dt - 1e-9))
+        return problem.solve(nodes, problem.initial_guess(nodes), self.iterations)
+
+
+def objective_for(
+    horizon: float | None, max_horizon: float | None = None, iterations: int | None = None
+) -> Objective:
+    """Minimum time where ``horizon`` is None, else that fixed horizon; ``iterations``:
+    the SQP iterations at most per solve (None: the objective's default)."""
+    if horizon is None:
+        return MinimumTime(max_horizon, SEARCH_ITERATIONS if iterations is None else iterations)
+    return FixedHorizon(horizon, FIXED_ITERATIONS if iterations is None else iterations)
+
+
+def lower_bound(problem: MoveProblem) -> float:
+    """The shortest move the acceleration (and velocity) limits allow from rest,
+    joint by joint: bang-bang, or trapezoidal where the velocity limit caps it."""
+    A = problem.acceleration_limit
+    if A is None:  # no bound (minimum time refuses this case: MinimumTime.check)
+        return 0.0
+    d = problem.travel
+    T = 2.0 * np.sqrt(d / A)
+    if problem.velocity_limit is not None:
+        V = problem.velocity_limit
+        T = np.where(d > V**2 / A, d / V + V / A, T)
+    return float(np.max(T, initial=0.0))
+
+
+def starts_at_rest(problem: MoveProblem, duration: float) -> bool:
+    """The actuated joints start at rest, to the tolerance a plan ends with."""
+    scale = POSITION_TOLERANCE * np.maximum(problem.travel, 1e-3) / max(duration, problem.sample_dt)
+    return bool(np.all(np.abs(problem.v0[problem.system.sa]) <= scale))
+
+
+def minimum_time(
+    problem: MoveProblem, max_horizon: float | None = None, iterations: int = SEARCH_ITERATIONS
+) -> Attempt:
+    """The fewest nodes with a feasible plan: grow from the lower bound by GROWTH, then
+    bisect; INFEASIBLE when none up to ``max_horizon`` [s] (default: MAX_HORIZON_FACTOR
+    times the lower bound, at most MAX_HORIZON) is."""
+    MinimumTime.check(problem.acceleration_limit)
+    h = problem.node_dt
+    T_lb = lower_bound(problem)
+    cap = (
+        min(MAX_HORIZON, max(MAX_HORIZON_FACTOR * T_lb, 10.0 * h))
+        if max_horizon is None
+        else max_horizon
+    )
+    # fewer nodes than the limits' bound: infeasible from rest (a moving start: unknown)
+    lo = max(0, math.ceil(T_lb / h - 1e-9) - 1) if starts_at_rest(problem, T_lb) else 0
+    nodes = max(lo + 1, math.ceil(1.15 * T_lb / h))
+    total = 0
+    best: Attempt | None = None
+    last: Attempt | None = None
+    while best is None:
+        if nodes * h > cap:
+            status = PlanStatus.INFEASIBLE
+            out = last or Attempt(nodes, [], status, 0)
+            out.status, out.iterations = status, total
+            return out
+        guess = (
+            problem.initial_guess(nodes)
+            if last is None or last.trajectory is None
+            else problem.rescaled(last, nodes)
+        )
+        attempt = problem.solve(nodes, guess, iterations)
+        total += attempt.iterations
+        if attempt.status is PlanStatus.CONVERGED:
+            best = attempt
+        else:
+            lo, last = nodes, attempt
+            nodes = max(nodes + 1, math.ceil(nodes * GROWTH))
+    hi = best.nodes
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        attempt = problem.solve(mid, problem.rescaled(best, mid), iterations)
+        total += attempt.iterations
+        if attempt.status is PlanStatus.CONVERGED:
+            best, hi = attempt, mid
+        else:
+            lo = mid
+    best.iterations = total
+    return best

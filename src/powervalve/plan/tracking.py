@@ -1,0 +1,93 @@
+"""A plan as a reference (:class:`PlanReference`), for :func:`powervalve.rollout` under
+the valve like any other reference. The valve stays the online guard: on the model a plan
+keeps E_u below E_umax and the valve passes it through; on a plant that differs from the
+model, the valve holds the bound.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+
+from ..model.joint_values import Gains, actuated_vector
+
+if TYPE_CHECKING:
+    from .result import Plan
+
+#: A plan certifies its continuation while the measured state is within this of the
+#: plan's [m or rad, m/s or rad/s]: the same motion, to round-off and a little more.
+CERTIFY_TOLERANCE = 1e-6
+
+
+class PlanReference:
+    """A plan from ``start_time`` on: its acceleration per valve sample, plus tracking of
+    its sampled states (zero on the model), then the goal at rest (PD with the same
+    gains); before ``start_time``, the plan's start at rest.
+
+        a_a(t) = a_plan(t) + kp (q_plan(t) − q_a) + kd (v_plan(t) − v_a)
+    """
+
+    def __init__(
+        self, plan: Plan, start_time: float = 0.0, kp: Gains = 2.0, kd: Gains = 2.5
+    ) -> None:
+        s = plan.system
+        self.plan = plan
+        self.system = s
+        self.start_time = float(start_time)
+        self.kp = actuated_vector(s, kp, "kp")
+        self.kd = actuated_vector(s, kd, "kd")
+        tr = plan.resimulated
+        self._a = plan.sampled_acceleration()
+        self._q, self._v = tr.q, tr.v  # at the samples, as the valve will see them
+        self._dt = plan.sample_dt
+        self._full = plan.goal.copy()
+
+    def acceleration(self, t: float, q_a: np.ndarray, v_a: np.ndarray) -> np.ndarray:
+        s = self.system
+        k = int(round((t - self.start_time) / self._dt))
+        K = self._a.shape[0]
+        if k < 0:
+            q_ref, v_ref, a_ff = self._q[0], self._v[0] * 0.0, 0.0
+        elif k < K:
+            q_ref, v_ref, a_ff = self._q[k], self._v[k], self._a[k]
+        else:
+            q_ref, v_ref, a_ff = self.plan.goal, np.zeros(s.nv), 0.0
+        full = self._full
+        full[s.sqa] = q_a
+        err = pin.difference(s.model, q_ref, full)[s.sa]  # q_a − q_plan
+        return a_ff - self.kp * err - self.kd * (v_a - v_ref[s.sa])
+
+    def observe(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
+        """Nothing to observe: the plan is fixed (see :class:`powervalve.Reference`)."""
+
+    def certified_limit(self, t: float, q: np.ndarray, v: np.ndarray) -> float | None:
+        """The E_umax the rest of the plan keeps to [J], while (q, v) at t is still the
+        plan's state at t (within CERTIFY_TOLERANCE): the planner re-simulated it on the
+        fine grid from there to rest. None once the motion has left the plan (the valve
+        changed the reference, or the plant is not the planner's model), and after it."""
+        k = int(round((t - self.start_time) / self._dt))
+        if not 0 <= k < self._a.shape[0]:
+            return None
+        dq = pin.difference(self.system.model, self._q[k], q)
+        if (
+            float(np.max(np.abs(dq))) > CERTIFY_TOLERANCE
+            or float(np.max(np.abs(v - self._v[k]))) > CERTIFY_TOLERANCE
+        ):
+            return None
+        return self.plan.energy_limit
+
+    def plan_summary(self) -> dict[str, Any]:
+        """As :meth:`PlannedReference.plan_summary`, for this one plan."""
+        return plan_summary([self.plan])
+
+
+def plan_summary(plans: Sequence[Plan]) -> dict[str, Any]:
+    """What :class:`powervalve.Trajectory` records of planned runs."""
+    return {
+        "plan_time": float(sum(p.solve_time for p in plans)),
+        "plan_iterations": int(sum(p.iterations for p in plans)),
+        "plan_status": [p.status.value for p in plans],
+    }

@@ -1,0 +1,279 @@
+"""The braking lookahead as the default valve uses it (docs/design.md §5): the gate that
+skips it far from the limit, the radius it carries between steps while engaged, and the
+blend toward the brake where the one-sample choice fails. The rollout itself is
+:class:`powervalve.valve.lookahead.BrakingLookahead`."""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from ..model.linalg import norm, solve
+from ..model.system import UnderactuatedSystem
+from .admissible import Box
+from .kernel import Evaluator, State
+from .lookahead import HORIZON, BrakingLookahead, WorstLookahead, brake, fitting_radius
+from .output import ValveOutput, ValveStatus
+from .regula_falsi import regula_falsi
+from .tuning import (
+    BRAKE_BETA,
+    BRAKE_FRACTION,
+    BRAKE_ITERATIONS,
+    BRAKE_SLACK,
+    ENGAGED_FRACTION,
+    PREDICTION_TOLERANCE,
+    RADIUS_DRIFT,
+    STATIC_SAFETY,
+    TARGET_MARGIN,
+    WHOLE_BALL_GAIN,
+)
+
+
+class BrakingGuard:
+    """Checks a one-sample choice against the brake that would follow it."""
+
+    def __init__(self, system: UnderactuatedSystem, ev: Evaluator, energy_limit: float, dt: float,
+                 acceleration_limit: np.ndarray | None = None,
+                 members: list[UnderactuatedSystem] | None = None) -> None:  # fmt: skip
+        self.system, self._ev, self.energy_limit, self.dt = system, ev, energy_limit, dt
+        self.limit = acceleration_limit  # with limits, every brake stays within them
+        # over an uncertainty box, every vertex model rolls the brake out (members)
+        self._lookahead: BrakingLookahead | WorstLookahead = (
+            BrakingLookahead(system, dt, limit=acceleration_limit)
+            if members is None
+            else WorstLookahead(members, dt, limit=acceleration_limit)
+        )
+        self._brake_radius: float | None = None
+        self._gate = _LookaheadGate()
+
+    @property
+    def engaged_radius(self) -> float | None:
+        """The brake's radius [m/s², rad/s²] that the last check engaged and the next step
+        keeps (None: not engaged)."""
+        return self._brake_radius
+
+    def reset(self) -> None:
+        """Forget the braking radius carried between steps."""
+        self._brake_radius = None
+        self._gate = _LookaheadGate()
+
+    def release(self) -> None:
+        """The brake no longer follows from an earlier check (a certified step)."""
+        self._brake_radius = None
+
+    def check(self, st: State, a_ref: np.ndarray, out: ValveOutput, flow: float,
+              box: Box | None = None) -> ValveOutput:  # fmt: skip
+        """Where U couples q_a and q_u: keep the state after the sample one from which
+        braking v_a to rest holds the bound (:mod:`powervalve.valve.lookahead`), else blend the
+        one-sample choice toward the brake, at the evaluated state ``st``. ``flow``: the energy
+        flow of the prediction that accepted the reference [W] (for the rough account);
+        ``box``: the step's admissible box, with limits."""
+        ev = self._ev
+        q, v = st.q, st.v
+        E0 = out.energy
+        T = self.energy_limit * (1.0 - TARGET_MARGIN)
+        target = T if E0 <= T else E0
+        # the brake's radius: the reference's magnitude (a PD reference's changes slowly,
+        # while |a_iso| can collapse within a few samples), within the ball
+        R = math.sqrt(float(a_ref @ a_ref))
+        if R == 0.0:
+            R = norm(ev.isolating(st))
+        radius = BRAKE_FRACTION * R
+        carried = self._brake_radius  # the radius the last check engaged, if any
+        if self._brake_radius is not None:
+            # while engaged, keep braking at the radius the last check assumed: then the
+            # brake from here is the tail of that check's rollout (recursively safe); never
+            # above the reference's magnitude (a harder brake than the reference asks for is
+            # tried only where this one fails, see _toward_brake)
+            radius = min(self._brake_radius, R)
+        busy = out.active or E0 > T
+        if not busy and self._far(st, out, radius, flow, T):
+            self._brake_radius = None
+            return out
+        if self._gate.skip(radius, busy):
+            return out
+        G, _ = self._lookahead.peak(q, v, out.acceleration, radius)
+        if G <= target:
+            # engaged once the rollout comes near the target: within a fraction of E_umax,
+            # or of the rise of the rollout (a brake that lifts E_u by several limits is
+            # that much more sensitive to its radius)
+            engaged = target - G < ENGAGED_FRACTION * max(T, G - E0)
+            self._brake_radius = radius if engaged else None
+            self._gate.checked(G, target, radius, engaged)
+            return out
+        self._gate.checked(G, target, radius, True)
+        result, self._brake_radius = self._toward_brake(
+            st, out, R, radius, G, target, T, box, carried
+        )
+        return result
+
+    def _far(self, st: State, out: ValveOutput, radius: float, flow: float, T: float) -> bool:
+        """Far from the limit: STATIC_SAFETY times a rough account of what the brake could
+        bring in stays below the target. Its parts: the kick of an instant stop after the
+        sample (v_u jumps by M_uu⁻¹ M_ua v_a), P_g kept up for the brake, and the sample's
+        energy flow kept up for it."""
+        ev, v = self._ev, st.v
+        sa, su = self.system.sa, self.system.su
+        va = v[sa] + out.acceleration * self.dt  # v_a where the brake would start
+        speed = math.sqrt(float(va.dot(va)))
+        radius = fitting_radius(va, self.limit, radius)  # the brake's own deceleration
+        t_brake = min(speed / radius, HORIZON) if radius > 0.0 else HORIZON
+        y = st.M_ua.dot(va)
+        kick = float(v[su].dot(y)) + 0.5 * float(y.dot(solve(st.M[ev.ix_uu], y)))
+        rough = max(kick, 0.0) + abs(st.Pg) * t_brake + 0.5 * flow * (self.dt + t_brake)
+        return out.predicted_peak + STATIC_SAFETY * rough <= T
+
+    def _toward_brake(self, st: State, out: ValveOutput, R: float, radius: float, G: float, target: float,
+                      T: float, box: Box | None, carried: float | None) -> tuple[ValveOutput, float]:  # fmt: skip
+        """The one-sample choice fails the check (peak G > target): blend it toward the
+        brake, or, where even the brake fails, take whichever peaks lower and report it.
+        Returns (the output, the brake's radius that the next step keeps engaged)."""
+        look = self._lookahead
+        q, v = st.q, st.v
+        backup = self._braking(st, radius)
+        if backup.G > target:
+            harder = self._harder(st, out, R, backup, target, box, carried)
+            if harder is None:
+                return out, math.inf  # the choice holds with the hardest brake after it
+            backup, G_choice = harder
+            if G_choice is not None:
+                G = G_choice
+        if backup.G > target:
+            return self._least_bad(st, out, backup, G, target, T), backup.radius
+        # regula falsi on s in a_b + s (a − a_b): G(0) = G_b ≤ target < G(1) = G, nearly
+        # affine in s (s moves only the first sample), aiming a little below the target:
+        # the next sample's check then has room for what this one's rollout missed
+        a_b, radius, G_b = backup.a, backup.radius, backup.G
+        aim = target - BRAKE_SLACK * (target - G_b)
+        d = out.acceleration - a_b
+        s_lo, first = regula_falsi(lambda s: look.peak(q, v, a_b + s * d, radius), G_b, G, aim=aim,
+                                   accept=target, done=lambda g: g >= aim, iterations=BRAKE_ITERATIONS)  # fmt: skip
+        if first is None:
+            first = backup.first
+        a = a_b + s_lo * d
+        P = float(st.w @ a) + st.b
+        beta = BRAKE_BETA + s_lo * (out.beta - BRAKE_BETA)
+        return out._replace(
+            acceleration=a, beta=beta, power=P, active=True, predicted_peak=max(out.energy, first)
+        ), radius
+
+    def _harder(self, st: State, out: ValveOutput, R: float, backup: _Backup, target: float,
+                box: Box | None, carried: float | None) -> tuple[_Backup, float | None] | None:  # fmt: skip
+        """The brake at the check's radius fails: try harder ones, the lowest kept (and
+        carried to the next step: its radius). Returns None where the one-sample choice
+        holds with the hardest brake after it, else (the best backup, the one-sample
+        choice's peak when that changed)."""
+        ev, look = self._ev, self._lookahead
+        q, v, limit = st.q, st.v, self.limit
+        v_a = v[self.system.sa]
+        # the whole ball (with limits: the hardest brake the actuators allow)
+        R_ball = (
+            max(R, norm(ev.isolating(st)))
+            if limit is None
+            else fitting_radius(v_a, limit, math.inf)
+        )
+        if R_ball > backup.radius * WHOLE_BALL_GAIN:
+            backup = self._lower(st, backup, R_ball)
+        if limit is None or backup.G <= target:
+            return backup, None
+        if carried is not None and carried > backup.radius:
+            # the brake the last check engaged, where the reference has since shrunk below
+            # it: from a state that check certified, it is the tail of that check's rollout
+            backup = self._lower(st, backup, carried)
+            if backup.G <= target:
+                return backup, None
+        # with limits any admissible first sample may precede the hardest brake: the
+        # one-sample choice itself, or the box's vertex with the lowest P_u (it extracts the
+        # most over the sample), may hold where braking from now on does not
+        G_h, _ = look.peak(q, v, out.acceleration, math.inf)
+        if G_h <= target:
+            return None
+        if box is not None:
+            a_ext = box.lowest(st.w)
+            tried = _Backup(a_ext, math.inf, *look.peak(q, v, a_ext, math.inf))
+            if tried.G < backup.G:
+                return tried, G_h  # the one-sample choice with the same brake after it
+        return backup, None
+
+    def _braking(self, st: State, radius: float) -> _Backup:
+        """The brake from now at ``radius`` (within the limits), rolled out."""
+        v_a = st.v[self.system.sa]
+        a = brake(v_a, fitting_radius(v_a, self.limit, radius), self.dt)
+        return _Backup(a, radius, *self._lookahead.peak(st.q, st.v, a, radius))
+
+    def _lower(self, st: State, backup: _Backup, radius: float) -> _Backup:
+        """The brake at ``radius`` where it peaks lower than ``backup``, else ``backup``."""
+        tried = self._braking(st, radius)
+        if tried.G < backup.G:
+            return tried
+        return backup
+
+    def _least_bad(self, st: State, out: ValveOutput, backup: _Backup, G: float, target: float,
+                   T: float) -> ValveOutput:  # fmt: skip
+        """Even braking now cannot hold the bound: brake or go on, whichever peaks lower;
+        reported unless that peak is within the prediction's tolerance."""
+        status = (
+            out.status
+            if min(G, backup.G) <= target + PREDICTION_TOLERANCE * T
+            else ValveStatus.CANNOT_HOLD
+        )
+        if G < backup.G:
+            return out._replace(status=status)
+        return out._replace(
+            acceleration=backup.a,
+            beta=BRAKE_BETA,
+            power=float(st.w @ backup.a) + st.b,
+            active=True,
+            status=status,
+            predicted_peak=max(out.energy, backup.first),
+        )
+
+
+class _Backup(NamedTuple):
+    """A backup the guard rolled out: the first sample's acceleration, the brake's radius
+    after it, the rollout's peak and E_u after the first sample."""
+
+    a: np.ndarray
+    radius: float
+    G: float
+    first: float
+
+
+class _LookaheadGate:
+    """When the braking lookahead may be skipped: after a check that left headroom H below
+    the target, for as many samples as an eighth of H lasts at the rate its peak drifted
+    between the last two checks (at most MAX_SKIP); never while the valve is active, above
+    the limit, engaged, or when the brake's radius moved by more than 5 %."""
+
+    MAX_SKIP = 8
+    SAFETY = 8.0
+
+    def __init__(self) -> None:
+        self.G = math.nan  # the peak of the last check
+        self.radius = math.nan
+        self.gap = 0  # samples since it
+        self.left = 0  # samples that may still be skipped
+        self.drift = math.inf  # per-sample change of the peak, last estimate
+
+    def skip(self, radius: float, busy: bool) -> bool:
+        self.gap += 1
+        if busy or self.left <= 0 or not math.isfinite(radius):
+            return False
+        if not abs(radius - self.radius) <= RADIUS_DRIFT * self.radius:
+            return False
+        self.left -= 1
+        return True
+
+    def checked(self, G: float, target: float, radius: float, engaged: bool) -> None:
+        drift = abs(G - self.G) / self.gap if math.isfinite(self.G) else math.inf
+        if self.left == 0 and self.gap == 1:  # consecutive checks: the freshest estimate
+            self.drift = drift
+        else:  # after skipping: the drift may have grown, never trust less than before
+            self.drift = drift = max(drift, self.drift)
+        headroom = target - G
+        self.left = 0
+        if not engaged and drift > 0.0 and headroom > 0.0:
+            self.left = int(min(self.MAX_SKIP, headroom / (self.SAFETY * drift)))
+        self.G, self.radius, self.gap = G, radius, 0

@@ -1,0 +1,144 @@
+"""Braking lookahead: a backup policy that keeps the valve's promise where the potential
+couples q_a and q_u.
+
+There, P_u = wᵀ a_a + b contains P_g = v_aᵀ (g_a(q) − g_a(q_a, q_u⁰)), which depends on the
+actuated acceleration only through v_a. A valve that looks one sample ahead notices too
+late: by the time the one-sample prediction reaches E_umax, P_g carries E_u over it
+whatever the valve commands. The cure is a *backup policy* whose end is known to be safe:
+brake the actuated joints to rest (a_a = −v_a / (n T_s), the fewest whole samples n at
+which |a_a| ≤ r; see :func:`brake`). Once v_a = 0 and
+a_a = 0, q_a is frozen, the unactuated subsystem is conservative, and E_u stays constant.
+So a state is safe when braking from it keeps E_u within the bound until v_a = 0, and an
+acceleration is safe when the state it leads to after one sample is safe. Applying the
+brake from a safe state leads to a safe state (the tail of its own rollout), so the set of
+safe states is invariant: this is the backup-set construction of control-barrier-function
+safety filters, here with a closed-form backup policy and a rollout of the model's own
+dynamics.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..model.integrate import held_acceleration, integrator, rk4_step
+from ..model.system import UnderactuatedSystem
+
+#: The lookahead brakes for at most this long [s]; a brake that needs longer is checked
+#: over this horizon only.
+HORIZON = 1.0
+#: RK4 steps per sample for the first sample; E_u is checked at each (the bound is on the
+#: fine grid).
+SUBSTEPS = 2
+#: The brake is one constant deceleration along −v_a over whole samples (v_a falls along a
+#: straight line to zero), integrated in steps of half a sample, or in at most this many
+#: steps when it is longer (the cost of a check stays bounded on slow brakes).
+BRAKE_STEPS = 32
+
+
+def brake_samples(speed: float, radius: float, dt: float) -> int:
+    """How many whole samples the brake takes from |v_a| = ``speed``: the fewest at which a
+    deceleration of at most ``radius`` stops it (the acceleration is held per sample)."""
+    return max(1, math.ceil(speed / (radius * dt) - 1e-9))
+
+
+def fitting_radius(v_a: np.ndarray, limit: np.ndarray | None, radius: float) -> float:
+    """``radius``, or less where a deceleration of that size along −v_a would exceed an
+    actuator's limit: the largest r ≤ radius with r |v_j| / |v_a| ≤ limit_j for every j."""
+    if limit is None:
+        return radius
+    n = math.sqrt(float(v_a @ v_a))
+    if n == 0.0:
+        return radius
+    share = np.abs(v_a) / n
+    return float(
+        min(radius, np.min(np.where(share > 0.0, limit / np.maximum(share, 1e-300), np.inf)))
+    )
+
+
+def brake(v_a: np.ndarray, radius: float, dt: float) -> np.ndarray:
+    """The backup policy over one sample: a constant deceleration along −v_a, of at most
+    ``radius``, that brings v_a to zero at the end of a whole sample. Applied at the next
+    sample, it gives the same deceleration again: the brake is one constant acceleration."""
+    n = math.sqrt(float(v_a @ v_a))
+    if n == 0.0 or radius <= 0.0:
+        return np.zeros_like(v_a)
+    return v_a * (-1.0 / (brake_samples(n, radius, dt) * dt))
+
+
+class BrakingLookahead:
+    """Rolls a candidate acceleration over one sample and then the brake out on the model's
+    dynamics (classical RK4; a_a is constant on each step, so q_a and v_a are integrated
+    exactly, and v_a reaches zero exactly); E_u at every step."""
+
+    def __init__(self, system: UnderactuatedSystem, dt: float, horizon: float = HORIZON,
+                 limit: np.ndarray | None = None) -> None:  # fmt: skip
+        self.system = system
+        self.dt = dt
+        self.horizon = horizon
+        self.limit = limit  # the actuators' acceleration limits: the brake stays within them
+        self._acc = np.zeros(system.nv)  # [a_a; 0]: the held acceleration
+        self._accel = held_acceleration(system, self._acc)
+        self._integrate = integrator(system.model)
+
+    def _run(
+        self, q: np.ndarray, v: np.ndarray, h: float, n: int, peak: float, stop: bool
+    ) -> tuple:  # type: ignore[type-arg]
+        """n RK4 steps of h under the held a_a; the largest E_u after each (E_u at a step's
+        start reuses the M of its first stage). With ``stop``, v_a ends at zero."""
+        s, m = self.system, self.system.model
+        for i in range(n):
+            k1, M = self._accel(q, v)
+            if i > 0:
+                peak = max(peak, s.energy(q, v, M))
+            q, v = rk4_step(m, q, v, h, self._accel, k1, self._integrate)
+        if stop:
+            v[s.sa] = 0.0  # the brake ends at rest (removes the rounding)
+        e = s.energy(q, v)
+        return q, v, max(peak, e), e
+
+    def peak(
+        self, q: np.ndarray, v: np.ndarray, a_first: np.ndarray, radius: float
+    ) -> tuple[float, float]:
+        """(the largest E_u on the steps of: one sample under ``a_first``, then the brake at
+        ``radius`` until v_a = 0 (or the horizon); E_u after the first sample)."""
+        sa = self.system.sa
+        acc = self._acc
+        acc[sa] = a_first
+        h = self.dt / SUBSTEPS
+        q, v, peak, first = self._run(q, v, h, SUBSTEPS, -math.inf, False)
+        va = v[sa]
+        speed = math.sqrt(float(va @ va))
+        if speed == 0.0:
+            return peak, first  # at rest: E_u stays constant from here
+        radius = fitting_radius(va, self.limit, radius)
+        if radius > 0.0:
+            duration = brake_samples(speed, radius, self.dt) * self.dt
+            acc[sa] = brake(va, radius, self.dt)
+        else:  # no brake allowed: coast for the horizon
+            duration = math.inf
+            acc[sa] = 0.0
+        horizon = min(duration, self.horizon)
+        n = min(BRAKE_STEPS, max(1, math.ceil(horizon / h - 1e-9)))
+        return self._run(q, v, horizon / n, n, peak, duration <= self.horizon)[2], first
+
+
+class WorstLookahead:
+    """The braking lookahead over an uncertainty box: the same candidate and brake rolled
+    out on each vertex model (:mod:`powervalve.model.uncertainty`), each judged on its own E_u;
+    the worst peak and the worst E_u after the first sample."""
+
+    def __init__(
+        self, members: list[UnderactuatedSystem], dt: float, limit: np.ndarray | None = None
+    ) -> None:
+        self.members = [BrakingLookahead(m, dt, limit=limit) for m in members]
+
+    def peak(
+        self, q: np.ndarray, v: np.ndarray, a_first: np.ndarray, radius: float
+    ) -> tuple[float, float]:
+        G = first = -math.inf
+        for look in self.members:
+            g, f = look.peak(q, v, a_first, radius)
+            G, first = max(G, g), max(first, f)
+        return G, first

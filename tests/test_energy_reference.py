@@ -1,0 +1,114 @@
+"""E_u about the moving equilibrium (energy_reference = "equilibrium"): the swing's energy
+of a chain whose gravity couples q_a and q_u. Oracles: a cold Newton solve of g_u = 0, the
+sign and the zero of the energy at equilibrium postures, P_u = dE_u/dt by finite
+differences (the envelope theorem), and the crane's energy unchanged where U separates."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import powervalve as pv
+from powervalve.model.equilibrium import solve_equilibrium
+
+from .conftest import CRANE_UNACTUATED, CRANE_URDF, ROOT
+
+ARM = ROOT / "urdf" / "vertical_arm_3link.urdf"
+PENDUBOT = ROOT / "urdf" / "pendubot.urdf"
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return pv.UnderactuatedSystem.from_urdf(ARM, ["elbow"])
+
+
+def test_coupled_gravity_defaults_to_the_equilibrium_and_separable_to_rest(arm):
+    assert arm.energy_reference == "equilibrium"
+    crane = pv.UnderactuatedSystem.from_urdf(CRANE_URDF, CRANE_UNACTUATED)
+    assert crane.energy_reference == "rest" and "does not couple" in crane.energy_reference_why
+    pendubot = pv.UnderactuatedSystem.from_urdf(PENDUBOT, ["elbow"])
+    assert pendubot.energy_reference == "equilibrium"
+
+
+def test_free_flyer_in_gravity_has_no_equilibrium_and_keeps_rest():
+    ff = pv.UnderactuatedSystem.from_urdf(PENDUBOT, ["root_joint"], free_flyer=True)
+    assert (
+        ff.energy_reference == "rest" and "no stable static equilibrium" in ff.energy_reference_why
+    )
+    with pytest.raises(pv.ConfigurationError, match="no stable static equilibrium"):
+        pv.UnderactuatedSystem.from_urdf(PENDUBOT, ["root_joint"], free_flyer=True,
+                                         energy_reference="equilibrium")  # fmt: skip
+    with pytest.raises(pv.ConfigurationError, match="did you mean 'equilibrium'"):
+        pv.UnderactuatedSystem.from_urdf(ARM, ["elbow"], energy_reference="equilibirum")
+
+
+def test_zero_at_rest_in_any_posture_and_never_negative(arm):
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        q = arm.configuration({"shoulder": rng.uniform(-1.2, 1.2), "wrist": rng.uniform(-1.2, 1.2)})
+        cold = solve_equilibrium(arm, q)  # an independent Newton solve from the rest posture
+        assert cold is not None
+        wrapped = np.angle(np.exp(1j * (arm.rest_configuration(q) - cold)))  # revolute: mod 2π
+        np.testing.assert_allclose(wrapped, 0.0, atol=1e-9)
+        assert abs(arm.energy(cold, np.zeros(3))) < 1e-12  # at rest at the equilibrium: zero
+        swung = cold.copy()
+        swung[1] += rng.uniform(-1.0, 1.0)  # the elbow away from it, at any speed
+        assert arm.energy(swung, rng.normal(size=3)) > 0.0
+
+
+def test_power_is_the_derivative_of_the_energy(arm):
+    """P_u = v_uᵀ F_u + v_aᵀ (g_a(q) − g_a(q_a, q_u*)): the envelope theorem, against central
+    differences of E_u along the motion."""
+    rng = np.random.default_rng(5)
+    for _ in range(10):
+        q, v, a_a = rng.uniform(-1, 1, 3), rng.normal(size=3), rng.normal(size=2)
+        a = arm.acceleration(q, v, a_a)
+
+        def E(t: float, q=q, v=v, a=a) -> float:
+            return arm.energy(pin.integrate(arm.model, q, v * t + 0.5 * a * t * t), v + a * t)
+
+        h = 1e-5
+        assert arm.power(q, v, a_a) == pytest.approx((E(h) - E(-h)) / (2 * h), rel=1e-6, abs=1e-8)
+
+
+def test_rest_reference_is_the_old_energy_and_separable_chains_are_unchanged(arm):
+    rest = pv.UnderactuatedSystem.from_urdf(ARM, ["elbow"], energy_reference="rest")
+    q = arm.configuration({"shoulder": 0.6, "wrist": 0.4})
+    assert rest.energy(q, np.zeros(3)) == 0.0  # the elbow at its rest posture
+    assert arm.energy(q, np.zeros(3)) > 1.0  # ... but far from where it hangs
+    crane = pv.UnderactuatedSystem.from_urdf(CRANE_URDF, CRANE_UNACTUATED)
+    forced = pv.UnderactuatedSystem.from_urdf(CRANE_URDF, CRANE_UNACTUATED, energy_reference="rest")
+    rng = np.random.default_rng(6)
+    for _ in range(5):
+        q = crane.configuration(
+            {"trolley": rng.uniform(0.1, 0.5), "swing_radial": rng.uniform(-0.3, 0.3)}
+        )
+        v = rng.normal(size=4)
+        assert crane.energy(q, v) == forced.energy(q, v)
+
+
+def test_valve_and_scenario_take_the_reference(arm, tmp_path):
+    valve = pv.PowerValve(arm, 0.05, 0.005, energy_reference="rest")
+    assert valve.system.energy_reference == "rest" and arm.energy_reference == "equilibrium"
+    sc = pv.load_scenario(ROOT / "examples" / "vertical_arm_3link.toml")
+    assert sc.system().energy_reference == "equilibrium"
+    text = (
+        (ROOT / "examples" / "vertical_arm_3link.toml")
+        .read_text()
+        .replace('urdf = "../urdf/', f'urdf = "{ROOT}/urdf/')
+    )
+    p = tmp_path / "s.toml"
+    p.write_text(text + '[valve]\nenergy_reference = "rest"\n')
+    assert pv.load_scenario(p).system().energy_reference == "rest"
+    p.write_text(text + '[valve]\nenergy_reference = "moving"\n')
+    with pytest.raises(pv.ScenarioError, match="valve.energy_reference must be one of"):
+        pv.load_scenario(p)
+
+
+def test_the_arm_under_the_default_valve_holds_the_bound_and_never_goes_negative():
+    sc = pv.load_scenario(ROOT / "examples" / "vertical_arm_3link.toml")
+    tr = pv.simulate(sc)
+    assert tr.energy_reference == "equilibrium"
+    assert tr.energy.min() >= -1e-9 * sc.energy_limit
+    assert tr.peak_ratio <= 1.0 + 1e-3 and tr.cannot_hold_steps == 0
