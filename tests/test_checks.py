@@ -34,7 +34,10 @@ def test_initial_position_outside_the_urdf_limits_is_warned(tmp_path, caplog):
         for r in caplog.records
     )
     r = run_cli("run", path)
-    assert r.returncode == 0 and "warning: initial position: cart = 5 lies outside" in r.stdout
+    assert (
+        r.returncode == 0
+        and "warning: run (predictive): initial position: cart = 5 lies outside" in r.stdout
+    )
 
 
 def test_target_outside_the_limits_and_a_coarse_dt_are_warned(tmp_path):
@@ -48,8 +51,12 @@ def test_target_outside_the_limits_and_a_coarse_dt_are_warned(tmp_path):
     )
     r = run_cli("run", path)
     assert r.returncode == 0, r.stderr
-    assert "warning: target at t = 0 s: cart = 3.5 lies outside its URDF limits" in r.stdout
-    assert "warning: dt = 0.5 s is coarse for this chain" in r.stdout
+    # each warning names the run it came from
+    assert (
+        "warning: run (predictive): target at t = 0 s: cart = 3.5 lies outside its URDF limits"
+        in r.stdout
+    )
+    assert "warning: run (predictive): dt = 0.5 s is coarse for this chain" in r.stdout
     assert "dt is coarse for this motion" in r.stdout
 
 

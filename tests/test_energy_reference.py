@@ -20,19 +20,22 @@ PENDUBOT = ROOT / "urdf" / "pendubot.urdf"
 
 @pytest.fixture(scope="module")
 def arm():
-    return pv.UnderactuatedSystem.from_urdf(ARM, ["elbow"])
+    return pv.UnderactuatedSystem.from_urdf(ARM, ["elbow"], energy_reference="equilibrium")
 
 
-def test_coupled_gravity_defaults_to_the_equilibrium_and_separable_to_rest(arm):
-    assert arm.energy_reference == "equilibrium"
-    crane = pv.UnderactuatedSystem.from_urdf(CRANE_URDF, CRANE_UNACTUATED)
+def test_auto_takes_the_equilibrium_where_gravity_couples_and_rest_where_it_separates(arm):
+    assert pv.UnderactuatedSystem.from_urdf(ARM, ["elbow"]).energy_reference == "rest"  # default
+    auto = pv.UnderactuatedSystem.from_urdf(ARM, ["elbow"], energy_reference="auto")
+    assert auto.energy_reference == "equilibrium" and "couples" in auto.energy_reference_why
+    crane = pv.UnderactuatedSystem.from_urdf(CRANE_URDF, CRANE_UNACTUATED, energy_reference="auto")
     assert crane.energy_reference == "rest" and "does not couple" in crane.energy_reference_why
-    pendubot = pv.UnderactuatedSystem.from_urdf(PENDUBOT, ["elbow"])
+    pendubot = pv.UnderactuatedSystem.from_urdf(PENDUBOT, ["elbow"], energy_reference="auto")
     assert pendubot.energy_reference == "equilibrium"
 
 
 def test_free_flyer_in_gravity_has_no_equilibrium_and_keeps_rest():
-    ff = pv.UnderactuatedSystem.from_urdf(PENDUBOT, ["root_joint"], free_flyer=True)
+    ff = pv.UnderactuatedSystem.from_urdf(PENDUBOT, ["root_joint"], free_flyer=True,
+                                          energy_reference="auto")  # fmt: skip
     assert (
         ff.energy_reference == "rest" and "no stable static equilibrium" in ff.energy_reference_why
     )
@@ -73,7 +76,7 @@ def test_power_is_the_derivative_of_the_energy(arm):
 
 
 def test_rest_reference_is_the_old_energy_and_separable_chains_are_unchanged(arm):
-    rest = pv.UnderactuatedSystem.from_urdf(ARM, ["elbow"], energy_reference="rest")
+    rest = pv.UnderactuatedSystem.from_urdf(ARM, ["elbow"])
     q = arm.configuration({"shoulder": 0.6, "wrist": 0.4})
     assert rest.energy(q, np.zeros(3)) == 0.0  # the elbow at its rest posture
     assert arm.energy(q, np.zeros(3)) > 1.0  # ... but far from where it hangs
@@ -99,16 +102,31 @@ def test_valve_and_scenario_take_the_reference(arm, tmp_path):
         .replace('urdf = "../urdf/', f'urdf = "{ROOT}/urdf/')
     )
     p = tmp_path / "s.toml"
-    p.write_text(text + '[valve]\nenergy_reference = "rest"\n')
+    p.write_text(text.replace('energy_reference = "equilibrium"', 'energy_reference = "rest"'))
     assert pv.load_scenario(p).system().energy_reference == "rest"
-    p.write_text(text + '[valve]\nenergy_reference = "moving"\n')
+    p.write_text(text.replace('energy_reference = "equilibrium"', 'energy_reference = "moving"'))
     with pytest.raises(pv.ScenarioError, match="valve.energy_reference must be one of"):
         pv.load_scenario(p)
 
 
-def test_the_arm_under_the_default_valve_holds_the_bound_and_never_goes_negative():
+@pytest.fixture(scope="session")
+def arm_run():
+    """The arm's scenario under the default valve, within its limits (shared: it is slow)."""
     sc = pv.load_scenario(ROOT / "examples" / "vertical_arm_3link.toml")
-    tr = pv.simulate(sc)
+    return sc, pv.simulate(sc)
+
+
+def test_the_arm_under_the_default_valve_holds_the_bound_and_never_goes_negative(arm_run):
+    sc, tr = arm_run
     assert tr.energy_reference == "equilibrium"
     assert tr.energy.min() >= -1e-9 * sc.energy_limit
     assert tr.peak_ratio <= 1.0 + 1e-3 and tr.cannot_hold_steps == 0
+
+
+def test_a_move_held_back_at_the_limit_is_reported(arm_run):
+    sc, tr = arm_run
+    assert tr.held_back_time > 1.0
+    from powervalve.sim import checks
+
+    msgs = checks.trajectory_warnings(sc.system(), tr)
+    assert any("held the reference back for" in m and "E_u sat at E_umax" in m for m in msgs)

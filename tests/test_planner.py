@@ -93,7 +93,7 @@ def test_terminal_rows_match_finite_differences():
     for name in ("passive_elbow_arm", "cart_pendulum"):
         system = _battery_system(name)
         state = crocoddyl.StateMultibody(system.model)
-        from powervalve.plan.equilibrium import rest_posture
+        from powervalve.plan.goal import rest_posture
 
         goal, held = rest_posture(system, system.neutral())
         model = TargetAtRestModel(system, state, goal, held, 0.0, 1e-6)

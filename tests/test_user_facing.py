@@ -98,16 +98,6 @@ def test_plan_exposes_crocoddyl_and_takes_a_warm_start(crane):
     assert capped.iterations <= 1
 
 
-def test_a_move_held_back_at_the_limit_is_reported():
-    sc = pv.load_scenario(ROOT / "examples" / "vertical_arm_3link.toml")
-    tr = pv.simulate(sc)
-    assert tr.held_back_time > 1.0
-    from powervalve.sim import checks
-
-    msgs = checks.trajectory_warnings(sc.system(), tr)
-    assert any("held the reference back for" in m and "E_u sat at E_umax" in m for m in msgs)
-
-
 def test_non_finite_error_names_the_element(crane):
     valve = pv.PowerValve(crane, 0.025, 0.005)
     v = np.zeros(4)

@@ -62,21 +62,22 @@ def figure(
     rows = (len(coords) + 1) // 2 + 1
     fig = plt.figure(figsize=(11, 3 * rows))
     grid = fig.add_gridspec(rows, 2)
-    power_ax = fig.add_subplot(grid[rows - 1, 0])
-    energy_ax = fig.add_subplot(grid[rows - 1, 1], sharex=power_ax)
     first: dict[str, Any] = dict(ORIGINAL, label=original_label)
     runs: list[tuple[Trajectory, dict[str, Any]]] = [(original, first), (planned, PLANNED)] + (
         [(planner, PLANNER)] if planner is not None else []
     )
-    slots = []
+    slots: list[Any] = []
     for i, (name, unit) in enumerate(coords):
         cell = grid[i // 2, :] if i == len(coords) - 1 and i % 2 == 0 else grid[i // 2, i % 2]
-        ax = fig.add_subplot(cell, sharex=power_ax)
+        ax = fig.add_subplot(cell, sharex=slots[0] if slots else None)
         slots.append(ax)
         for tr, style in runs:
             ax.plot(tr.t, coordinate_series(tr, name), **style)
         ax.set_ylabel(f"{name} [{unit}]")
         ax.grid(alpha=0.3)
+    share = slots[0] if slots else None
+    power_ax = fig.add_subplot(grid[rows - 1, 0], sharex=share)
+    energy_ax = fig.add_subplot(grid[rows - 1, 1], sharex=share or power_ax)
     _power_panel(power_ax, runs, planned)
     ax = energy_ax
     for tr, style in runs:

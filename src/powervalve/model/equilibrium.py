@@ -27,9 +27,9 @@ NEWTON_TOLERANCE = 1e-12
 #: An eigenvalue of ∂g_u/∂q_u below this (relative to the gravity scale) is neutral.
 STIFFNESS_TOLERANCE = 1e-9
 #: Tracking stops once a Newton step is this small [rad or m]: Newton converges
-#: quadratically, so the posture is then exact to about its square (1e-8), where E_u's
-#: error is second order again (E_u is stationary in q_u*): below 1e-15 of K_uu.
-STEP_TOLERANCE = 1e-4
+#: quadratically, so the posture is then exact to about its square. (At 1e-4 the arm of
+#: examples/vertical_arm_3link.toml peaked at 1.0004 E_umax: P_g's error is first order.)
+STEP_TOLERANCE = 1e-7
 #: ... and takes at most this many steps from its prediction (then starts cold).
 TRACKING_STEPS = 8
 
@@ -49,16 +49,16 @@ def solve_equilibrium(
     m, su, ix_uu = system.model, system.su, system.ix_uu
     d = data if data is not None else m.createData()
     q = np.array(q_start, dtype=float)
-    tolerance = NEWTON_TOLERANCE * gravity_scale(system, q)
-    step = np.zeros(system.nv)
+    scale = 1.0 + float(np.max(np.abs(pin.computeGeneralizedGravity(m, d, q)), initial=0.0))
     for _ in range(NEWTON_STEPS):
-        K = pin.computeGeneralizedGravityDerivatives(m, d, q)
-        g_u = d.g[su]
+        g_u = pin.computeGeneralizedGravity(m, d, q)[su]
+        K = pin.computeGeneralizedGravityDerivatives(m, d, q)[ix_uu]
         if not np.all(np.isfinite(K)):
             return None
-        if float(np.max(np.abs(g_u), initial=0.0)) <= tolerance:
+        if float(np.max(np.abs(g_u), initial=0.0)) <= NEWTON_TOLERANCE * scale:
             return q
-        step[su] = -np.linalg.lstsq(K[ix_uu], g_u, rcond=None)[0]
+        step = np.zeros(system.nv)
+        step[su] = -np.linalg.lstsq(K, g_u, rcond=None)[0]
         q = pin.integrate(m, q, step)
     return None
 
@@ -145,9 +145,14 @@ class EquilibriumTracker:
         return None
 
 
-#: The energy references: E_u's potential from the fixed rest posture, or from the moving
-#: equilibrium.
+#: The energy references: E_u's potential from the fixed rest posture, from the moving
+#: equilibrium, or "auto" (the equilibrium where gravity couples q_a and q_u and a stable one
+#: exists, else rest).
 REFERENCES = ("auto", "rest", "equilibrium")
+#: The default stays "rest" in this version: under "auto", the braking lookahead's rollouts
+#: track the equilibrium at every step (the random-chain suite ran 6x longer), and the
+#: battery's coupled chains are calibrated on the rest reference (docs/valve.md).
+DEFAULT_REFERENCE = "rest"
 
 
 def choose_reference(

@@ -7,6 +7,7 @@ a_a over a step and take a_u from eq. (7).
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
@@ -18,6 +19,22 @@ if TYPE_CHECKING:
 
 #: RK4 substeps per sample of the simulator: the fine grid on which the bound is judged.
 DEFAULT_SUBSTEPS = 3
+
+
+def checked_substeps(value: object) -> int:
+    """``substeps`` as an int ≥ 1 (an integer type, not a bool), or a ConfigurationError."""
+    from ..exceptions import ConfigurationError
+
+    try:
+        n = operator.index(value)  # type: ignore[arg-type]
+    except TypeError:
+        n = 0
+    if isinstance(value, bool) or n < 1:
+        raise ConfigurationError(
+            f"substeps must be an integer ≥ 1, got {value!r}", "substeps", value
+        )
+    return int(n)
+
 
 #: accel(q, v) -> ([a_a; a_u], M(q))
 Accel = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]

@@ -26,6 +26,10 @@ if TYPE_CHECKING:
 
 #: A number, or ``{actuated joint: value}`` (a joint with nv > 1: a number or nv numbers).
 Gains = float | Mapping[str, float | Sequence[float]]
+#: The reference's PD gains of eq. (16) by default, as in the paper's simulation:
+#: T_p = diag(2) [1/s²], T_d = diag(2.5) [1/s] (also the plans' tracking gains).
+DEFAULT_KP = 2.0
+DEFAULT_KD = 2.5
 #: ``{joint: position}``: an angle or length, or nq numbers for a joint with nq > 1.
 Positions = Mapping[str, float | Sequence[float]]
 

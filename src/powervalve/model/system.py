@@ -31,7 +31,7 @@ from ..exceptions import (
 )
 from .analysis import Analysis, FloatArray
 from .energy import Energy
-from .equilibrium import EquilibriumTracker, choose_reference
+from .equilibrium import DEFAULT_REFERENCE, EquilibriumTracker, choose_reference
 from .joint_values import finite_vector, non_finite, q_shape_error, set_joint
 from .linalg import negated_solver
 from .partition import (
@@ -61,8 +61,8 @@ class UnderactuatedSystem(Energy, Analysis):
         energy_reference: Where E_u's potential is measured from: ``"rest"`` (U(q_a, q_u⁰)),
             ``"equilibrium"`` (U(q_a, q_u*(q_a)), the stable static equilibrium of the
             unactuated joints at the actuated posture: the energy of the swing, zero at rest
-            in any posture), or ``"auto"`` (the default: the equilibrium where gravity couples
-            q_a and q_u and a stable one exists, else rest). Resolved in
+            in any posture), or ``"auto"`` (the equilibrium where gravity couples q_a and q_u
+            and a stable one exists, else rest). The default is "rest". Resolved in
             ``energy_reference``, with the reason in ``energy_reference_why``.
 
     Raises:
@@ -79,7 +79,7 @@ class UnderactuatedSystem(Energy, Analysis):
         *,
         rest: Mapping[str, float | Sequence[float]] | None = None,
         gravity: Sequence[float] | None = None,
-        energy_reference: str = "auto",
+        energy_reference: str = DEFAULT_REFERENCE,
     ) -> None:
         self.model: pin.Model = pin.Model(model)
         if gravity is not None:
@@ -146,7 +146,7 @@ class UnderactuatedSystem(Energy, Analysis):
         gravity: Sequence[float] | None = None,
         free_flyer: bool = False,
         mimic: Literal["reject", "independent"] = "reject",
-        energy_reference: str = "auto",
+        energy_reference: str = DEFAULT_REFERENCE,
     ) -> UnderactuatedSystem:
         """Load a URDF file and mark ``unactuated`` joints.
 

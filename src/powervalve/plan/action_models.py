@@ -180,7 +180,7 @@ class TargetAtRestModel(_Guarded, crocoddyl.DifferentialActionModelAbstract):  #
 
     Equality rows: S · pin.difference(q_goal, q) = 0 and S · v = 0, where S selects the
     actuated coordinates and the unactuated directions P in which gravity holds the rest
-    posture (see :func:`powervalve.plan.equilibrium.rest_posture`). Along the other
+    posture (see :func:`powervalve.plan.goal.rest_posture`). Along the other
     unactuated directions (a horizontal passive joint) position is free, and rest is the
     inequality row E_u ≤ E_goal + slack: an equality v_u = 0 there has a rank-deficient
     Jacobian (the linearisation at rest cannot reach it), which stalls the solver.

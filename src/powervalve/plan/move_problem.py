@@ -23,11 +23,12 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import ConfigurationError, PlanError, check_positive
+from ..model.integrate import checked_substeps
 from ..model.joint_values import set_actuated
 from ..model.system import UnderactuatedSystem
 from .action_models import HeldAccelerationModel, TargetAtRestModel
 from .backend import crocoddyl, mim_solvers
-from .equilibrium import rest_posture
+from .goal import rest_posture
 from .inputs import Limit, check_within_limits, checked_limit, fastest_period
 from .planner_tuning import (
     CHUNK,
@@ -61,11 +62,7 @@ class MoveProblem:
         self.q0, self.v0 = q0.copy(), v0.copy()
         self.energy_limit = check_positive("energy_limit", energy_limit, "J")
         self.sample_dt = check_positive("sample_dt", sample_dt, "s")
-        if not (isinstance(substeps, int) and substeps >= 1):
-            raise ConfigurationError(
-                f"substeps must be an integer ≥ 1, got {substeps!r}", "substeps", substeps
-            )
-        self.substeps = substeps
+        self.substeps = checked_substeps(substeps)
         if not (0.0 <= float(margin) < 1.0):
             raise ConfigurationError(f"margin must lie in [0, 1), got {margin!r}", "margin", margin)
         self.margin = float(margin)
@@ -259,17 +256,24 @@ class MoveProblem:
             attempt.status = PlanStatus.CONVERGED
         return attempt
 
+    def position_tolerance(self) -> np.ndarray:
+        """How near its goal a move ends, per actuated coordinate [m or rad]: the one rule
+        for "at the target"."""
+        return POSITION_TOLERANCE * np.maximum(self.travel, 1e-3)
+
+    def speed_tolerance(self, duration: float) -> np.ndarray:
+        """How near rest a move of ``duration`` [s] ends (and a start counts as at rest),
+        per actuated coordinate [m/s or rad/s]."""
+        return self.position_tolerance() / max(duration, self.sample_dt)
+
     def _at_target(self, q: np.ndarray, v: np.ndarray, duration: float) -> bool:
         """At the goal at rest: actuated joints within POSITION_TOLERANCE of the travel
         (speeds likewise, per duration), E_u within RESIDUAL_FRACTION of E_umax above the
         rest posture's."""
         s = self.system
-        scale = POSITION_TOLERANCE * np.maximum(self.travel, 1e-3)
+        scale = self.position_tolerance()
         err = np.abs(pin.difference(s.model, self.goal, q)[s.sa])
-        if not (
-            np.all(err <= scale)
-            and np.all(np.abs(v[s.sa]) <= scale / max(duration, self.sample_dt))
-        ):
+        if not (np.all(err <= scale) and np.all(np.abs(v[s.sa]) <= self.speed_tolerance(duration))):
             return False
         return s.energy(q, v) - self.goal_energy <= RESIDUAL_FRACTION * self.energy_limit
 

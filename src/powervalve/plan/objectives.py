@@ -25,7 +25,6 @@ from .planner_tuning import (
     GROWTH,
     MAX_HORIZON,
     MAX_HORIZON_FACTOR,
-    POSITION_TOLERANCE,
     SEARCH_ITERATIONS,
 )
 from .result import Attempt, PlanStatus
@@ -144,8 +143,7 @@ def lower_bound(problem: MoveProblem) -> float:
 
 def starts_at_rest(problem: MoveProblem, duration: float) -> bool:
     """The actuated joints start at rest, to the tolerance a plan ends with."""
-    scale = POSITION_TOLERANCE * np.maximum(problem.travel, 1e-3) / max(duration, problem.sample_dt)
-    return bool(np.all(np.abs(problem.v0[problem.system.sa]) <= scale))
+    return bool(np.all(np.abs(problem.v0[problem.system.sa]) <= problem.speed_tolerance(duration)))
 
 
 def minimum_time(

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..exceptions import PlanError
-from ..model.joint_values import Gains
+from ..model.joint_values import DEFAULT_KD, DEFAULT_KP, Gains
 from ..model.system import UnderactuatedSystem
 from .resimulation import FineGridRun
 
@@ -89,7 +89,9 @@ class Plan:
         per = int(round(self.node_dt / self.sample_dt))
         return np.repeat(self.a, per, axis=0)
 
-    def reference(self, start_time: float = 0.0, kp: Gains = 2.0, kd: Gains = 2.5) -> PlanReference:
+    def reference(
+        self, start_time: float = 0.0, kp: Gains = DEFAULT_KP, kd: Gains = DEFAULT_KD
+    ) -> PlanReference:
         """A reference for :func:`powervalve.rollout`: the plan's acceleration per sample
         from ``start_time`` on, with tracking of its states (gains kp [1/s²], kd [1/s];
         zero error on the model), then the goal at rest (PD with the same gains).

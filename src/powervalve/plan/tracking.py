@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
-from ..model.joint_values import Gains, actuated_vector
+from ..model.joint_values import DEFAULT_KD, DEFAULT_KP, Gains, actuated_vector
 
 if TYPE_CHECKING:
     from .result import Plan
@@ -31,7 +31,7 @@ class PlanReference:
     """
 
     def __init__(
-        self, plan: Plan, start_time: float = 0.0, kp: Gains = 2.0, kd: Gains = 2.5
+        self, plan: Plan, start_time: float = 0.0, kp: Gains = DEFAULT_KP, kd: Gains = DEFAULT_KD
     ) -> None:
         s = plan.system
         self.plan = plan

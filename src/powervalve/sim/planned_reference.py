@@ -10,7 +10,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import PlanError
-from ..model.joint_values import Gains, actuated_vector, resolve_targets
+from ..model.joint_values import DEFAULT_KD, DEFAULT_KP, Gains, actuated_vector, resolve_targets
 from ..model.system import UnderactuatedSystem
 from ..plan.objectives import objective_for
 from ..plan.planner import plan_move
@@ -56,8 +56,8 @@ class PlannedReference(BaseReference):
         horizon: float | None = None,
         dt: float = 0.005,
         start: np.ndarray | None = None,
-        kp: Gains = 2.0,
-        kd: Gains = 2.5,
+        kp: Gains = DEFAULT_KP,
+        kd: Gains = DEFAULT_KD,
         replan: float | None = None,
         **options: Any,
     ) -> None:

@@ -23,7 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import ConfigurationError, check_positive
-from ..model.integrate import DEFAULT_SUBSTEPS, FineGrid
+from ..model.integrate import DEFAULT_SUBSTEPS, FineGrid, checked_substeps
 from ..model.system import UnderactuatedSystem
 
 
@@ -111,9 +111,7 @@ class ModelPlant:
 
     def __init__(self, system: UnderactuatedSystem, substeps: int = DEFAULT_SUBSTEPS,
                  sensors: Sensors | None = None) -> None:  # fmt: skip
-        if int(substeps) < 1:
-            raise ConfigurationError(f"substeps must be ≥ 1, got {substeps}", "substeps", substeps)
-        self.system, self.substeps, self.sensors = system, int(substeps), sensors
+        self.system, self.substeps, self.sensors = system, checked_substeps(substeps), sensors
         self._grid = FineGrid(system, self.substeps)
         self._actual = np.zeros(system.n_a)
         self.q, self.v = system.neutral(), np.zeros(system.nv)

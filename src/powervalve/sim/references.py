@@ -20,7 +20,7 @@ from ..exceptions import (
     NonFiniteError,
     ShapeError,
 )
-from ..model.joint_values import Gains, actuated_vector, resolve_targets
+from ..model.joint_values import DEFAULT_KD, DEFAULT_KP, Gains, actuated_vector, resolve_targets
 from ..model.system import UnderactuatedSystem
 
 
@@ -85,8 +85,8 @@ class PDReference(BaseReference):
         self,
         system: UnderactuatedSystem,
         targets: Sequence[tuple[float, Mapping[str, float | Sequence[float]]]],
-        kp: Gains = 2.0,
-        kd: Gains = 2.5,
+        kp: Gains = DEFAULT_KP,
+        kd: Gains = DEFAULT_KD,
         start: np.ndarray | None = None,
     ) -> None:
         self.system = system

@@ -18,7 +18,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import ConfigurationError, NonFiniteError, ShapeError
-from ..model.integrate import DEFAULT_SUBSTEPS
+from ..model.integrate import DEFAULT_SUBSTEPS, checked_substeps
 from ..model.system import UnderactuatedSystem
 from ..valve import PowerValve, ValveOutput
 from .plants import ModelPlant, Plant
@@ -85,16 +85,7 @@ def rollout(
 
 
 def _checked(substeps: Any, duration: Any) -> tuple[int, float]:
-    try:
-        substeps = int(substeps)
-    except (TypeError, ValueError):
-        raise ConfigurationError(
-            f"substeps must be an integer ≥ 1, got {substeps!r}", "substeps", substeps
-        ) from None
-    if substeps < 1:
-        raise ConfigurationError(
-            f"substeps must be an integer ≥ 1, got {substeps}", "substeps", substeps
-        )
+    substeps = checked_substeps(substeps)
     duration = float(duration)
     if not np.isfinite(duration) or duration <= 0:
         raise ConfigurationError(

@@ -11,7 +11,9 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import PowerValveError, ScenarioError, ValveModeError
+from ..model.equilibrium import DEFAULT_REFERENCE
 from ..model.integrate import DEFAULT_SUBSTEPS
+from ..model.joint_values import DEFAULT_KD, DEFAULT_KP
 from ..model.system import UnderactuatedSystem
 from ..model.uncertainty import ParameterBox
 from ..plan.objectives import OBJECTIVES
@@ -39,11 +41,11 @@ class Scenario:
     free_flyer: bool = False
     initial: Positions = field(default_factory=dict)
     rest: Positions = field(default_factory=dict)
-    kp: float | dict[str, float] = 2.0
-    kd: float | dict[str, float] = 2.5
+    kp: float | dict[str, float] = DEFAULT_KP
+    kd: float | dict[str, float] = DEFAULT_KD
     targets: list[tuple[float, Positions]] = field(default_factory=list)
     mode: str | None = None
-    energy_reference: str = "auto"
+    energy_reference: str = DEFAULT_REFERENCE
     """``[valve] energy_reference``: "rest", "equilibrium" or "auto" (the default; see
     :class:`powervalve.UnderactuatedSystem`)."""
     path: Path | None = None

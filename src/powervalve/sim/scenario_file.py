@@ -20,8 +20,9 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import PlanError, ScenarioError, ValveModeError, did_you_mean
-from ..model.equilibrium import REFERENCES
+from ..model.equilibrium import DEFAULT_REFERENCE, REFERENCES
 from ..model.integrate import DEFAULT_SUBSTEPS
+from ..model.joint_values import DEFAULT_KD, DEFAULT_KP
 from ..model.uncertainty import ParameterBox, UncertaintyError
 from ..plan.objectives import OBJECTIVES
 from ..valve.modes import mode_class
@@ -99,7 +100,7 @@ def parse_scenario(
         ignored = [f"[{key}]" for key, given in present.items() if given and not honours(kind, key)]
         if ignored:
             raise ignoring(kind, ignored, path)
-    reference = valve.get("energy_reference", "auto")
+    reference = valve.get("energy_reference", DEFAULT_REFERENCE)
     if reference not in REFERENCES:
         raise fail(f"valve.energy_reference must be one of: {', '.join(REFERENCES)}; got {reference!r}",
                    "valve.energy_reference")  # fmt: skip
@@ -108,7 +109,8 @@ def parse_scenario(
         duration=_positive(data, "duration", fail), energy_limit=_positive(data, "energy_limit", fail),
         initial=_positions(data.get("initial", {}), "initial", fail),
         rest=_positions(data.get("rest", {}), "rest", fail),
-        kp=_gain(ref.get("kp", 2.0), "reference.kp", fail), kd=_gain(ref.get("kd", 2.5), "reference.kd", fail),
+        kp=_gain(ref.get("kp", DEFAULT_KP), "reference.kp", fail),
+        kd=_gain(ref.get("kd", DEFAULT_KD), "reference.kd", fail),
         targets=_targets(ref, fail), mode=mode, energy_reference=reference, path=path, **planning,
         acceleration_limit=acceleration_limit,
         velocity_limit=_limit(limits.get("velocity"), "limits.velocity", fail),

@@ -24,8 +24,7 @@ UNRESOLVED_GAP = 0.01
 #: still bring in while the actuated joints brake to rest at the reference's acceleration:
 #: ½ P_g · min(|v_a| / |a_ref|, braking.HORIZON) (P_g falls linearly to zero as v_a does).
 #: P_g depends on a_a only through v_a, so without this reserve the one-sample valve notices
-#: too late (random chains: 32 % of the active runs on such chains exceeded without it,
-#: 25 % with it). The braking lookahead, on by default there, does the rest.
+#: too late; the braking lookahead, on by default there, does the rest.
 BRAKING_RESERVE = 0.5
 #: Relative error of the prediction in the energy that flows over a sample: it adds
 #: FLOW_MARGIN · dt · (|P_u| + |P_g| at both ends, the kinetic part P_u − P_g apart), as the
@@ -40,7 +39,7 @@ BRAKE_FRACTION = 0.8
 #: the check's rise above E_u, when larger) of the target.
 ENGAGED_FRACTION = 0.1
 #: The braking lookahead is skipped where this many times a rough account of the energy
-#: the brake could bring in (see _braking_guard) stays below the target.
+#: the brake could bring in (``BrakingGuard._far``) stays below the target.
 STATIC_SAFETY = 10.0
 #: Regula-falsi steps between the brake and the one-sample choice.
 BRAKE_ITERATIONS = 3

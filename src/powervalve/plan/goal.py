@@ -14,13 +14,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import PlanError
+from ..model.equilibrium import STIFFNESS_TOLERANCE, solve_equilibrium
 from ..model.system import UnderactuatedSystem
-
-#: Newton steps for g_u = 0, and the residual [N, N m] relative to the gravity scale.
-NEWTON_STEPS = 50
-NEWTON_TOLERANCE = 1e-12
-#: An eigenvalue of ∂g_u/∂q_u below this (relative to the gravity scale) is neutral.
-STIFFNESS_TOLERANCE = 1e-9
 
 
 def rest_posture(
@@ -36,22 +31,15 @@ def rest_posture(
         PlanError: No stable equilibrium was found from q_u⁰.
     """
     m, d = system.model, system.data
-    su = system.su
-    q = system.rest_configuration(q_target)
-    scale = 1.0 + float(np.max(np.abs(pin.computeGeneralizedGravity(m, d, q)), initial=0.0))
-    for _ in range(NEWTON_STEPS):
-        g_u = pin.computeGeneralizedGravity(m, d, q)[su]
-        K = pin.computeGeneralizedGravityDerivatives(m, d, q)[system.ix_uu]
-        if float(np.max(np.abs(g_u), initial=0.0)) <= NEWTON_TOLERANCE * scale:
-            break
-        step = np.zeros(system.nv)
-        step[su] = -np.linalg.lstsq(K, g_u, rcond=None)[0]
-        q = pin.integrate(m, q, step)
-    else:
+    start = system.rest_configuration(q_target)
+    scale = 1.0 + float(np.max(np.abs(pin.computeGeneralizedGravity(m, d, start)), initial=0.0))
+    found = solve_equilibrium(system, start, d)
+    if found is None:
         raise PlanError(
             "the unactuated joints have no static equilibrium near their rest position at "
             "the target; a move cannot end at rest there"
         )
+    q = found
     K = pin.computeGeneralizedGravityDerivatives(m, d, q)[system.ix_uu]
     eig, vec = np.linalg.eigh(0.5 * (K + K.T))
     if eig.size and eig[0] < -STIFFNESS_TOLERANCE * scale:
