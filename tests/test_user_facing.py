@@ -149,3 +149,21 @@ def test_api_docstrings_render_as_the_reference_expects():
     page = (ROOT / "docs" / "api" / "powervalve.md").read_text()
     missing = [n for n in pv.__all__ if f"`{n}`" not in page and not n.endswith("Error")]
     assert not missing, missing
+
+
+def test_a_missing_extra_is_one_line_naming_it(monkeypatch):
+    import importlib.util
+
+    from powervalve import extras
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util,
+        "find_spec",
+        lambda name, *a: None if name == "matplotlib" else real(name, *a),
+    )
+    assert not extras.available("plot") and extras.available("plan")
+    with pytest.raises(
+        pv.MissingExtraError, match=r"plotting needs matplotlib, .*pip install 'powervalve\[plot\]'"
+    ):
+        extras.require("plot")

@@ -11,8 +11,8 @@ from .exceptions import MissingExtraError
 EXTRAS: dict[str, tuple[str, tuple[str, ...]]] = {
     "plan": ("the move planner (powervalve.plan)", ("crocoddyl", "mim_solvers")),
     "montecarlo": ("Monte Carlo (powervalve montecarlo)", ("dask", "distributed")),
-    "viz": ("the 3-D viewer and animations", ("meshcat",)),
-    "plot": ("the figures", ("matplotlib",)),
+    "viz": ("the 3-D viewer", ("meshcat",)),
+    "plot": ("plotting", ("matplotlib",)),
     "mujoco": ("the MuJoCo plant", ("mujoco",)),
 }
 
