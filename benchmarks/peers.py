@@ -30,7 +30,7 @@ import numpy as np
 import pinocchio as pin
 
 import powervalve as pv
-from powervalve import metrics
+from powervalve.sim import metrics
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 import powervalve as pv
-from powervalve import metrics
+from powervalve.sim import metrics
 
 ROOT = Path(__file__).resolve().parents[1]
 CHAINS = ["tower_crane_brisk", "overhead_crane_3d", "double_pendulum_crane", "passive_elbow_arm",
@@ -36,8 +36,8 @@ def start_of(scenario: pv.Scenario, system: pv.UnderactuatedSystem) -> dict[str,
 
 def rest_energy(scenario: pv.Scenario, system: pv.UnderactuatedSystem) -> float:
     """E_u of the rest posture at the last target (the stable equilibrium there)."""
-    from powervalve.plan.equilibrium import rest_posture
-    from powervalve.sim.references import resolve_targets
+    from powervalve.model.joint_values import resolve_targets
+    from powervalve.plan.goal import rest_posture
 
     q_last = resolve_targets(system, scenario.targets, scenario.initial_configuration(system))[-1][
         1

@@ -12,7 +12,8 @@ import argparse
 import numpy as np
 
 import powervalve as pv
-from powervalve import robots, viz
+from powervalve.apps import viz
+from powervalve.model import robots
 
 
 def main() -> None:

@@ -125,6 +125,8 @@ def test_arrows_go_down_the_ladder_only():
 
 
 def test_every_package_says_what_it_owns():
+    folders = {p.parent for p in PACKAGE.rglob("*.py")}
+    assert not [f for f in folders if not (f / "__init__.py").exists()]  # no namespace package
     for init in PACKAGE.rglob("__init__.py"):
         doc = ast.get_docstring(ast.parse(init.read_text()))
         assert doc and len(doc) > 80, init
