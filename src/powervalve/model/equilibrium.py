@@ -49,7 +49,7 @@ def solve_equilibrium(
     m, su, ix_uu = system.model, system.su, system.ix_uu
     d = data if data is not None else m.createData()
     q = np.array(q_start, dtype=float)
-    scale = 1.0 + float(np.max(np.abs(pin.computeGeneralizedGravity(m, d, q)), initial=0.0))
+    scale = gravity_scale(system, q)
     for _ in range(NEWTON_STEPS):
         g_u = pin.computeGeneralizedGravity(m, d, q)[su]
         K = pin.computeGeneralizedGravityDerivatives(m, d, q)[ix_uu]

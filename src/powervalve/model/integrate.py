@@ -21,6 +21,11 @@ if TYPE_CHECKING:
 DEFAULT_SUBSTEPS = 3
 
 
+def fine_grid_peak(energy: np.ndarray, energy_peak: np.ndarray) -> float:
+    """The largest E_u of a run on the fine grid [J]: at the samples and inside each."""
+    return float(max(energy_peak.max(initial=-np.inf), energy.max()))
+
+
 def checked_substeps(value: object) -> int:
     """``substeps`` as an int ≥ 1 (an integer type, not a bool), or a ConfigurationError."""
     from ..exceptions import ConfigurationError

@@ -14,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import PlanError
-from ..model.equilibrium import STIFFNESS_TOLERANCE, solve_equilibrium
+from ..model.equilibrium import STIFFNESS_TOLERANCE, gravity_scale, solve_equilibrium
 from ..model.system import UnderactuatedSystem
 
 
@@ -32,7 +32,7 @@ def rest_posture(
     """
     m, d = system.model, system.data
     start = system.rest_configuration(q_target)
-    scale = 1.0 + float(np.max(np.abs(pin.computeGeneralizedGravity(m, d, start)), initial=0.0))
+    scale = gravity_scale(system, start)
     found = solve_equilibrium(system, start, d)
     if found is None:
         raise PlanError(

@@ -110,10 +110,11 @@ class FixedHorizon(Objective):
         h = float(horizon)
         if not math.isfinite(h) or h <= 0.0:
             raise PlanError(f"the horizon must be a positive finite time [s], got {horizon!r}")
-        self.horizon, self.iterations, self._h = h, int(iterations), h
+        self.horizon: float = h
+        self.iterations = int(iterations)
 
     def solve(self, problem: MoveProblem) -> Attempt:
-        nodes = max(1, math.ceil(self._h / problem.node_dt - 1e-9))
+        nodes = max(1, math.ceil(self.horizon / problem.node_dt - 1e-9))
         return problem.solve(nodes, problem.initial_guess(nodes), self.iterations)
 
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.integrate import FineGrid
+from ..model.integrate import FineGrid, fine_grid_peak
 from ..model.system import UnderactuatedSystem
 
 
@@ -47,7 +47,7 @@ class FineGridRun:
     @property
     def peak_energy(self) -> float:
         """The largest E_u on the fine grid over the whole run [J]."""
-        return float(max(self.energy_peak.max(initial=-np.inf), self.energy.max()))
+        return fine_grid_peak(self.energy, self.energy_peak)
 
     @property
     def peak_ratio(self) -> float:

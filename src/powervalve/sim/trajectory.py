@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import OutputError
+from ..model.integrate import fine_grid_peak
 from .files import write_atomically
 
 #: :meth:`Trajectory.held_back`: E_u "sits at the limit" within this fraction of E_umax.
@@ -85,7 +86,7 @@ class Trajectory:
     @property
     def peak_energy(self) -> float:
         """The largest E_u on the fine grid over the whole run [J]."""
-        return float(max(self.energy_peak.max(initial=-np.inf), self.energy.max()))
+        return fine_grid_peak(self.energy, self.energy_peak)
 
     @property
     def peak_ratio(self) -> float:
