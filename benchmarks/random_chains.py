@@ -7,7 +7,9 @@ E_umax is that peak over a random ratio, and ``acceleration_limit`` is 3× those
 - an *unreported excess*: a sample whose fine-grid peak exceeds E_umax (1 + 1e-3) without
   CANNOT_HOLD or UNRESOLVED reported at it or before it in the run;
 - *early*: the first report comes at least one sample before the first excess;
-- |a_j| ≤ limit_j on every sample; the filtered peak against the unfiltered one.
+- |a_j| ≤ limit_j on every sample; the filtered peak against the unfiltered one;
+- the CPU time of the closed loop with the limits over the same loop without them
+  (``limits_cpu_ratio``, over all the runs of a generator).
 
     python benchmarks/random_chains.py [--runs 215] [--workers 2] [--json benchmarks/results/random_chains.json]
 """
@@ -153,6 +155,10 @@ class Outcome:
     nan: bool = False
     error: str = ""
     seconds: float = 0.0
+    cpu_limits: float = 0.0
+    """CPU time of the closed loop with the limits [s]."""
+    cpu_no_limits: float = 0.0
+    """... of the same closed loop without them [s]."""
 
 
 def run(generator: str, seed: int) -> Outcome:
@@ -183,7 +189,12 @@ def run(generator: str, seed: int) -> Outcome:
     out = Outcome(generator, seed, True, system.nv, system.n_u, chain.dt, chain.ratio, chain.ratio)
     try:
         valve = pv.PowerValve(system, limit, chain.dt, acceleration_limit=accel)
+        c0 = time.process_time()
         tr = pv.rollout(valve, ref(), q0, duration=chain.duration)
+        out.cpu_limits = time.process_time() - c0
+        c0 = time.process_time()  # the same closed loop without the limits
+        pv.rollout(pv.PowerValve(system, limit, chain.dt), ref(), q0, duration=chain.duration)
+        out.cpu_no_limits = time.process_time() - c0
     except pv.NonFiniteError as exc:
         out.nan, out.error = True, str(exc)[:120]
         return out
@@ -221,6 +232,8 @@ def summary(rows: list[Outcome], generator: str) -> dict[str, float]:
         "report_not_early": sum(r.excess and not r.early for r in used),
         "worst_peak_ratio": max((r.peak_ratio for r in used), default=0.0),
         "median_seconds": float(np.median([r.seconds for r in used])) if used else 0.0,
+        "limits_cpu_ratio": sum(r.cpu_limits for r in used)
+        / max(sum(r.cpu_no_limits for r in used), 1e-12),
     }
 
 

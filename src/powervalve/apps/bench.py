@@ -9,9 +9,6 @@ from __future__ import annotations
 
 import json
 import platform
-import statistics
-import time
-from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -30,6 +27,7 @@ from .bench_runs import (
     bench_planning,
     bench_run_steps,
     bench_simulation,
+    median_us,
 )
 
 
@@ -46,19 +44,6 @@ class BenchRow:
     ratio: float
     active: bool
     """Whether the valve was in fact active at that step (a check of the setup)."""
-
-
-def median_us(fn: Callable[[], object], number: int, repeats: int) -> float:
-    """Median time of one call [µs], over ``repeats`` blocks of ``number`` calls."""
-    for _ in range(max(10, number // 10)):  # warm-up
-        fn()
-    blocks = []
-    for _ in range(repeats):
-        t0 = time.perf_counter_ns()
-        for _ in range(number):
-            fn()
-        blocks.append((time.perf_counter_ns() - t0) / number / 1e3)
-    return statistics.median(blocks)
 
 
 def bench_system(
@@ -213,8 +198,8 @@ def run_bench(json_path: str | None = None, quick: bool = False) -> int:
     for name, system in default_systems():
         rows.extend(bench_system(name, system, number, repeats))
     _print_steps(rows, number, repeats)
-    runs = [bench_run_steps(name, system, duration=0.3 if quick else 2.0)
-            for name, system in default_systems()]  # fmt: skip
+    runs = bench_run_steps(default_systems(), duration=0.3 if quick else 2.0,
+                           repeats=1 if quick else 3)  # fmt: skip
     _print_runs(runs)
     uncertain = bench_uncertainty(number, repeats)
     _print_uncertainty(uncertain)
@@ -262,16 +247,17 @@ def _print_steps(rows: list[BenchRow], number: int, repeats: int) -> None:
 
 
 def _print_runs(runs: list[RunStepsRow]) -> None:
-    print(
-        f"\n{'steps of a run':<24}{'steps':>6}{'active':>7}{'median [ms]':>13}{'p90 [ms]':>10}{'peak/limit':>12}"
-    )
-    for run in runs:
-        print(
-            f"{run.robot:<24}{run.steps:>6}{run.active:>7}{run.median_ms:>13.3f}{run.p90_ms:>10.3f}"
-            f"{run.peak_ratio:>12.4f}"
-        )
-    print("(the default valve on a PD move, E_umax a fifth of the unfiltered peak; active: the valve "
-          "changed the reference or E_u was above 0.9 E_umax)")  # fmt: skip
+    print(f"\n{'steps of a run':<24}{'steps':>6}{'active':>7}{'median':>8}{'p90':>8}{'p99':>8}{'max':>8}"
+          f"{'[ms]':>5}{'floor [µs]':>11}{'÷ floor':>9}{'peak/limit':>11}  rollouts per step")  # fmt: skip
+    for r in runs:
+        hist = " ".join(f"{k}:{n}" for k, n in r.rollouts.items())
+        print(f"{r.robot:<24}{r.steps:>6}{r.active:>7}{r.median_ms:>8.3f}{r.p90_ms:>8.3f}{r.p99_ms:>8.3f}"
+              f"{r.max_ms:>8.3f}{'':>5}{r.floor_us:>11.2f}{r.median_ms * 1e3 / r.floor_us:>9.0f}"
+              f"{r.peak_ratio:>11.4f}  {hist}")  # fmt: skip
+    print("(the default valve on a PD move, E_umax a fifth of the unfiltered peak; active: the valve changed the "
+          "reference or E_u was above 0.9 E_umax; floor: one pin.rnea + pin.crba pair on that robot; ÷ floor: "
+          "the median over it; rollouts per step: active steps by the braking lookahead's rollouts; figures: "
+          "medians over interleaved runs)")  # fmt: skip
 
 
 def _print_uncertainty(rows: list[UncertaintyRow]) -> None:

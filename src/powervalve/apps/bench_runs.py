@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import statistics
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -15,25 +16,33 @@ import pinocchio as pin
 from ..model.system import UnderactuatedSystem
 from ..resources import bundled_scenario
 from ..valve import PowerValve
+from ..valve.budget import DEFAULT_ROLLOUT_BUDGET
 
 
 @dataclass(frozen=True)
 class RunStepsRow:
     """The default valve's steps over a run: PD moves of every one-coordinate actuated joint
-    by up to 0.5 (rad or m) from the neutral pose, E_umax a fifth of the unfiltered peak."""
+    by up to 0.5 (rad or m) from the neutral pose, E_umax a fifth of the unfiltered peak.
+    Times of the active steps (the valve active or E_u above 0.9 E_umax: it looks ahead);
+    over several runs, the median of each figure."""
 
     robot: str
     steps: int
     active: int
-    """Steps where the valve was active or E_u was above 0.9 E_umax (it looks ahead)."""
     median_ms: float
     p90_ms: float
+    p99_ms: float
+    max_ms: float
     peak_ratio: float
+    floor_us: float
+    """One ``pin.rnea`` + ``pin.crba`` pair on the robot, timed in the same run [µs]."""
+    rollouts: dict[int, int]
+    """Active steps by the number of braking-lookahead rollouts they made."""
 
 
-def bench_run_steps(name: str, system: UnderactuatedSystem, duration: float = 2.0, dt: float = 0.005,
-                    seed: int = 0) -> RunStepsRow:  # fmt: skip
-    """Each filter call of a run timed; the median and p90 of the active ones."""
+def run_steps(name: str, system: UnderactuatedSystem, duration: float = 2.0, dt: float = 0.005,
+              seed: int = 0, rollout_budget: int | None = DEFAULT_ROLLOUT_BUDGET) -> RunStepsRow:  # fmt: skip
+    """One run of ``duration`` [s], each filter call timed."""
     from ..sim.references import PDReference
     from ..sim.rollout import rollout
 
@@ -50,23 +59,62 @@ def bench_run_steps(name: str, system: UnderactuatedSystem, duration: float = 2.
 
     free = rollout(PowerValve(system, 1.0, dt, mode="none"), reference(), q0, duration=duration)
     limit = max(float(np.max(free.energy_peak)), 1e-9) / 5.0
-    valve = PowerValve(system, limit, dt)
+    valve = PowerValve(system, limit, dt, rollout_budget=rollout_budget)
     filter_step = valve.filter
+    guard = getattr(valve.strategy, "guard", None)
     times: list[float] = []
-    busy: list[bool] = []
+    counts: list[int] = []
 
     def timed(q: np.ndarray, v: np.ndarray, a_ref: np.ndarray, *, certified: bool = False) -> Any:
         t0 = time.perf_counter()
         out = filter_step(q, v, a_ref, certified=certified)
         times.append(time.perf_counter() - t0)
-        busy.append(out.active or out.energy > 0.9 * limit)
+        counts.append(-1 if not (out.active or out.energy > 0.9 * limit)
+                      else guard.rollouts if guard is not None else 0)  # fmt: skip
         return out
 
     valve.filter = timed  # type: ignore[method-assign]
     tr = rollout(valve, reference(), q0, duration=duration)
-    t = np.array(times)[np.array(busy)] * 1e3 if any(busy) else np.zeros(1)
-    return RunStepsRow(name, len(times), int(sum(busy)), float(np.median(t)),
-                       float(np.percentile(t, 90)), float(np.max(tr.energy_peak)) / limit)  # fmt: skip
+    busy = np.array(counts) >= 0
+    t = np.array(times)[busy] * 1e3 if busy.any() else np.zeros(1)
+    q, v = tr.q[len(tr.q) // 2], tr.v[len(tr.v) // 2]
+    floor = median_us(lambda: (pin.rnea(m, system.data, q, v, v), pin.crba(m, system.data, q)))
+    hist: dict[int, int] = {}
+    for c in np.array(counts)[busy].tolist():
+        hist[c] = hist.get(c, 0) + 1
+    return RunStepsRow(name, len(times), int(busy.sum()), float(np.median(t)), float(np.percentile(t, 90)),
+                       float(np.percentile(t, 99)), float(np.max(t)), tr.peak_ratio, floor,
+                       dict(sorted(hist.items())))  # fmt: skip
+
+
+def bench_run_steps(systems: list[tuple[str, UnderactuatedSystem]], duration: float = 2.0,
+                    repeats: int = 3, rollout_budget: int | None = DEFAULT_ROLLOUT_BUDGET) -> list[RunStepsRow]:  # fmt: skip
+    """:func:`run_steps` on each robot, ``repeats`` runs interleaved across the robots (a
+    slow spell of the machine hits every robot alike); per robot, the median of each
+    figure over its runs (the histogram and the peak are the same in every run)."""
+    runs: dict[str, list[RunStepsRow]] = {name: [] for name, _ in systems}
+    for _ in range(repeats):
+        for name, system in systems:
+            runs[name].append(run_steps(name, system, duration, rollout_budget=rollout_budget))
+    rows = []
+    for rs in runs.values():
+        med = {f: statistics.median(getattr(r, f) for r in rs)
+               for f in ("median_ms", "p90_ms", "p99_ms", "max_ms", "floor_us")}  # fmt: skip
+        rows.append(replace(rs[0], **med))
+    return rows
+
+
+def median_us(fn: Callable[[], object], number: int = 300, repeats: int = 7) -> float:
+    """Median time of one call [µs], over ``repeats`` blocks of ``number`` calls."""
+    for _ in range(max(10, number // 10)):  # warm-up
+        fn()
+    blocks = []
+    for _ in range(repeats):
+        t0 = time.perf_counter_ns()
+        for _ in range(number):
+            fn()
+        blocks.append((time.perf_counter_ns() - t0) / number / 1e3)
+    return statistics.median(blocks)
 
 
 @dataclass(frozen=True)

@@ -38,6 +38,8 @@ class _System(Protocol):
 
     def energy_from(self, kinetic: float, q: np.ndarray, placed: bool = False) -> float: ...
 
+    def reference_potential(self, q: np.ndarray) -> float: ...
+
     def gravity_difference(self, q: FloatArray, g: FloatArray | None = None) -> np.ndarray: ...
 
 
@@ -70,7 +72,11 @@ class Energy:
         """
         m, d = self.model, self.data
         U = pin.computePotentialEnergy(m, d) if placed else pin.computePotentialEnergy(m, d, q)
-        return kinetic + U - pin.computePotentialEnergy(m, d, self._rest_scratch(q))
+        return kinetic + U - self.reference_potential(q)
+
+    def reference_potential(self: _System, q: np.ndarray) -> float:
+        """U(q_a, q_u^ref) [J]: the potential E_u is measured from (one kinematics pass)."""
+        return pin.computePotentialEnergy(self.model, self.data, self._rest_scratch(q))
 
     def energy_from_separated(self: _System, kinetic: float, q: np.ndarray) -> float:
         """:meth:`energy_from` where U separates (:attr:`gravity_separates`; not checked

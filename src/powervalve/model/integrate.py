@@ -1,7 +1,7 @@
 """One classical RK4 step of the held-acceleration dynamics, on the configuration manifold.
 
 Shared by the simulator (:func:`powervalve.rollout`) and the braking lookahead: both hold
-a_a over a step and take a_u from eq. (7).
+a_a over a step and take a_u from eq. (7) (:class:`~.held_dynamics.HeldDynamics`).
 """
 
 from __future__ import annotations
@@ -13,6 +13,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
+
+from .held_dynamics import HeldDynamics
 
 if TYPE_CHECKING:
     from .system import UnderactuatedSystem
@@ -41,22 +43,8 @@ def checked_substeps(value: object) -> int:
     return int(n)
 
 
-#: accel(q, v) -> ([a_a; a_u], M(q))
-Accel = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
-
-
-def held_acceleration(system: UnderactuatedSystem, acc: np.ndarray) -> Accel:
-    """accel(q, v) for the actuated acceleration held in ``acc[sa]`` (``acc[su]`` must be
-    zero): [a_a; a_u] with eq. (7), a_u = −M_uu⁻¹ (M_ua a_a + nle_u), and M(q)."""
-    su, response = system.su, system.unactuated_response
-
-    def accel(q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        a_u, M = response(q, v, acc)  # eq. (7)
-        out = acc.copy()
-        out[su] = a_u
-        return out, M
-
-    return accel
+#: accel(q, v) -> [a_a; a_u] (in v order)
+Accel = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
 def _add(model: pin.Model, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
@@ -74,15 +62,15 @@ def rk4_step(
     model: pin.Model, q: np.ndarray, v: np.ndarray, h: float, accel: Accel, k1: np.ndarray,
     integrate: Callable[[pin.Model, np.ndarray, np.ndarray], np.ndarray] = pin.integrate,
 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
-    """(q, v) after h, from k1 = accel(q, v)[0] (the caller usually needs its M too);
+    """(q, v) after h, from k1 = accel(q, v) (the caller may need it too);
     ``pin.integrate`` keeps continuous joints and free-flyers on their manifolds
     (``integrate``: see :func:`integrator`)."""
     hh = 0.5 * h
     v2 = v + k1 * hh
-    k2 = accel(integrate(model, q, v * hh), v2)[0]
+    k2 = accel(integrate(model, q, v * hh), v2)
     v3 = v + k2 * hh
-    k3 = accel(integrate(model, q, v2 * hh), v3)[0]
-    k4 = accel(integrate(model, q, v3 * h), v + k3 * h)[0]
+    k3 = accel(integrate(model, q, v2 * hh), v3)
+    k4 = accel(integrate(model, q, v3 * h), v + k3 * h)
     # v + 2 v2 + 2 v3 + v4 = 6 v + h (k1 + k2 + k3), with v4 = v + h k3: fewer vector ops
     s = k1 + k2
     s += k3
@@ -96,14 +84,13 @@ def rk4_step(
 
 class FineGrid:
     """The simulator's fine grid: RK4 on ``substeps`` steps per sample with the actuated
-    acceleration held over each step, E_u after every step. Shared by the plants of
-    :mod:`powervalve.sim.plants` and the planner's re-simulation, so that both judge the
-    bound on the same grid."""
+    acceleration held over each step (eq. 7 by :class:`~.held_dynamics.HeldDynamics`), E_u
+    after every step. Shared by the plants of :mod:`powervalve.sim.plants` and the
+    planner's re-simulation, so that both judge the bound on the same grid."""
 
     def __init__(self, system: UnderactuatedSystem, substeps: int = DEFAULT_SUBSTEPS) -> None:
         self.system, self.substeps = system, int(substeps)
-        self._acc = np.zeros(system.nv)  # [a_a; 0]: the held acceleration
-        self._accel = held_acceleration(system, self._acc)
+        self._held = HeldDynamics(system)
         self._integrate = integrator(system.model)
 
     def sample(
@@ -114,20 +101,20 @@ class FineGrid:
         returns for each step of h (an actuator's lag). Returns (q, v after the sample; the
         full acceleration at its start, in v order; the largest E_u inside the sample, end
         point included; E_u at its end) [J]."""
-        s, acc, accel = self.system, self._acc, self._accel
+        held, model = self._held, self.system.model
+        accel, energy = held.acceleration, held.energy
         h = dt / self.substeps
-        acc[:] = 0.0
-        acc[s.sa] = a_a
+        held.hold(a_a)
         first = np.empty(0)
         e_peak = -math.inf
         for j in range(self.substeps):
             if actuation is not None:
-                acc[s.sa] = actuation(h)
-            k1, M1 = accel(q, v)
+                held.hold(actuation(h))
+            k1 = accel(q, v)
             if j == 0:
                 first = k1
-            else:  # E_u on the fine grid, from the M that k1 needed anyway
-                e_peak = max(e_peak, s.energy(q, v, M1))
-            q, v = rk4_step(s.model, q, v, h, accel, k1, self._integrate)
-        e = s.energy(q, v, pin.crba(s.model, s.data, q))
+            else:  # E_u on the fine grid
+                e_peak = max(e_peak, energy(q, v))
+            q, v = rk4_step(model, q, v, h, accel, k1, self._integrate)
+        e = energy(q, v)
         return q, v, first, max(e_peak, e), e

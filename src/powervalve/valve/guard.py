@@ -13,8 +13,17 @@ import numpy as np
 from ..model.linalg import norm, solve
 from ..model.system import UnderactuatedSystem
 from .admissible import Box
+from .budget import DEFAULT_ROLLOUT_BUDGET, Certificate, next_blend, secant
+from .gate import LookaheadGate
 from .kernel import Evaluator, State
-from .lookahead import HORIZON, BrakingLookahead, WorstLookahead, brake, fitting_radius
+from .lookahead import (
+    HORIZON,
+    BrakingLookahead,
+    WorstLookahead,
+    brake,
+    brake_samples,
+    fitting_radius,
+)
 from .output import ValveOutput, ValveStatus
 from .regula_falsi import regula_falsi
 from .tuning import (
@@ -24,7 +33,6 @@ from .tuning import (
     BRAKE_SLACK,
     ENGAGED_FRACTION,
     PREDICTION_TOLERANCE,
-    RADIUS_DRIFT,
     STATIC_SAFETY,
     TARGET_MARGIN,
     WHOLE_BALL_GAIN,
@@ -36,8 +44,12 @@ class BrakingGuard:
 
     def __init__(self, system: UnderactuatedSystem, ev: Evaluator, energy_limit: float, dt: float,
                  acceleration_limit: np.ndarray | None = None,
-                 members: list[UnderactuatedSystem] | None = None) -> None:  # fmt: skip
+                 members: list[UnderactuatedSystem] | None = None,
+                 rollout_budget: int | None = DEFAULT_ROLLOUT_BUDGET) -> None:  # fmt: skip
         self.system, self._ev, self.energy_limit, self.dt = system, ev, energy_limit, dt
+        self.budget = rollout_budget  # rollouts per step once certified (None: no bound)
+        self._certificate: Certificate | None = None
+        self.rollouts = 0  # rollouts of the last check
         self.limit = acceleration_limit  # with limits, every brake stays within them
         # over an uncertainty box, every vertex model rolls the brake out (members)
         self._lookahead: BrakingLookahead | WorstLookahead = (
@@ -46,7 +58,7 @@ class BrakingGuard:
             else WorstLookahead(members, dt, limit=acceleration_limit)
         )
         self._brake_radius: float | None = None
-        self._gate = _LookaheadGate()
+        self._gate = LookaheadGate()
 
     @property
     def engaged_radius(self) -> float | None:
@@ -55,13 +67,13 @@ class BrakingGuard:
         return self._brake_radius
 
     def reset(self) -> None:
-        """Forget the braking radius carried between steps."""
-        self._brake_radius = None
-        self._gate = _LookaheadGate()
+        """Forget the braking radius and the certificate carried between steps."""
+        self._brake_radius = self._certificate = None
+        self._gate = LookaheadGate()
 
     def release(self) -> None:
         """The brake no longer follows from an earlier check (a certified step)."""
-        self._brake_radius = None
+        self._brake_radius = self._certificate = None
 
     def check(self, st: State, a_ref: np.ndarray, out: ValveOutput, flow: float,
               box: Box | None = None) -> ValveOutput:  # fmt: skip
@@ -89,25 +101,93 @@ class BrakingGuard:
             # tried only where this one fails, see _toward_brake)
             radius = min(self._brake_radius, R)
         busy = out.active or E0 > T
+        self.rollouts = 0
         if not busy and self._far(st, out, radius, flow, T):
-            self._brake_radius = None
+            self._brake_radius = self._certificate = None
             return out
         if self._gate.skip(radius, busy):
+            self._certificate = None  # an unchecked step: no tail to fall back on
             return out
-        G, _ = self._lookahead.peak(q, v, out.acceleration, radius)
+        cert = self._certificate
+        if self.budget is not None and cert is not None:
+            bounded = self._bounded(st, out, radius, target, T, cert)
+            if bounded is not None:
+                return bounded
+        G, _ = self._peak(q, v, out.acceleration, radius)
         if G <= target:
             # engaged once the rollout comes near the target: within a fraction of E_umax,
             # or of the rise of the rollout (a brake that lifts E_u by several limits is
             # that much more sensitive to its radius)
             engaged = target - G < ENGAGED_FRACTION * max(T, G - E0)
             self._brake_radius = radius if engaged else None
+            self._certificate = Certificate(radius, 1.0, G, 1.0)
             self._gate.checked(G, target, radius, engaged)
             return out
         self._gate.checked(G, target, radius, True)
-        result, self._brake_radius = self._toward_brake(
+        result, self._brake_radius, self._certificate = self._toward_brake(
             st, out, R, radius, G, target, T, box, carried
         )
         return result
+
+    def _peak(
+        self, q: np.ndarray, v: np.ndarray, a: np.ndarray, radius: float
+    ) -> tuple[float, float]:
+        """The lookahead's rollout, counted in :attr:`rollouts`."""
+        self.rollouts += 1
+        return self._lookahead.peak(q, v, a, radius)
+
+    def _blend(self, st: State, out: ValveOutput, radius: float, s: float) -> ValveOutput:
+        """The blend a_b + s (a − a_b) of the brake at ``radius`` and the one-sample choice."""
+        v_a = st.v[self.system.sa]
+        a_b = brake(v_a, fitting_radius(v_a, self.limit, radius), self.dt)
+        a = a_b + s * (out.acceleration - a_b)
+        return out._replace(acceleration=a, beta=BRAKE_BETA + s * (out.beta - BRAKE_BETA),
+                            power=float(st.w @ a) + st.b, active=True)  # fmt: skip
+
+    def _bounded(self, st: State, out: ValveOutput, radius: float, target: float, T: float,
+                 cert: Certificate) -> ValveOutput | None:  # fmt: skip
+        """Within the budget (:mod:`powervalve.valve.budget`): the blends the last steps
+        point to, else the tail of the certificate's brake; None where the certificate is
+        stale and its re-check fails too (the full search follows)."""
+        aim = target - BRAKE_SLACK * (target - out.energy)
+        s, last, slope = cert.next_s, (cert.s, cert.G), cert.slope
+        budget = self.budget or 0
+        guess = s
+        if budget > 1 and s < 1.0:
+            s = 1.0  # the one-sample choice first, as the full search tries it
+        for k in range(budget):
+            tried = out if s >= 1.0 else self._blend(st, out, radius, s)
+            G, first = self._peak(st.q, st.v, tried.acceleration, radius)
+            slope = secant(*last, s, G, slope)
+            # the brake itself may stay above the target where the full search's least bad
+            # choice left it (held within the prediction's tolerance), never rising
+            if G <= target or (s == 0.0 and G <= cert.G):
+                engaged = s < 1.0 or target - G < ENGAGED_FRACTION * max(T, G - out.energy)
+                self._brake_radius = radius if engaged else None
+                self._certificate = Certificate(
+                    radius, s, G, next_blend(s, G, slope, aim, True), slope
+                )
+                self._gate.checked(G, target, radius, engaged)
+                return tried._replace(predicted_peak=max(out.energy, first))
+            s, last = (
+                (guess if k == 0 and guess < s else next_blend(s, G, slope, aim, False)),
+                (s, G),
+            )
+        v_a = st.v[self.system.sa]
+        r = fitting_radius(v_a, self.limit, cert.radius)
+        speed = norm(v_a)
+        # the tail is certified where its brake ended within the certified rollout's horizon
+        complete = speed == 0.0 or (
+            r > 0.0 and brake_samples(speed, r, self.dt) * self.dt <= HORIZON
+        )
+        if cert.stale or not complete:
+            self._certificate = cert._replace(next_s=s, slope=slope)
+            return None
+        self._certificate = cert._replace(next_s=s, slope=slope, stale=True)
+        self._brake_radius = cert.radius
+        a = brake(v_a, r, self.dt)
+        return out._replace(acceleration=a, beta=BRAKE_BETA, power=float(st.w @ a) + st.b,
+                            active=True, predicted_peak=max(out.energy, cert.G))  # fmt: skip
 
     def _far(self, st: State, out: ValveOutput, radius: float, flow: float, T: float) -> bool:
         """Far from the limit: STATIC_SAFETY times a rough account of what the brake could
@@ -126,38 +206,56 @@ class BrakingGuard:
         return out.predicted_peak + STATIC_SAFETY * rough <= T
 
     def _toward_brake(self, st: State, out: ValveOutput, R: float, radius: float, G: float, target: float,
-                      T: float, box: Box | None, carried: float | None) -> tuple[ValveOutput, float]:  # fmt: skip
+                      T: float, box: Box | None, carried: float | None,
+                      ) -> tuple[ValveOutput, float, Certificate | None]:  # fmt: skip
         """The one-sample choice fails the check (peak G > target): blend it toward the
         brake, or, where even the brake fails, take whichever peaks lower and report it.
-        Returns (the output, the brake's radius that the next step keeps engaged)."""
-        look = self._lookahead
+        Returns (the output, the brake's radius that the next step keeps engaged, what the
+        step certified)."""
         q, v = st.q, st.v
         backup = self._braking(st, radius)
         if backup.G > target:
             harder = self._harder(st, out, R, backup, target, box, carried)
-            if harder is None:
-                return out, math.inf  # the choice holds with the hardest brake after it
+            if harder is None:  # the choice holds with the hardest brake after it
+                return out, math.inf, Certificate(math.inf, 1.0, target, 1.0)
             backup, G_choice = harder
             if G_choice is not None:
                 G = G_choice
         if backup.G > target:
-            return self._least_bad(st, out, backup, G, target, T), backup.radius
+            result = self._least_bad(st, out, backup, G, target, T)
+            held = result.beta == BRAKE_BETA and result.status != ValveStatus.CANNOT_HOLD
+            cert = Certificate(backup.radius, 0.0, backup.G, 0.0, G - backup.G) if held else None
+            return result, backup.radius, cert
         # regula falsi on s in a_b + s (a − a_b): G(0) = G_b ≤ target < G(1) = G, nearly
         # affine in s (s moves only the first sample), aiming a little below the target:
         # the next sample's check then has room for what this one's rollout missed
         a_b, radius, G_b = backup.a, backup.radius, backup.G
         aim = target - BRAKE_SLACK * (target - G_b)
         d = out.acceleration - a_b
-        s_lo, first = regula_falsi(lambda s: look.peak(q, v, a_b + s * d, radius), G_b, G, aim=aim,
-                                   accept=target, done=lambda g: g >= aim, iterations=BRAKE_ITERATIONS)  # fmt: skip
-        if first is None:
-            first = backup.first
+
+        def rolled(s: float) -> tuple[float, tuple[float, float]]:
+            G_s, first_s = self._peak(q, v, a_b + s * d, radius)
+            return G_s, (G_s, first_s)
+
+        s_lo, found = regula_falsi(rolled, G_b, G, aim=aim, accept=target, done=lambda g: g >= aim,
+                                   iterations=BRAKE_ITERATIONS)  # fmt: skip
+        G_lo, first = (G_b, backup.first) if found is None else found
         a = a_b + s_lo * d
         P = float(st.w @ a) + st.b
         beta = BRAKE_BETA + s_lo * (out.beta - BRAKE_BETA)
-        return out._replace(
-            acceleration=a, beta=beta, power=P, active=True, predicted_peak=max(out.energy, first)
-        ), radius
+        slope = G - G_b  # the secant over the whole blend, at this state
+        cert = Certificate(radius, s_lo, G_lo, next_blend(s_lo, G_lo, slope, aim, True), slope)
+        return (
+            out._replace(
+                acceleration=a,
+                beta=beta,
+                power=P,
+                active=True,
+                predicted_peak=max(out.energy, first),
+            ),
+            radius,
+            cert,
+        )
 
     def _harder(self, st: State, out: ValveOutput, R: float, backup: _Backup, target: float,
                 box: Box | None, carried: float | None) -> tuple[_Backup, float | None] | None:  # fmt: skip
@@ -165,7 +263,7 @@ class BrakingGuard:
         carried to the next step: its radius). Returns None where the one-sample choice
         holds with the hardest brake after it, else (the best backup, the one-sample
         choice's peak when that changed)."""
-        ev, look = self._ev, self._lookahead
+        ev = self._ev
         q, v, limit = st.q, st.v, self.limit
         v_a = v[self.system.sa]
         # the whole ball (with limits: the hardest brake the actuators allow)
@@ -187,12 +285,12 @@ class BrakingGuard:
         # with limits any admissible first sample may precede the hardest brake: the
         # one-sample choice itself, or the box's vertex with the lowest P_u (it extracts the
         # most over the sample), may hold where braking from now on does not
-        G_h, _ = look.peak(q, v, out.acceleration, math.inf)
+        G_h, _ = self._peak(q, v, out.acceleration, math.inf)
         if G_h <= target:
             return None
         if box is not None:
             a_ext = box.lowest(st.w)
-            tried = _Backup(a_ext, math.inf, *look.peak(q, v, a_ext, math.inf))
+            tried = _Backup(a_ext, math.inf, *self._peak(q, v, a_ext, math.inf))
             if tried.G < backup.G:
                 return tried, G_h  # the one-sample choice with the same brake after it
         return backup, None
@@ -201,7 +299,7 @@ class BrakingGuard:
         """The brake from now at ``radius`` (within the limits), rolled out."""
         v_a = st.v[self.system.sa]
         a = brake(v_a, fitting_radius(v_a, self.limit, radius), self.dt)
-        return _Backup(a, radius, *self._lookahead.peak(st.q, st.v, a, radius))
+        return _Backup(a, radius, *self._peak(st.q, st.v, a, radius))
 
     def _lower(self, st: State, backup: _Backup, radius: float) -> _Backup:
         """The brake at ``radius`` where it peaks lower than ``backup``, else ``backup``."""
@@ -239,41 +337,3 @@ class _Backup(NamedTuple):
     radius: float
     G: float
     first: float
-
-
-class _LookaheadGate:
-    """When the braking lookahead may be skipped: after a check that left headroom H below
-    the target, for as many samples as an eighth of H lasts at the rate its peak drifted
-    between the last two checks (at most MAX_SKIP); never while the valve is active, above
-    the limit, engaged, or when the brake's radius moved by more than 5 %."""
-
-    MAX_SKIP = 8
-    SAFETY = 8.0
-
-    def __init__(self) -> None:
-        self.G = math.nan  # the peak of the last check
-        self.radius = math.nan
-        self.gap = 0  # samples since it
-        self.left = 0  # samples that may still be skipped
-        self.drift = math.inf  # per-sample change of the peak, last estimate
-
-    def skip(self, radius: float, busy: bool) -> bool:
-        self.gap += 1
-        if busy or self.left <= 0 or not math.isfinite(radius):
-            return False
-        if not abs(radius - self.radius) <= RADIUS_DRIFT * self.radius:
-            return False
-        self.left -= 1
-        return True
-
-    def checked(self, G: float, target: float, radius: float, engaged: bool) -> None:
-        drift = abs(G - self.G) / self.gap if math.isfinite(self.G) else math.inf
-        if self.left == 0 and self.gap == 1:  # consecutive checks: the freshest estimate
-            self.drift = drift
-        else:  # after skipping: the drift may have grown, never trust less than before
-            self.drift = drift = max(drift, self.drift)
-        headroom = target - G
-        self.left = 0
-        if not engaged and drift > 0.0 and headroom > 0.0:
-            self.left = int(min(self.MAX_SKIP, headroom / (self.SAFETY * drift)))
-        self.G, self.radius, self.gap = G, radius, 0

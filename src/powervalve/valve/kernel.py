@@ -9,6 +9,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from ..model.held_dynamics import HeldDynamics
 from ..model.isolation import coupling_scale, isolating_solution
 from ..model.linalg import norm, solve
 from ..model.system import UnderactuatedSystem
@@ -132,6 +133,9 @@ class Evaluator:
         self._gravity_difference = s.gravity_difference  # Δg_a(q); used only where U couples
         self.gravity_separates = s.gravity_separates
         self._response = s.unactuated_response  # eq. (7)
+        # with armature, E_u without M from the kernel that adds it itself (Pinocchio 4.1's
+        # kinetic energy misplaces the armature after a joint with nq ≠ nv)
+        self._armature_energy = HeldDynamics(s).energy if np.any(s.model.armature) else None
 
     def _coupling(
         self, q: np.ndarray, v: np.ndarray, acc_a: np.ndarray
@@ -194,9 +198,11 @@ class Evaluator:
         acc[self.sa] = a_ref
         half_z, r = self._coupling(q, v, acc)  # its last pass leaves the velocities of ½ z
         P_paper = -2.0 * float(half_z.dot(r))
-        kinetic = 4.0 * pin.computeKineticEnergy(self.model, self.data)
         Pg, dga = (0.0, None) if self.gravity_separates else self._gravity(q, v)
-        E = self._energy_alone(kinetic, q)
+        if self._armature_energy is None:
+            E = self._energy_alone(4.0 * pin.computeKineticEnergy(self.model, self.data), q)
+        else:
+            E = self._armature_energy(q, v)
         return Energetics(q, v, a_ref, E, Pg, P_paper + Pg, P_paper, r, dga)
 
     def blocks(self, e: Energetics) -> State:

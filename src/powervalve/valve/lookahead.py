@@ -22,14 +22,15 @@ import math
 
 import numpy as np
 
-from ..model.integrate import held_acceleration, integrator, rk4_step
+from ..model.held_dynamics import HeldDynamics
+from ..model.integrate import integrator, rk4_step
 from ..model.system import UnderactuatedSystem
 
 #: The lookahead brakes for at most this long [s]; a brake that needs longer is checked
 #: over this horizon only.
 HORIZON = 1.0
-#: RK4 steps per sample for the first sample; E_u is checked at each (the bound is on the
-#: fine grid).
+#: RK4 steps per sample for the first sample and the brake's first; E_u is checked at each
+#: (the bound is on the fine grid).
 SUBSTEPS = 2
 #: The brake is one constant deceleration along −v_a over whole samples (v_a falls along a
 #: straight line to zero), integrated in steps of half a sample, or in at most this many
@@ -78,34 +79,34 @@ class BrakingLookahead:
         self.dt = dt
         self.horizon = horizon
         self.limit = limit  # the actuators' acceleration limits: the brake stays within them
-        self._acc = np.zeros(system.nv)  # [a_a; 0]: the held acceleration
-        self._accel = held_acceleration(system, self._acc)
+        self._held = HeldDynamics(system)  # eq. (7) by one ABA, E_u without M
         self._integrate = integrator(system.model)
 
     def _run(
         self, q: np.ndarray, v: np.ndarray, h: float, n: int, peak: float, stop: bool
     ) -> tuple:  # type: ignore[type-arg]
-        """n RK4 steps of h under the held a_a; the largest E_u after each (E_u at a step's
-        start reuses the M of its first stage). With ``stop``, v_a ends at zero."""
-        s, m = self.system, self.system.model
+        """n RK4 steps of h under the held a_a; the largest E_u after each. With ``stop``,
+        v_a ends at zero."""
+        m, held, integrate = self.system.model, self._held, self._integrate
+        accel, energy = held.acceleration, held.energy
         for i in range(n):
-            k1, M = self._accel(q, v)
             if i > 0:
-                peak = max(peak, s.energy(q, v, M))
-            q, v = rk4_step(m, q, v, h, self._accel, k1, self._integrate)
+                peak = max(peak, energy(q, v))
+            q, v = rk4_step(m, q, v, h, accel, accel(q, v), integrate)
         if stop:
-            v[s.sa] = 0.0  # the brake ends at rest (removes the rounding)
-        e = s.energy(q, v)
+            v[self.system.sa] = 0.0  # the brake ends at rest (removes the rounding)
+        e = energy(q, v)
         return q, v, max(peak, e), e
 
     def peak(
         self, q: np.ndarray, v: np.ndarray, a_first: np.ndarray, radius: float
     ) -> tuple[float, float]:
         """(the largest E_u on the steps of: one sample under ``a_first``, then the brake at
-        ``radius`` until v_a = 0 (or the horizon); E_u after the first sample)."""
-        sa = self.system.sa
-        acc = self._acc
-        acc[sa] = a_first
+        ``radius`` until v_a = 0 (or the horizon); E_u after the first sample). The first
+        two samples are integrated on SUBSTEPS steps each, the rest of the brake on at most
+        BRAKE_STEPS."""
+        sa, held = self.system.sa, self._held
+        held.hold(a_first)
         h = self.dt / SUBSTEPS
         q, v, peak, first = self._run(q, v, h, SUBSTEPS, -math.inf, False)
         va = v[sa]
@@ -115,13 +116,20 @@ class BrakingLookahead:
         radius = fitting_radius(va, self.limit, radius)
         if radius > 0.0:
             duration = brake_samples(speed, radius, self.dt) * self.dt
-            acc[sa] = brake(va, radius, self.dt)
+            held.hold(brake(va, radius, self.dt))
         else:  # no brake allowed: coast for the horizon
             duration = math.inf
-            acc[sa] = 0.0
+            held.hold(np.zeros_like(va))
         horizon = min(duration, self.horizon)
-        n = min(BRAKE_STEPS, max(1, math.ceil(horizon / h - 1e-9)))
-        return self._run(q, v, horizon / n, n, peak, duration <= self.horizon)[2], first
+        # the brake's first sample on the fine steps too: the next step may apply it as
+        # this rollout's tail without a rollout of its own (powervalve.valve.budget)
+        fine = min(self.dt, horizon)
+        q, v, peak, _ = self._run(q, v, fine / SUBSTEPS, SUBSTEPS, peak, duration <= fine)
+        rest = horizon - fine
+        if rest <= 1e-9 * self.dt:
+            return peak, first
+        n = min(BRAKE_STEPS, max(1, math.ceil(rest / h - 1e-9)))
+        return self._run(q, v, rest / n, n, peak, duration <= self.horizon)[2], first
 
 
 class WorstLookahead:

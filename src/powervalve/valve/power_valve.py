@@ -13,6 +13,7 @@ from ..exceptions import ConfigurationError, NonFiniteError, ValveModeError, che
 from ..model.limits import Limit, checked_limit
 from ..model.system import UnderactuatedSystem
 from ..model.uncertainty import ParameterBox, perturbed_system
+from .budget import DEFAULT_ROLLOUT_BUDGET
 from .kernel import Evaluator
 from .modes import ValveMode, ValveSettings, honouring, mode_class
 from .output import ValveOutput
@@ -51,6 +52,11 @@ class PowerValve:
             about 1 + 2^k nominal steps for k uncertain parameters; the braking lookahead,
             where it runs, rolls its brake out on every vertex model.
 
+        rollout_budget: Mode "predictive", where the braking lookahead runs: at most this
+            many rollouts per step once a check has certified the brake that follows
+            (:mod:`powervalve.valve.budget`); the tail of that brake is the fallback. None:
+            the full search on every step (its worst step costs several rollouts).
+
         energy_reference: Where E_u's potential is measured from, "rest" or "equilibrium"
             (:class:`powervalve.UnderactuatedSystem`); None (the default): the system's. A
             reference other than the system's makes ``valve.system`` a copy with it.
@@ -74,6 +80,7 @@ class PowerValve:
         velocity_limit: Limit | None = None,
         uncertainty: Mapping[str, Any] | ParameterBox | None = None,
         energy_reference: str | None = None,
+        rollout_budget: int | None = DEFAULT_ROLLOUT_BUDGET,
     ) -> None:
         if energy_reference is not None and energy_reference != system.energy_reference:
             system = system.with_energy_reference(energy_reference)
@@ -103,11 +110,13 @@ class PowerValve:
             vertices = [perturbed_system(system, p) for p in self.uncertainty.vertices()]
             self._ev = RobustEvaluator(system, vertices)
         self._shape_q, self._shape_v, self._shape_a = (system.nq,), (system.nv,), (system.n_a,)
+        self.rollout_budget = _checked_budget(rollout_budget)
         settings = ValveSettings(system=system, energy_limit=self.energy_limit, dt=self.dt,
                                  recovery_time=self.recovery_time, shed_time=self.shed_time,
                                  braking_lookahead=braking_lookahead,
                                  acceleration_limit=self.acceleration_limit,
-                                 velocity_limit=self.velocity_limit)  # fmt: skip
+                                 velocity_limit=self.velocity_limit,
+                                 rollout_budget=self.rollout_budget)  # fmt: skip
         self._mode: ValveMode = kind(self._ev, settings)
 
     @property
@@ -194,3 +203,14 @@ def _honoured(kind: type[ValveMode], **options: Any) -> None:
         if value is not None and name not in kind.options:
             modes = " or ".join(f"'{m}'" for m in honouring(name))
             raise ValveModeError(f"{name} works with mode {modes} only", name, value)
+
+
+def _checked_budget(value: object) -> int | None:
+    """``rollout_budget`` as None or an int ≥ 1, else a ConfigurationError."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+        raise ConfigurationError(
+            f"rollout_budget must be None or an integer ≥ 1, got {value!r}", "rollout_budget", value
+        )
+    return int(value)

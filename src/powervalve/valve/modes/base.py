@@ -15,6 +15,7 @@ import numpy as np
 
 from ...exceptions import ValveModeError, did_you_mean
 from ...model.system import UnderactuatedSystem
+from ..budget import DEFAULT_ROLLOUT_BUDGET
 from ..kernel import Evaluator
 from ..output import ValveOutput
 
@@ -33,6 +34,7 @@ class ValveSettings:
             mode's default).
         acceleration_limit: Per actuated coordinate [rad/s², m/s²], or None.
         velocity_limit: Per actuated coordinate [rad/s, m/s], or None.
+        rollout_budget: Rollouts per step of the braking guard once certified, or None.
     """
 
     system: UnderactuatedSystem
@@ -43,6 +45,7 @@ class ValveSettings:
     braking_lookahead: bool | None
     acceleration_limit: np.ndarray | None
     velocity_limit: np.ndarray | None
+    rollout_budget: int | None = DEFAULT_ROLLOUT_BUDGET
 
 
 class ValveMode(ABC):

@@ -49,7 +49,15 @@ class PredictiveValve(ValveMode):
             lookahead = not ev.gravity_separates or self.acceleration_limit is not None
         members = ev.systems if isinstance(ev, RobustEvaluator) else None
         self.guard = (
-            BrakingGuard(system, ev, self.energy_limit, self.dt, self.acceleration_limit, members)
+            BrakingGuard(
+                system,
+                ev,
+                self.energy_limit,
+                self.dt,
+                self.acceleration_limit,
+                members,
+                settings.rollout_budget,
+            )  # fmt: skip
             if lookahead
             else None
         )

@@ -1,0 +1,127 @@
+"""The rollouts' fast kernel (eq. 7 by one ABA on an armature copy, E_u without M) against
+an oracle built from the full M, the nonlinear effects and the potential energy alone."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import powervalve as pv
+from powervalve.model.held_dynamics import HeldDynamics
+
+from .conftest import inertial, joint
+
+KINDS = ("revolute", "prismatic", "continuous")
+AXES = ("1 0 0", "0 1 0", "0 0 1", "0.6 0.8 0", "0 0.6 0.8")
+
+
+def random_chain(rng: np.random.Generator, n: int) -> tuple[str, list[str]]:
+    """A serial chain of n joints of random kinds and axes, and its joint names."""
+    links, joints, names = ['<link name="l0">' + inertial(1.5) + "</link>"], [], []
+    for i in range(n):
+        kind = KINDS[rng.integers(len(KINDS))]
+        length = rng.uniform(0.1, 0.5)
+        joints.append(joint(f"j{i}", kind, f"l{i}", f"l{i + 1}", axis=AXES[rng.integers(5)],
+                            xyz=f"{rng.uniform(-0.2, 0.2):.3f} 0 {-length:.3f}"))  # fmt: skip
+        inertia = tuple(rng.uniform(1e-3, 5e-2, 3))
+        links.append(f'<link name="l{i + 1}">'
+                     f"{inertial(rng.uniform(0.2, 3.0), f'0 0 {-length:.3f}', inertia)}</link>")  # fmt: skip
+        names.append(f"j{i}")
+    return '<robot name="chain">' + "".join(links) + "".join(joints) + "</robot>", names
+
+
+def systems(seed: int):
+    """Random chains, fixed and floating, some with armature, with random unactuated sets."""
+    rng = np.random.default_rng(seed)
+    for k in range(12):
+        urdf, names = random_chain(rng, int(rng.integers(2, 6)))
+        floating = k % 3 == 2
+        model = (
+            pin.buildModelFromXML(urdf, pin.JointModelFreeFlyer())
+            if floating
+            else pin.buildModelFromXML(urdf)
+        )
+        if k % 2:  # armature on every joint, the unactuated ones included
+            model.armature = rng.uniform(0.0, 0.5, model.nv)
+        joints = (["root_joint"] if floating else []) + names
+        if floating and k % 2:  # the base actuated, a joint passive
+            unactuated = [names[int(rng.integers(len(names)))]]
+        elif floating:  # the base passive (a legged robot in flight)
+            unactuated = ["root_joint"]
+        else:
+            unactuated = sorted(rng.choice(joints, int(rng.integers(1, len(joints))), False))
+        yield pv.UnderactuatedSystem(model, unactuated), rng
+
+
+def oracle(system: pv.UnderactuatedSystem, q, v, a_a):
+    """a_u = −M_uu⁻¹ (M_ua a_a + nle_u) and E_u = ½ v_uᵀ M_uu v_u + U(q) − U(q_a, q_u⁰), from
+    the full M and nle (a data of its own)."""
+    m = system.model
+    d = m.createData()
+    M = pin.crba(m, d, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    nle = pin.nonLinearEffects(m, d, q, v)
+    a, u = system.idx_a, system.idx_u
+    a_u = -np.linalg.solve(M[np.ix_(u, u)], M[np.ix_(u, a)] @ a_a + nle[u])
+    rest = system.rest_configuration(q)
+    U = pin.computePotentialEnergy(m, d, q) - pin.computePotentialEnergy(m, d, rest)
+    return a_u, 0.5 * v[u] @ M[np.ix_(u, u)] @ v[u] + U
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_one_aba_gives_eq_7_and_the_energy_on_random_chains(seed):
+    checked = 0
+    for system, rng in systems(seed):
+        held = HeldDynamics(system)
+        for _ in range(4):
+            q = pin.randomConfiguration(system.model, -np.ones(system.nq), np.ones(system.nq))
+            q = pin.normalize(system.model, q)
+            v = rng.uniform(-2.0, 2.0, system.nv)
+            a_a = rng.uniform(-3.0, 3.0, system.n_a)
+            a_u, E = oracle(system, q, v, a_a)
+            held.hold(a_a)
+            acc = held.acceleration(q, v)
+            scale = max(1.0, float(np.max(np.abs(a_u))))
+            assert np.max(np.abs(acc[system.su] - a_u)) <= 1e-10 * scale
+            assert np.max(np.abs(acc[system.sa] - a_a)) <= 1e-10 * max(1.0, np.max(np.abs(a_a)))
+            assert abs(held.energy(q, v) - E) <= 1e-10 * max(1.0, abs(E))
+            checked += 1
+    assert checked == 48
+
+
+def test_gravity_acts_at_rest():
+    """A pendulum held sideways and at rest falls: the huge armature does not hide gravity
+    (a pitfall of other ABA paths)."""
+    urdf = (
+        '<robot name="p"><link name="base"/>'
+        + joint("cart", "prismatic", "base", "cart_link", axis="1 0 0")
+        + f'<link name="cart_link">{inertial(2.0)}</link>'
+        + joint("pendulum", "revolute", "cart_link", "pole", axis="0 1 0")
+        + f'<link name="pole">{inertial(0.5, "0 0 -0.4", 0.01)}</link></robot>'
+    )
+    system = pv.UnderactuatedSystem(pin.buildModelFromXML(urdf), ["pendulum"])
+    held = HeldDynamics(system)
+    held.hold(np.zeros(1))
+    q, v = np.array([0.0, 0.5]), np.zeros(2)
+    acc = held.acceleration(q, v)
+    expected, _ = oracle(system, q, v, np.zeros(1))
+    assert abs(acc[system.su][0]) > 1.0  # about −g sin(0.5) m l / (I + m l²)
+    assert acc[system.su] == pytest.approx(expected, rel=1e-12)
+
+
+def test_the_valve_kernels_energy_with_armature_after_a_continuous_joint():
+    """Modes "paper" and "none" take E_u without the CRBA: right with armature too."""
+    from powervalve.valve.kernel import Evaluator
+
+    for system, rng in systems(1):
+        ev = Evaluator(system)
+        q = pin.normalize(
+            system.model,
+            pin.randomConfiguration(system.model, -np.ones(system.nq), np.ones(system.nq)),
+        )
+        v = rng.uniform(-2.0, 2.0, system.nv)
+        a_a = rng.uniform(-3.0, 3.0, system.n_a)
+        _, E = oracle(system, q, v, a_a)
+        assert ev.energy_power(q, v, a_a).E == pytest.approx(E, rel=1e-10, abs=1e-10)
+        assert ev.evaluate(q, v, a_a).E == pytest.approx(E, rel=1e-10, abs=1e-10)
