@@ -10,6 +10,10 @@ import powervalve as pv
 
 from .conftest import ROOT
 
+#: The module's fixtures are expensive: its tests share one xdist worker (pyproject's
+#: --dist loadgroup), so that they are computed once.
+pytestmark = pytest.mark.xdist_group("battery")
+
 BATTERY = ROOT / "examples" / "battery"
 CHAINS = {
     # scenario: how the paper's mode behaves there (DESIGN §3)

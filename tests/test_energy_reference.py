@@ -14,6 +14,10 @@ from powervalve.model.equilibrium import solve_equilibrium
 
 from .conftest import CRANE_UNACTUATED, CRANE_URDF, ROOT
 
+#: The module's fixtures are expensive: its tests share one xdist worker (pyproject's
+#: --dist loadgroup), so that they are computed once.
+pytestmark = pytest.mark.xdist_group("energy_reference")
+
 ARM = ROOT / "urdf" / "vertical_arm_3link.urdf"
 PENDUBOT = ROOT / "urdf" / "pendubot.urdf"
 

@@ -13,6 +13,10 @@ from powervalve.apps.montecarlo import montecarlo, run_sample
 
 from .conftest import ROOT
 
+#: The module's fixtures are expensive: its tests share one xdist worker (pyproject's
+#: --dist loadgroup), so that they are computed once.
+pytestmark = pytest.mark.xdist_group("montecarlo")
+
 UNCERTAIN = ROOT / "examples" / "tower_crane_uncertain.toml"
 
 

@@ -21,6 +21,10 @@ from powervalve.model import robots
 
 from .conftest import CRANE_UNACTUATED, CRANE_URDF, PAPER_TOML, cart_pendulum_urdf, write
 
+#: The module's fixtures are expensive: its tests share one xdist worker (pyproject's
+#: --dist loadgroup), so that they are computed once.
+pytestmark = pytest.mark.xdist_group("viz")
+
 
 @pytest.fixture(scope="module")
 def short_runs():
@@ -72,7 +76,11 @@ def _chromium() -> str | None:
     return None
 
 
-def _screenshot(chromium: str, html_path, png_path, profile) -> np.ndarray:
+#: The size of each page in the composite screenshot [px].
+PAGE_W, PAGE_H = 800, 600
+
+
+def _screenshot(chromium: str, html_path, png_path, profile, size: tuple[int, int]) -> np.ndarray:
     """Screenshot a page in headless Chromium. Headless Chromium now and then hangs on
     WebGL pages: each attempt runs in its own process group, is killed whole after 45 s,
     and is retried (three attempts) with a fresh profile."""
@@ -85,7 +93,8 @@ def _screenshot(chromium: str, html_path, png_path, profile) -> np.ndarray:
         cmd = [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
                "--enable-unsafe-swiftshader", "--disable-background-networking",
                "--disable-component-update", "--disable-sync", "--no-first-run",
-               "--disable-default-apps", f"--user-data-dir={profile}-{attempt}", "--window-size=800,600",
+               "--disable-default-apps", "--allow-file-access-from-files",
+               f"--user-data-dir={profile}-{attempt}", f"--window-size={size[0]},{size[1]}",
                "--virtual-time-budget=3000", f"--screenshot={png_path}", f"file://{html_path}"]  # fmt: skip
         proc = subprocess.Popen(
             cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
@@ -101,26 +110,66 @@ def _screenshot(chromium: str, html_path, png_path, profile) -> np.ndarray:
     raise AssertionError(f"headless Chromium did not produce {png_path} in 3 attempts")
 
 
-@pytest.mark.browser
-def test_crane_is_drawn_in_headless_chromium(tmp_path, short_runs):
+def _screenshots(chromium: str, pages: dict[str, Path], tmp: Path) -> dict[str, np.ndarray]:
+    """Every page drawn at PAGE_W x PAGE_H in one headless Chromium: a grid of iframes, one
+    screenshot, cut back into one image per page (a launch costs seconds)."""
+    cols = 3
+    rows = -(-len(pages) // cols)
+    frames = "".join(
+        f'<iframe src="file://{path}" width="{PAGE_W}" height="{PAGE_H}" style="position:absolute;'
+        f'left:{(k % cols) * PAGE_W}px;top:{(k // cols) * PAGE_H}px;border:0;margin:0"></iframe>'
+        for k, path in enumerate(pages.values())
+    )
+    grid = tmp / "grid.html"
+    grid.write_text(f'<html><body style="margin:0;overflow:hidden">{frames}</body></html>')
+    img = _screenshot(
+        chromium, grid, tmp / "grid.png", tmp / "profile", (cols * PAGE_W, rows * PAGE_H)
+    )
+    return {
+        name: img[
+            (k // cols) * PAGE_H : (k // cols + 1) * PAGE_H,
+            (k % cols) * PAGE_W : (k % cols + 1) * PAGE_W,
+        ]
+        for k, name in enumerate(pages)
+    }
+
+
+@pytest.fixture(scope="module")
+def browser_shots(tmp_path_factory, short_runs):
+    """The pages both browser tests read, drawn in one Chromium launch: the crane with its
+    unfiltered ghost, an empty Meshcat scene, the crane alone, and the energy indicator at
+    rest and at the limit."""
     chromium = _chromium()
     if chromium is None:
-        msg = "CHROMIUM IS NOT INSTALLED: the browser test did not run (apt-get install chromium)"
+        msg = "CHROMIUM IS NOT INSTALLED: the browser tests did not run (apt-get install chromium)"
         warnings.warn(msg, stacklevel=1)
         print(f"\n*** {msg} ***", file=sys.stderr)
         pytest.skip(msg)
+    tmp = tmp_path_factory.mktemp("browser")
     system, runs = short_runs
-    viz.animation_html(system, runs["valve"], tmp_path / "crane.html", original=runs["none"])
-    # an empty Meshcat scene, the same way: the baseline the crane must differ from
-    empty = viz.serve()
+    viz.animation_html(system, runs["valve"], tmp / "crane.html", original=runs["none"])
+    empty = viz.serve()  # an empty Meshcat scene, the same way: the baseline
     try:
-        (tmp_path / "empty.html").write_text(empty.vis.static_html())
+        (tmp / "empty.html").write_text(empty.vis.static_html())
     finally:
         viz.close(empty)
-    crane = _screenshot(chromium, tmp_path / "crane.html", tmp_path / "crane.png", tmp_path / "p1")
-    blank = _screenshot(chromium, tmp_path / "empty.html", tmp_path / "empty.png", tmp_path / "p2")
+    viz.animation_html(system, runs["valve"], tmp / "alone.html")
+    tr = runs["valve"]
+    k = int(np.argmax(tr.energy))
+    low, high = _head(tr, 3), _head(tr, k, energy_limit=0.9 * float(tr.energy[k]))
+    viz.animation_html(system, low, tmp / "low.html")
+    viz.animation_html(system, high, tmp / "high.html")
+    names = ("crane", "empty", "alone", "low", "high")
+    shots = _screenshots(chromium, {n: tmp / f"{n}.html" for n in names}, tmp)
+    return shots, (low, high)
+
+
+@pytest.mark.browser
+def test_crane_is_drawn_in_headless_chromium(browser_shots):
+    shots, _ = browser_shots
+    crane, blank = shots["crane"], shots["empty"]
     differ = np.abs(crane - blank).sum(axis=2) > 0.1
-    assert crane.shape == blank.shape
+    assert crane.shape == blank.shape == (PAGE_H, PAGE_W, 3)
     assert differ.mean() > 0.005, (
         f"only {differ.mean():.2%} of the pixels differ from an empty scene"
     )
@@ -132,9 +181,7 @@ def test_crane_is_drawn_in_headless_chromium(tmp_path, short_runs):
     assert rows.min() > 0.05 * h and rows.max() < 0.95 * h, (rows.min(), rows.max())
     assert rows.max() - rows.min() > 0.4 * h  # fills a good part of the height
     # the unfiltered ghost is visible: the same scene without it looks different
-    viz.animation_html(system, runs["valve"], tmp_path / "alone.html")
-    alone = _screenshot(chromium, tmp_path / "alone.html", tmp_path / "alone.png", tmp_path / "p3")
-    assert (np.abs(crane - alone).sum(axis=2) > 0.05).mean() > 0.01
+    assert (np.abs(crane - shots["alone"]).sum(axis=2) > 0.05).mean() > 0.01
 
 
 def _tree(pid: int) -> list[int]:
@@ -351,33 +398,20 @@ def _head(tr: pv.Trajectory, k: int, **changes) -> pv.Trajectory:
 
 
 @pytest.mark.browser
-def test_energy_indicator_colour_in_headless_chromium(tmp_path, short_runs):
+def test_energy_indicator_colour_in_headless_chromium(browser_shots):
     """Screenshots of the animation's last frame: green at rest, red once E_u reaches
     E_umax (the last frame of a run cut where E_u is largest, its limit set below that)."""
-    chromium = _chromium()
-    if chromium is None:
-        pytest.skip(
-            "CHROMIUM IS NOT INSTALLED: the browser test did not run (apt-get install chromium)"
-        )
-    system, runs = short_runs
-    tr = runs["valve"]
-    k = int(np.argmax(tr.energy))
-    low = _head(tr, 3)
-    high = _head(tr, k, energy_limit=0.9 * float(tr.energy[k]))
+    shots, (low, high) = browser_shots
     assert viz.energy_bucket(low.energy[-1] / low.energy_limit) == 0
     assert viz.energy_bucket(high.energy[-1] / high.energy_limit) == len(viz.ENERGY_COLORS) - 1
 
-    def shares(run, name):
-        viz.animation_html(system, run, tmp_path / f"{name}.html")
-        img = _screenshot(
-            chromium, tmp_path / f"{name}.html", tmp_path / f"{name}.png", tmp_path / f"p-{name}"
-        )
+    def shares(img):
         r, g, b = img[..., 0], img[..., 1], img[..., 2]
         green = (g > 0.4) & (r < 0.35) & (b < 0.35) & (g > r + 0.15)
         red = (r > 0.55) & (g < 0.3) & (b < 0.3)
         return green.mean(), red.mean()
 
-    green_low, red_low = shares(low, "low")
-    green_high, red_high = shares(high, "high")
+    green_low, red_low = shares(shots["low"])
+    green_high, red_high = shares(shots["high"])
     assert green_low > 3e-4 and red_low < 1e-4, (green_low, red_low)
     assert red_high > 3e-4 and green_high < 1e-4, (green_high, red_high)

@@ -247,15 +247,17 @@ def _print_steps(rows: list[BenchRow], number: int, repeats: int) -> None:
 
 
 def _print_runs(runs: list[RunStepsRow]) -> None:
-    print(f"\n{'steps of a run':<24}{'steps':>6}{'active':>7}{'median':>8}{'p90':>8}{'p99':>8}{'max':>8}"
+    print(f"\n{'steps of a run':<32}{'steps':>6}{'active':>7}{'median':>8}{'p90':>8}{'p99':>8}{'max':>8}"
           f"{'[ms]':>5}{'floor [µs]':>11}{'÷ floor':>9}{'peak/limit':>11}  rollouts per step")  # fmt: skip
     for r in runs:
         hist = " ".join(f"{k}:{n}" for k, n in r.rollouts.items())
-        print(f"{r.robot:<24}{r.steps:>6}{r.active:>7}{r.median_ms:>8.3f}{r.p90_ms:>8.3f}{r.p99_ms:>8.3f}"
+        robot = r.robot + (" +limits" if r.limits else "")
+        print(f"{robot:<32}{r.steps:>6}{r.active:>7}{r.median_ms:>8.3f}{r.p90_ms:>8.3f}{r.p99_ms:>8.3f}"
               f"{r.max_ms:>8.3f}{'':>5}{r.floor_us:>11.2f}{r.median_ms * 1e3 / r.floor_us:>9.0f}"
               f"{r.peak_ratio:>11.4f}  {hist}")  # fmt: skip
     print("(the default valve on a PD move, E_umax a fifth of the unfiltered peak; active: the valve changed the "
-          "reference or E_u was above 0.9 E_umax; floor: one pin.rnea + pin.crba pair on that robot; ÷ floor: "
+          "reference or E_u was above 0.9 E_umax; +limits: acceleration limits of 3x the unfiltered run's largest "
+          "|a_ref,j|; floor: one pin.rnea + pin.crba pair on that robot; ÷ floor: "
           "the median over it; rollouts per step: active steps by the braking lookahead's rollouts; figures: "
           "medians over interleaved runs)")  # fmt: skip
 

@@ -38,11 +38,15 @@ class RunStepsRow:
     """One ``pin.rnea`` + ``pin.crba`` pair on the robot, timed in the same run [µs]."""
     rollouts: dict[int, int]
     """Active steps by the number of braking-lookahead rollouts they made."""
+    limits: bool = False
+    """With acceleration limits: 3x the largest |a_ref,j| of the unfiltered run."""
 
 
 def run_steps(name: str, system: UnderactuatedSystem, duration: float = 2.0, dt: float = 0.005,
-              seed: int = 0, rollout_budget: int | None = DEFAULT_ROLLOUT_BUDGET) -> RunStepsRow:  # fmt: skip
-    """One run of ``duration`` [s], each filter call timed."""
+              seed: int = 0, rollout_budget: int | None = DEFAULT_ROLLOUT_BUDGET,
+              limits: bool = False) -> RunStepsRow:  # fmt: skip
+    """One run of ``duration`` [s], each filter call timed; with ``limits``, under
+    acceleration limits of 3x the unfiltered run's largest |a_ref,j|."""
     from ..sim.references import PDReference
     from ..sim.rollout import rollout
 
@@ -59,7 +63,11 @@ def run_steps(name: str, system: UnderactuatedSystem, duration: float = 2.0, dt:
 
     free = rollout(PowerValve(system, 1.0, dt, mode="none"), reference(), q0, duration=duration)
     limit = max(float(np.max(free.energy_peak)), 1e-9) / 5.0
-    valve = PowerValve(system, limit, dt, rollout_budget=rollout_budget)
+    accel = None
+    if limits:
+        accel = 3.0 * np.max(np.abs(free.a_ref), axis=0)
+        accel = np.maximum(accel, 1e-3 * max(float(np.max(accel)), 1e-6))  # a joint left still
+    valve = PowerValve(system, limit, dt, rollout_budget=rollout_budget, acceleration_limit=accel)
     filter_step = valve.filter
     guard = getattr(valve.strategy, "guard", None)
     times: list[float] = []
@@ -84,18 +92,22 @@ def run_steps(name: str, system: UnderactuatedSystem, duration: float = 2.0, dt:
         hist[c] = hist.get(c, 0) + 1
     return RunStepsRow(name, len(times), int(busy.sum()), float(np.median(t)), float(np.percentile(t, 90)),
                        float(np.percentile(t, 99)), float(np.max(t)), tr.peak_ratio, floor,
-                       dict(sorted(hist.items())))  # fmt: skip
+                       dict(sorted(hist.items())), limits)  # fmt: skip
 
 
 def bench_run_steps(systems: list[tuple[str, UnderactuatedSystem]], duration: float = 2.0,
                     repeats: int = 3, rollout_budget: int | None = DEFAULT_ROLLOUT_BUDGET) -> list[RunStepsRow]:  # fmt: skip
-    """:func:`run_steps` on each robot, ``repeats`` runs interleaved across the robots (a
-    slow spell of the machine hits every robot alike); per robot, the median of each
-    figure over its runs (the histogram and the peak are the same in every run)."""
-    runs: dict[str, list[RunStepsRow]] = {name: [] for name, _ in systems}
+    """:func:`run_steps` on each robot, without and with limits, ``repeats`` runs
+    interleaved across the robots (a slow spell of the machine hits every robot alike); per
+    robot, the median of each figure over its runs (the histogram and the peak are the
+    same in every run)."""
+    runs: dict[tuple[str, bool], list[RunStepsRow]] = {}
     for _ in range(repeats):
         for name, system in systems:
-            runs[name].append(run_steps(name, system, duration, rollout_budget=rollout_budget))
+            for limits in (False, True):
+                runs.setdefault((name, limits), []).append(
+                    run_steps(name, system, duration, rollout_budget=rollout_budget, limits=limits)
+                )
     rows = []
     for rs in runs.values():
         med = {f: statistics.median(getattr(r, f) for r in rs)
@@ -104,9 +116,18 @@ def bench_run_steps(systems: list[tuple[str, UnderactuatedSystem]], duration: fl
     return rows
 
 
+#: A block of timed calls lasts at most about this long [s]: a slow step (an active one on
+#: a big robot) is timed over fewer calls, so that the whole bench stays within minutes.
+BLOCK_SECONDS = 0.05
+
+
 def median_us(fn: Callable[[], object], number: int = 300, repeats: int = 7) -> float:
-    """Median time of one call [µs], over ``repeats`` blocks of ``number`` calls."""
-    for _ in range(max(10, number // 10)):  # warm-up
+    """Median time of one call [µs], over ``repeats`` blocks of ``number`` calls (fewer,
+    down to 3, where a block would last longer than BLOCK_SECONDS)."""
+    t0 = time.perf_counter()
+    fn()
+    number = max(3, min(number, int(BLOCK_SECONDS / max(time.perf_counter() - t0, 1e-9))))
+    for _ in range(max(3, number // 10)):  # warm-up
         fn()
     blocks = []
     for _ in range(repeats):
