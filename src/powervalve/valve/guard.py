@@ -147,8 +147,9 @@ class BrakingGuard:
     def _bounded(self, st: State, out: ValveOutput, radius: float, target: float, T: float,
                  cert: Certificate) -> ValveOutput | None:  # fmt: skip
         """Within the budget (:mod:`powervalve.valve.budget`): the blends the last steps
-        point to, else the tail of the certificate's brake; None where the certificate is
-        stale and its re-check fails too (the full search follows)."""
+        point to, else the tail of the certificate's brake; None where they fail and the
+        tail is not certified (stale, or its brake outlasts the horizon): the full search
+        follows."""
         aim = target - BRAKE_SLACK * (target - out.energy)
         s, last, slope = cert.next_s, (cert.s, cert.G), cert.slope
         budget = self.budget or 0
