@@ -34,7 +34,8 @@ from pathlib import Path
 import numpy as np
 
 import powervalve as pv
-from powervalve.model.integrate import held_acceleration, rk4_step
+from powervalve.model.held_dynamics import HeldDynamics
+from powervalve.model.integrate import rk4_step
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
@@ -175,8 +176,8 @@ def optimise(system, scenario, base, q0, start: dict[str, float], iterations: in
     from scipy.optimize import minimize
 
     ia, iq, dt, L = system.idx_a, system.iq_a, scenario.dt, scenario.energy_limit
-    acc = np.zeros(system.nv)
-    accel = held_acceleration(system, acc)
+    held = HeldDynamics(system)  # eq. (7) under the held a_a
+    accel = held.acceleration
     moves = [float(t) for t, _ in scenario.targets]
     ends = moves[1:] + [scenario.duration]
     q, v = q0.copy(), np.zeros(system.nv)
@@ -205,9 +206,8 @@ def optimise(system, scenario, base, q0, start: dict[str, float], iterations: in
                 a_a = base.acceleration(t0 + i * dt, q[iq], v[ia])
                 if i * dt < WINDOW:
                     a_a = a_a + knot_value(P, i * dt)
-                acc[:] = 0.0
-                acc[ia] = a_a
-                q, v = rk4_step(system.model, q, v, dt, accel, accel(q, v)[0])
+                held.hold(a_a)
+                q, v = rk4_step(system.model, q, v, dt, accel, accel(q, v))
                 E[i + 1], Q[i + 1] = system.energy(q, v), q[iq]
             return E, Q, q, v
 
