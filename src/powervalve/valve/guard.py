@@ -138,8 +138,7 @@ class BrakingGuard:
 
     def _blend(self, st: State, out: ValveOutput, radius: float, s: float) -> ValveOutput:
         """The blend a_b + s (a − a_b) of the brake at ``radius`` and the one-sample choice."""
-        v_a = st.v[self.system.sa]
-        a_b = brake(v_a, fitting_radius(v_a, self.limit, radius), self.dt)
+        a_b = self._brake_now(st, radius)
         a = a_b + s * (out.acceleration - a_b)
         return out._replace(acceleration=a, beta=BRAKE_BETA + s * (out.beta - BRAKE_BETA),
                             power=float(st.w @ a) + st.b, active=True)  # fmt: skip
@@ -298,9 +297,13 @@ class BrakingGuard:
 
     def _braking(self, st: State, radius: float) -> _Backup:
         """The brake from now at ``radius`` (within the limits), rolled out."""
-        v_a = st.v[self.system.sa]
-        a = brake(v_a, fitting_radius(v_a, self.limit, radius), self.dt)
+        a = self._brake_now(st, radius)
         return _Backup(a, radius, *self._peak(st.q, st.v, a, radius))
+
+    def _brake_now(self, st: State, radius: float) -> np.ndarray:
+        """The brake's first sample from the state, at ``radius`` within the limits."""
+        v_a = st.v[self.system.sa]
+        return brake(v_a, fitting_radius(v_a, self.limit, radius), self.dt)
 
     def _lower(self, st: State, backup: _Backup, radius: float) -> _Backup:
         """The brake at ``radius`` where it peaks lower than ``backup``, else ``backup``."""
