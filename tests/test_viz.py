@@ -81,9 +81,10 @@ PAGE_W, PAGE_H = 800, 600
 
 
 def _screenshot(chromium: str, html_path, png_path, profile, size: tuple[int, int]) -> np.ndarray:
-    """Screenshot a page in headless Chromium. Headless Chromium now and then hangs on
-    WebGL pages: each attempt runs in its own process group, is killed whole after 45 s,
-    and is retried (three attempts) with a fresh profile."""
+    """Screenshot a page in headless Chromium. Under --virtual-time-budget, Chromium 150 never
+    draws about one WebGL page in three; --timeout (a stop after at most 15 s of real time) draws them
+    in about 2 s. Each attempt still runs in its own process group, is killed whole after
+    45 s, and is retried (three attempts) with a fresh profile."""
     import os
     import signal
 
@@ -95,7 +96,7 @@ def _screenshot(chromium: str, html_path, png_path, profile, size: tuple[int, in
                "--disable-component-update", "--disable-sync", "--no-first-run",
                "--disable-default-apps", "--allow-file-access-from-files",
                f"--user-data-dir={profile}-{attempt}", f"--window-size={size[0]},{size[1]}",
-               "--virtual-time-budget=3000", f"--screenshot={png_path}", f"file://{html_path}"]  # fmt: skip
+               "--timeout=15000", f"--screenshot={png_path}", f"file://{html_path}"]  # fmt: skip
         proc = subprocess.Popen(
             cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
         )
@@ -111,32 +112,20 @@ def _screenshot(chromium: str, html_path, png_path, profile, size: tuple[int, in
 
 
 def _screenshots(chromium: str, pages: dict[str, Path], tmp: Path) -> dict[str, np.ndarray]:
-    """Every page drawn at PAGE_W x PAGE_H in one headless Chromium: a grid of iframes, one
-    screenshot, cut back into one image per page (a launch costs seconds)."""
-    cols = 3
-    rows = -(-len(pages) // cols)
-    frames = "".join(
-        f'<iframe src="file://{path}" width="{PAGE_W}" height="{PAGE_H}" style="position:absolute;'
-        f'left:{(k % cols) * PAGE_W}px;top:{(k // cols) * PAGE_H}px;border:0;margin:0"></iframe>'
-        for k, path in enumerate(pages.values())
-    )
-    grid = tmp / "grid.html"
-    grid.write_text(f'<html><body style="margin:0;overflow:hidden">{frames}</body></html>')
-    img = _screenshot(
-        chromium, grid, tmp / "grid.png", tmp / "profile", (cols * PAGE_W, rows * PAGE_H)
-    )
+    """Every page drawn at PAGE_W x PAGE_H, one headless Chromium per page (a few seconds
+    each). A grid of the pages as iframes in one launch was tried: Chromium 150 never
+    finishes it (five WebGL contexts under a virtual time budget)."""
     return {
-        name: img[
-            (k // cols) * PAGE_H : (k // cols + 1) * PAGE_H,
-            (k % cols) * PAGE_W : (k % cols + 1) * PAGE_W,
-        ]
-        for k, name in enumerate(pages)
+        name: _screenshot(
+            chromium, path, tmp / f"{name}.png", tmp / f"profile-{name}", (PAGE_W, PAGE_H)
+        )
+        for name, path in pages.items()
     }
 
 
 @pytest.fixture(scope="module")
 def browser_shots(tmp_path_factory, short_runs):
-    """The pages both browser tests read, drawn in one Chromium launch: the crane with its
+    """The pages both browser tests read, drawn in headless Chromium: the crane with its
     unfiltered ghost, an empty Meshcat scene, the crane alone, and the energy indicator at
     rest and at the limit."""
     chromium = _chromium()
@@ -156,7 +145,9 @@ def browser_shots(tmp_path_factory, short_runs):
     viz.animation_html(system, runs["valve"], tmp / "alone.html")
     tr = runs["valve"]
     k = int(np.argmax(tr.energy))
-    low, high = _head(tr, 3), _head(tr, k, energy_limit=0.9 * float(tr.energy[k]))
+    # the indicator's pages start on the state they show: the screenshot is taken about when
+    # the page has loaded, so the animation's first frame is what it sees
+    low, high = _window(tr, 0, 3), _window(tr, k, k + 1, energy_limit=0.9 * float(tr.energy[k]))
     viz.animation_html(system, low, tmp / "low.html")
     viz.animation_html(system, high, tmp / "high.html")
     names = ("crane", "empty", "alone", "low", "high")
@@ -376,13 +367,13 @@ def test_energy_indicator_sits_on_the_payload_and_changes_colour(short_runs):
     )  # red at the limit
 
 
-def _head(tr: pv.Trajectory, k: int, **changes) -> pv.Trajectory:
-    """The first k samples of a run (the animation then ends on sample k)."""
+def _window(tr: pv.Trajectory, start: int, stop: int, **changes) -> pv.Trajectory:
+    """Samples start..stop of a run (the animation starts on sample start and ends on stop)."""
     from dataclasses import replace
 
-    cut = {name: getattr(tr, name)[: k + 1] for name in ("t", "q", "v", "energy")}
+    cut = {name: getattr(tr, name)[start : stop + 1] for name in ("t", "q", "v", "energy")}
     cut |= {
-        name: getattr(tr, name)[:k]
+        name: getattr(tr, name)[start:stop]
         for name in (
             "a",
             "a_ref",
@@ -399,8 +390,8 @@ def _head(tr: pv.Trajectory, k: int, **changes) -> pv.Trajectory:
 
 @pytest.mark.browser
 def test_energy_indicator_colour_in_headless_chromium(browser_shots):
-    """Screenshots of the animation's last frame: green at rest, red once E_u reaches
-    E_umax (the last frame of a run cut where E_u is largest, its limit set below that)."""
+    """Screenshots of the energy indicator: green at rest, red once E_u reaches E_umax (two
+    samples of a run from where E_u is largest, its limit set below that)."""
     shots, (low, high) = browser_shots
     assert viz.energy_bucket(low.energy[-1] / low.energy_limit) == 0
     assert viz.energy_bucket(high.energy[-1] / high.energy_limit) == len(viz.ENERGY_COLORS) - 1
