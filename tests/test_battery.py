@@ -3,6 +3,8 @@ many times over; and where the paper's formula fails or is refused."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -28,6 +30,8 @@ CHAINS = {
 #: CANNOT_HOLD conservatively: where even braking at once is predicted to exceed the limit
 #: within the brake, although the run then holds it.
 COUPLED = {"pendubot"}
+#: How long the unfiltered baselines run [s].
+UNFILTERED_SECONDS = 12.0
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +39,9 @@ def runs():
     out = {}
     for name in CHAINS:
         sc = pv.load_scenario(BATTERY / f"{name}.toml")
-        out[name] = (sc, pv.simulate(sc, mode="none"), pv.simulate(sc))
+        # the unfiltered run passes 10 x E_umax within 9 s on every chain (the pendubot last)
+        baseline = dataclasses.replace(sc, duration=min(sc.duration, UNFILTERED_SECONDS))
+        out[name] = (sc, pv.simulate(baseline, mode="none"), pv.simulate(sc))
     return out
 
 

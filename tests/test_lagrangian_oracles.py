@@ -59,7 +59,7 @@ def crane_oracle():
     vp, vt = vel(p), vel(pt)
     T = sp.Rational(1, 2) * (I * dq[0] ** 2 + Mt * (vt.T * vt)[0] + m * (vp.T * vp)[0])
     V = m * G * p[2]
-    return lagrangian_terms(sp.simplify(T), V, q, dq)
+    return lagrangian_terms(T, V, q, dq)
 
 
 def cart_pendulum_oracle(cart_mass, mass, lc, inertia):
@@ -156,7 +156,7 @@ def hoisting_crane_oracle():
 
     vp, vt = vel(p), vel(pt)
     T = sp.Rational(1, 2) * (I * dq[0] ** 2 + Mt * (vt.T * vt)[0] + m * (vp.T * vp)[0])
-    return lagrangian_terms(sp.simplify(T), m * G * p[2], q, dq)
+    return lagrangian_terms(T, m * G * p[2], q, dq)
 
 
 def test_hoisting_crane_matches_sympy_lagrangian():
