@@ -10,7 +10,10 @@ import pinocchio as pin
 import pytest
 
 import powervalve as pv
-from powervalve.plan.action_models import HeldAccelerationModel, TargetAtRestModel
+from powervalve.model.held_dynamics import HeldDynamics
+from powervalve.model.integrate import rk4_step
+from powervalve.plan.action_models import TargetAtRestModel
+from powervalve.plan.held_node import HeldAccelerationNode
 from powervalve.sim import metrics
 
 from .conftest import CRANE_UNACTUATED, CRANE_URDF, ROOT, cart_pendulum_urdf, random_state, write
@@ -35,15 +38,18 @@ def _battery_system(name):
 
 
 def _finite_differences(model, x, u, h=1e-6):
-    """Central differences of (xout, g) of a differential action model, on the manifold."""
+    """Central differences of (the dynamics, g) of an action model, on the manifold: xout of
+    a differential one, xnext of an integrated one (as a tangent vector at the nominal)."""
     state = model.state
+    integrated = isinstance(model, crocoddyl.ActionModelAbstract)
+    nominal = model.createData()
+    model.calc(nominal, x, u)
 
     def f(x, u):
         d = model.createData()
         model.calc(d, x, u)
-        return np.atleast_1d(np.array(d.xout, dtype=float)), np.atleast_1d(
-            np.array(d.g, dtype=float)
-        )
+        out = state.diff(nominal.xnext, d.xnext) if integrated else d.xout
+        return np.atleast_1d(np.array(out, dtype=float)), np.atleast_1d(np.array(d.g, dtype=float))
 
     cols = []
     for i in range(state.ndx):
@@ -66,29 +72,58 @@ def _analytic(model, x, u):
     d = model.createData()
     model.calc(d, x, u)
     model.calcDiff(d, x, u)
-    nv, ng = model.state.nv, model.ng
+    ndx, ng = model.state.ndx, model.ng
+    rows = ndx if isinstance(model, crocoddyl.ActionModelAbstract) else model.state.nv
 
     def shape(a, r, c):
         return np.array(a, dtype=float).reshape(r, c)  # eigenpy hands n×1 back as 1-D
 
-    return (shape(d.Fx, nv, model.state.ndx), shape(d.Fu, nv, model.nu), shape(d.Gx, ng, model.state.ndx),
+    return (shape(d.Fx, rows, ndx), shape(d.Fu, rows, model.nu), shape(d.Gx, ng, ndx),
             shape(d.Gu, ng, model.nu))  # fmt: skip
 
 
 @pytest.mark.parametrize("name", ["tower_crane", "pendubot", "cart_pendulum", "overhead_crane_3d"])
 def test_derivatives_match_finite_differences(name, crane):
-    """Dynamics (eq. 7), energy, acceleration and velocity rows against central differences,
-    at random states: a crane, a coupled potential (pendubot, n_a = 1), a continuous joint."""
+    """A node's dynamics (eq. 7 over node_dt), energy, acceleration and velocity rows against
+    central differences, at random states: a crane, a coupled potential (pendubot,
+    n_a = 1), a continuous joint."""
     system = crane if name == "tower_crane" else _battery_system(name)
     state = crocoddyl.StateMultibody(system.model)
     ones = np.ones(system.n_a)
-    model = HeldAccelerationModel(system, state, 1.0, ones, ones, ones, 1e-2)
+    model = HeldAccelerationNode(system, state, 0.02, 1.0, ones, ones, ones, 1e-2)
     rng = np.random.default_rng(7)
     for _ in range(3):
         q, v = random_state(system, rng, 0.6)
         x, u = np.concatenate([q, v]), rng.uniform(-1, 1, system.n_a)
         for a, n in zip(_analytic(model, x, u), _finite_differences(model, x, u), strict=True):
             assert np.allclose(a, n, atol=1e-6 * (1 + np.abs(n).max())), np.abs(a - n).max()
+
+
+@pytest.mark.parametrize("name", ["tower_crane", "pendubot", "cart_pendulum", "overhead_crane_3d"])
+def test_a_node_is_eq7_under_gravity_held_over_node_dt(name, crane):
+    """A node's next state (crocoddyl's forward dynamics on the armature, RK4 in C++) is
+    the valve's RK4 of eq. (7) over node_dt (HeldDynamics, in Python), gravity included:
+    at rest away from the hanging posture the unactuated joints fall."""
+    system = crane if name == "tower_crane" else _battery_system(name)
+    state = crocoddyl.StateMultibody(system.model)
+    ones = np.ones(system.n_a)
+    node = HeldAccelerationNode(system, state, 0.02, 1.0, None, None, ones, 1e-2)
+    held = HeldDynamics(system)
+    rng = np.random.default_rng(11)
+    for k in range(4):
+        q, v = random_state(system, rng, 0.6)
+        v = v if k else np.zeros(system.nv)  # the first at rest: gravity alone moves it
+        u = rng.uniform(-1, 1, system.n_a)
+        d = node.createData()
+        node.calc(d, np.concatenate([q, v]), u)
+        held.hold(u)
+        qn, vn = rk4_step(system.model, q, v, 0.02, held.acceleration, held.acceleration(q, v))
+        xn = np.array(d.xnext)
+        scale = 1.0 + np.abs(vn).max()
+        np.testing.assert_allclose(xn[: system.nq], qn, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(xn[system.nq :], vn, rtol=0, atol=1e-10 * scale)
+        if k == 0:
+            assert np.abs(vn[system.idx_u]).max() > 1e-3  # it fell
 
 
 def test_terminal_rows_match_finite_differences():
@@ -358,12 +393,11 @@ def test_rollout_takes_the_system_from_the_valve(crane):
 def test_an_error_inside_the_model_is_a_plan_error_not_an_abort(crane, monkeypatch):
     """crocoddyl calls the model from C++, where an escaping exception would abort the
     process: the model records it and the planner raises it as a PlanError."""
-    from powervalve.plan.action_models import HeldAccelerationModel
 
     def broken(self, data, x, u):
         raise ZeroDivisionError("a bug in the derivatives")
 
-    monkeypatch.setattr(HeldAccelerationModel, "_calc_diff", broken)
+    monkeypatch.setattr(HeldAccelerationNode, "_calc_diff", broken)
     q0 = crane.configuration({"trolley": 0.1})
     with pytest.raises(
         pv.PlanError, match="model failed: ZeroDivisionError: a bug in the derivatives"

@@ -35,6 +35,12 @@ if TYPE_CHECKING:
 ARMATURE_SCALE = 1e18
 
 
+def actuated_armature(model: pin.Model, scale: float = ARMATURE_SCALE) -> float:
+    """J: ``scale`` times the largest diagonal entry of M at the neutral posture."""
+    M = pin.crba(model, model.createData(), pin.neutral(model))
+    return scale * max(float(np.max(np.diag(M))), 1e-300)
+
+
 class HeldDynamics:
     """Eq. (7) under the actuated acceleration set by :meth:`hold`, by one ABA pass on an
     armature copy of the model (:meth:`acceleration`), and E_u without M (:meth:`energy`).
@@ -44,8 +50,7 @@ class HeldDynamics:
         self.system = system
         base = system.model
         model = pin.Model(base)
-        scale = float(np.max(np.diag(pin.crba(base, base.createData(), pin.neutral(base)))))
-        self.armature = ARMATURE_SCALE * max(scale, 1e-300)
+        self.armature = actuated_armature(base)
         armature = np.array(model.armature, dtype=float)
         armature[system.idx_a] += self.armature
         model.armature = armature

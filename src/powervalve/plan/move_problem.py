@@ -1,9 +1,9 @@
 """One move's optimal control problem, built apart from being solved.
 
 :meth:`MoveProblem.build_problem` builds
-a crocoddyl shooting problem of :class:`~powervalve.plan.action_models.HeldAccelerationModel`
+a crocoddyl shooting problem of :class:`~powervalve.plan.held_node.HeldAccelerationNode`
 nodes, each holding a_a for ``node_dt`` (a whole number of valve samples, so that the
-plan sampled at the valve's rate is exactly the plan), integrated with RK4, and a
+plan sampled at the valve's rate is exactly the plan), integrated with RK4 in C++, and a
 :class:`~powervalve.plan.action_models.TargetAtRestModel` terminal node; mim-solvers' CSQP
 solves it (:meth:`MoveProblem.solve`).
 
@@ -26,9 +26,10 @@ from ..exceptions import ConfigurationError, PlanError, check_positive
 from ..model.integrate import checked_substeps
 from ..model.joint_values import set_actuated
 from ..model.system import UnderactuatedSystem
-from .action_models import HeldAccelerationModel, TargetAtRestModel
+from .action_models import TargetAtRestModel
 from .backend import crocoddyl, mim_solvers
 from .goal import rest_posture
+from .held_node import HeldAccelerationNode
 from .inputs import Limit, check_within_limits, checked_limit, fastest_period
 from .planner_tuning import (
     CHUNK,
@@ -38,6 +39,7 @@ from .planner_tuning import (
     MIN_BOUND_FRACTION,
     NODES_PER_PERIOD,
     POSITION_TOLERANCE,
+    QP_ITERATIONS,
     QP_TOLERANCE,
     RESIDUAL_FRACTION,
     STALL,
@@ -97,7 +99,7 @@ class MoveProblem:
             self.acceleration_limit if self.acceleration_limit is not None else np.ones(system.n_a)
         )
         self._scale = scale
-        self._running: dict[float, HeldAccelerationModel] = {}
+        self._running: dict[float, HeldAccelerationNode] = {}
         self.x0 = np.concatenate([self.q0, self.v0])
         self.seed: Plan | None = None
         """A previous plan to start from (``plan_move(..., initial_guess=...)``)."""
@@ -112,16 +114,15 @@ class MoveProblem:
         period = fastest_period(self.system, self.goal)
         return max(1, math.floor(min(period / NODES_PER_PERIOD, MAX_NODE_DT) / dt + 1e-9)) * dt
 
-    def running_model(self, bound: float) -> HeldAccelerationModel:
+    def running_model(self, bound: float) -> HeldAccelerationNode:
         if bound not in self._running:
-            self._running[bound] = HeldAccelerationModel(self.system, self.state, bound, self.acceleration_limit,
-                                                         self.velocity_limit, self._scale, CONTROL_WEIGHT)  # fmt: skip
+            self._running[bound] = HeldAccelerationNode(self.system, self.state, self.node_dt, bound,
+                                                        self.acceleration_limit, self.velocity_limit,
+                                                        self._scale, CONTROL_WEIGHT)  # fmt: skip
         return self._running[bound]
 
     def build_problem(self, nodes: int, bound: float) -> crocoddyl.ShootingProblem:
-        run = crocoddyl.IntegratedActionModelRK(
-            self.running_model(bound), crocoddyl.RKType.four, self.node_dt
-        )
+        run = self.running_model(bound)
         return crocoddyl.ShootingProblem(self.x0, [run] * nodes, self._terminal_rk)
 
     def initial_guess(self, nodes: int) -> list[np.ndarray]:
@@ -229,6 +230,7 @@ class MoveProblem:
         solver.use_filter_line_search = FILTER_LINE_SEARCH
         solver.termination_tolerance = TERMINATION_TOLERANCE
         solver.eps_abs = solver.eps_rel = QP_TOLERANCE
+        solver.max_qp_iters = QP_ITERATIONS
         solver.with_callbacks = self.verbose
         return solver, problem
 

@@ -72,7 +72,7 @@ class Plan:
     system: UnderactuatedSystem = field(repr=False)
     problem: Any = field(default=None, repr=False)
     """The crocoddyl ``ShootingProblem`` of the solve that gave this plan (its running models
-    are :class:`~powervalve.plan.action_models.HeldAccelerationModel`)."""
+    are :class:`~powervalve.plan.held_node.HeldAccelerationNode`)."""
     solver: Any = field(default=None, repr=False)
     """The mim-solvers ``SolverCSQP`` that solved it (``solver.xs``, ``solver.us``, ...)."""
 

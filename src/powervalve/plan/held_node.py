@@ -1,0 +1,132 @@
+"""A running node of the planner: one node_dt of held actuated acceleration, its dynamics
+integrated in crocoddyl's C++, its cost and constraint rows here.
+
+Dynamics. The node holds a_a = u for node_dt; the unactuated joints follow eq. (7),
+a_u = −M_uu⁻¹ (M_ua a_a + nle_u). On the model whose actuated joints carry a huge armature
+J (:data:`~powervalve.model.held_dynamics.ARMATURE_SCALE`), forward dynamics under
+τ = [J u; 0] is eq. (7) to within 1/J (docs/design.md §5), so the node is crocoddyl's
+``DifferentialActionModelFreeFwdDynamics`` with that armature, integrated by its RK4
+(``IntegratedActionModelRK``) over the full torque, all in C++: xnext, ∂xnext/∂x and
+∂xnext/∂τ. The armature is set on crocoddyl's side (``dam.armature``): its Cholesky path is
+exact, while with crocoddyl 3.2.1 its ABA path drops gravity when the armature sits on the
+Pinocchio model. The control is scaled back: ∂xnext/∂u = J ∂xnext/∂τ_a.
+
+Rows, evaluated once per node at its start (constant u: the cost and the limits need no
+integration): the cost node_dt · ½ w Σ (a_j / s_j)²; then E_u ≤ bound (eq. 4), |a_a| ≤
+acceleration limit and |v_a| ≤ velocity limit, each row in units of its own bound so that
+CSQP's QP sees rows of order one (its ADMM iterations fall several-fold on the cranes).
+The energy's gradient is :func:`~powervalve.plan.action_models.energy_gradient`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..model.held_dynamics import ARMATURE_SCALE, actuated_armature
+from ..model.system import UnderactuatedSystem
+from .action_models import Guarded, energy_gradient
+from .backend import crocoddyl
+
+
+class HeldNodeData(crocoddyl.ActionDataAbstract):  # type: ignore[misc]
+    """A node's data, with the C++ integrator's own."""
+
+    def __init__(self, model: HeldAccelerationNode) -> None:
+        crocoddyl.ActionDataAbstract.__init__(self, model)
+        self.inner = model.integrator.createData()
+
+
+class HeldAccelerationNode(Guarded, crocoddyl.ActionModelAbstract):  # type: ignore[misc]
+    """A running node: control a_a held for ``node_dt``, the cost and rows above.
+
+    Args:
+        system: The mechanism.
+        state: Its ``crocoddyl.StateMultibody``.
+        node_dt: The node's duration [s].
+        energy_bound: The planned bound on E_u [J] (E_umax less the planner's margin).
+        acceleration_limit: Per actuated velocity coordinate [m/s², rad/s²], or None.
+        velocity_limit: Per actuated velocity coordinate [m/s, rad/s], or None.
+        scale: s_j, the acceleration scale of the cost (the limit, where given).
+        weight: w of the cost.
+    """
+
+    def __init__(self, system: UnderactuatedSystem, state: crocoddyl.StateMultibody, node_dt: float,
+                 energy_bound: float, acceleration_limit: np.ndarray | None,
+                 velocity_limit: np.ndarray | None, scale: np.ndarray, weight: float) -> None:  # fmt: skip
+        n_a, nv = system.n_a, system.nv
+        rows_a = 0 if acceleration_limit is None else n_a
+        rows_v = 0 if velocity_limit is None else n_a
+        ng = 1 + rows_a + rows_v
+        crocoddyl.ActionModelAbstract.__init__(self, state, n_a, 1, ng, 0)
+        self.system = system
+        self.error: BaseException | None = None
+        self.node_dt = float(node_dt)
+        # the dynamics: forward dynamics on the armature, RK4, in C++
+        self.armature = actuated_armature(system.model, ARMATURE_SCALE)
+        arm = np.zeros(nv)
+        arm[system.idx_a] = self.armature
+        actuation = crocoddyl.ActuationModelFull(state)
+        dam = crocoddyl.DifferentialActionModelFreeFwdDynamics(
+            state, actuation, crocoddyl.CostModelSum(state, nv)
+        )
+        dam.armature = arm
+        self.integrator = crocoddyl.IntegratedActionModelRK(dam, crocoddyl.RKType.four, node_dt)
+        self._tau = np.zeros(nv)
+        # the rows, each in units of its own bound
+        self._energy_unit = 1.0 / abs(float(energy_bound))
+        lb, ub = [np.array([-np.inf])], [np.array([float(energy_bound) * self._energy_unit])]
+        for limit in (acceleration_limit, velocity_limit):
+            if limit is not None:
+                lb.append(-np.ones(n_a))
+                ub.append(np.ones(n_a))
+        self.g_lb, self.g_ub = np.concatenate(lb), np.concatenate(ub)
+        self._inv_acc = None if acceleration_limit is None else 1.0 / acceleration_limit
+        self._inv_vel = None if velocity_limit is None else 1.0 / velocity_limit
+        self._rows_a = rows_a
+        self._cost_w = self.node_dt * weight / np.asarray(scale, dtype=float) ** 2
+        self._Luu = np.diag(self._cost_w)
+        self._Gx = np.zeros((ng, 2 * nv))
+        self._Gu = np.zeros((ng, n_a))
+        if self._inv_acc is not None:
+            self._Gu[1 : 1 + n_a] = np.diag(self._inv_acc)
+        if self._inv_vel is not None:
+            for i, j in enumerate(system.idx_a):  # v_a sits at nv + idx_a in x's tangent
+                self._Gx[1 + rows_a + i, nv + j] = self._inv_vel[i]
+        self._v_tilde = np.zeros(nv)
+
+    def createData(self) -> HeldNodeData:  # noqa: N802  (crocoddyl's name)
+        return HeldNodeData(self)
+
+    def _poison(self, data: HeldNodeData) -> None:
+        data.xnext = np.full(self.state.nx, np.nan)
+
+    def _calc(self, data: HeldNodeData, x: np.ndarray, u: np.ndarray | None) -> None:
+        s = self.system
+        u = np.zeros(s.n_a) if u is None else u
+        self._tau[s.sa] = u * self.armature
+        self.integrator.calc(data.inner, x, self._tau)
+        data.xnext = data.inner.xnext
+        data.cost = 0.5 * float(self._cost_w.dot(u * u))
+        q, v = x[: s.nq], x[s.nq :]
+        g = data.g
+        g[0] = s.energy(q, v) * self._energy_unit  # eq. (3) generalised
+        if self._inv_acc is not None:
+            g[1 : 1 + s.n_a] = u * self._inv_acc
+        if self._inv_vel is not None:
+            g[1 + self._rows_a :] = v[s.sa] * self._inv_vel
+        data.g = g
+
+    def _calc_diff(self, data: HeldNodeData, x: np.ndarray, u: np.ndarray | None) -> None:
+        s = self.system
+        u = np.zeros(s.n_a) if u is None else u
+        self._tau[s.sa] = u * self.armature
+        inner = data.inner
+        self.integrator.calcDiff(inner, x, self._tau)
+        data.Fx = inner.Fx
+        data.Fu = np.asarray(inner.Fu)[:, s.idx_a] * self.armature
+        data.Lu = self._cost_w * u
+        data.Luu = self._Luu
+        Gx = self._Gx
+        Gx[0] = energy_gradient(s, x[: s.nq], x[s.nq :], self._v_tilde) * self._energy_unit
+        data.Gx = Gx
+        data.Gu = self._Gu
