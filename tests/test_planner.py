@@ -405,3 +405,15 @@ def test_an_error_inside_the_model_is_a_plan_error_not_an_abort(crane, monkeypat
         pv.plan_move(
             crane, q0, None, MOVE_1, energy_limit=0.025, acceleration_limit=LIMITS, horizon=2.0
         )
+
+
+def test_verbose_prints_the_solver_iterations(crane, capfd):
+    """``verbose=True`` prints mim-solvers' iteration table (from C++, on file descriptor 1);
+    without it nothing is printed."""
+    q0 = crane.configuration({"trolley": 0.1})
+    kwargs = dict(energy_limit=0.025, acceleration_limit=LIMITS, horizon=3.2)
+    pv.plan_move(crane, q0, None, MOVE_1, **kwargs)
+    assert "QP iters" not in capfd.readouterr().out
+    pv.plan_move(crane, q0, None, MOVE_1, verbose=True, **kwargs)
+    out = capfd.readouterr().out
+    assert "QP iters" in out and "merit" in out

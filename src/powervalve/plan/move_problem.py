@@ -231,7 +231,8 @@ class MoveProblem:
         solver.termination_tolerance = TERMINATION_TOLERANCE
         solver.eps_abs = solver.eps_rel = QP_TOLERANCE
         solver.max_qp_iters = QP_ITERATIONS
-        solver.with_callbacks = self.verbose
+        if self.verbose:  # mim-solvers prints its iterations through a callback
+            solver.setCallbacks([mim_solvers.CallbackVerbose()])
         return solver, problem
 
     def check(self, attempt: Attempt, problem: crocoddyl.ShootingProblem, bound: float) -> Attempt:
