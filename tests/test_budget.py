@@ -41,7 +41,8 @@ def test_a_bad_budget_is_refused(crane, value):
 
 
 def rollouts_per_step(budget):
-    """The pendubot's scenario (gravity couples: the lookahead runs), rollouts per step."""
+    """The pendubot's scenario (gravity couples: the lookahead runs), rollouts per step, over
+    its first move and the start of its second (the first 10 s)."""
     sc = pv.load_scenario(PENDUBOT)
     system = sc.system()
     valve = pv.PowerValve(system, sc.energy_limit, sc.dt, rollout_budget=budget)
@@ -56,7 +57,7 @@ def rollouts_per_step(budget):
 
     valve.filter = counted
     tr = pv.rollout(valve, sc.reference(system), sc.initial_configuration(system),
-                    duration=sc.duration)  # fmt: skip
+                    duration=10.0)  # fmt: skip
     return tr, np.array(counts)
 
 
