@@ -99,12 +99,17 @@ def test_derivatives_match_finite_differences(name, crane):
             assert np.allclose(a, n, atol=1e-6 * (1 + np.abs(n).max())), np.abs(a - n).max()
 
 
-@pytest.mark.parametrize("name", ["tower_crane", "pendubot", "cart_pendulum", "overhead_crane_3d"])
+@pytest.mark.parametrize(
+    "name", ["tower_crane", "pendubot", "pendubot_armature", "cart_pendulum", "overhead_crane_3d"]
+)
 def test_a_node_is_eq7_under_gravity_held_over_node_dt(name, crane):
     """A node's next state (crocoddyl's forward dynamics on the armature, RK4 in C++) is
     the valve's RK4 of eq. (7) over node_dt (HeldDynamics, in Python), gravity included:
-    at rest away from the hanging posture the unactuated joints fall."""
-    system = crane if name == "tower_crane" else _battery_system(name)
+    at rest away from the hanging posture the unactuated joints fall. The joints' own
+    armature (here the pendubot's) is kept."""
+    system = crane if name == "tower_crane" else _battery_system(name.removesuffix("_armature"))
+    if name.endswith("_armature"):
+        system.model.armature = np.full(system.nv, 0.04)
     state = crocoddyl.StateMultibody(system.model)
     ones = np.ones(system.n_a)
     node = HeldAccelerationNode(system, state, 0.02, 1.0, None, None, ones, 1e-2)

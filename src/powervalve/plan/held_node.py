@@ -72,9 +72,9 @@ class HeldAccelerationNode(Guarded, crocoddyl.ActionModelAbstract):  # type: ign
         dam.armature = arm
         self.integrator = crocoddyl.IntegratedActionModelRK(dam, crocoddyl.RKType.four, node_dt)
         self._tau = np.zeros(nv)
-        # the rows, each in units of its own bound
-        self._energy_unit = 1.0 / abs(float(energy_bound))
-        lb, ub = [np.array([-np.inf])], [np.array([float(energy_bound) * self._energy_unit])]
+        # the rows, each in units of its own bound (which is 1 there)
+        self._energy_unit = 1.0 / float(energy_bound)
+        lb, ub = [np.array([-np.inf])], [np.ones(1)]
         for limit in (acceleration_limit, velocity_limit):
             if limit is not None:
                 lb.append(-np.ones(n_a))
