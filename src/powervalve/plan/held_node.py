@@ -14,7 +14,7 @@ Pinocchio model. The control is scaled back: ∂xnext/∂u = J ∂xnext/∂τ_a.
 Rows, evaluated once per node at its start (constant u: the cost and the limits need no
 integration): the cost node_dt · ½ w Σ (a_j / s_j)²; then E_u ≤ bound (eq. 4), |a_a| ≤
 acceleration limit and |v_a| ≤ velocity limit, each row in units of its own bound so that
-CSQP's QP sees rows of order one (its ADMM iterations fall several-fold on the cranes).
+CSQP's QP sees rows of order one (E_u in J beside a_a in m/s² otherwise).
 The energy's gradient is :func:`~powervalve.plan.action_models.energy_gradient`.
 """
 

@@ -37,9 +37,10 @@ MIN_BOUND_FRACTION = 0.5
 TERMINATION_TOLERANCE = 1e-5
 QP_TOLERANCE = 1e-6
 #: ADMM iterations at most per QP (CSQP's default 1000). Where the QP does not reach
-#: QP_TOLERANCE, more iterations only cost time: on the cranes, the double-pendulum crane
-#: and the 3-D overhead crane, 200 gave the same plans (the same minimum times) as 1000
-#: in 30-60 % less time; 50 lengthened the crane's minimum-time move by one node.
+#: QP_TOLERANCE, more iterations mostly cost time: in one minimum-time move each, 200 gave
+#: the same minimum times as 1000 on the tower crane and the double-pendulum crane and one
+#: node shorter on the 3-D overhead crane, in 20-60 % less time; 50 lengthened the tower
+#: crane's move by one node.
 QP_ITERATIONS = 200
 #: The line search of CSQP: merit (False) or filter (True).
 FILTER_LINE_SEARCH = False
