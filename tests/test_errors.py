@@ -142,6 +142,17 @@ def test_filter_checks_shapes_and_finiteness(crane):
         valve.filter(q, np.array([0, np.inf, 0, 0]), np.zeros(2))
 
 
+@pytest.mark.parametrize("mode", ["predictive", "paper", "none"])
+def test_a_diverged_state_is_named_as_such(crane, mode):
+    """A finite state so large that the valve's power overflows a float (a run that has
+    diverged) is a NonFiniteError that says so, not a bug report."""
+    valve = pv.PowerValve(crane, 0.025, 0.005, mode=mode)
+    q = np.array([2.7e40, -5.2e40, -1.4e59, 4.0e58])
+    v = np.array([6.8e108, -3.0e102, 1.6e121, 2.7e121])
+    with pytest.raises(pv.NonFiniteError, match=r"the state has diverged \(max .* = 2.7e\+121\)"):
+        valve.filter(q, v, np.array([-2.0e109, 9.1e102]))
+
+
 def test_paper_mode_survives_singular_coupling(crane):
     """At eta = 0 with the payload hanging still, det M_ua = 0: eq. (10) cannot invert it.
     The paper mode must stay finite and report it."""

@@ -18,7 +18,7 @@ from .kernel import Evaluator
 from .modes import ValveMode, ValveSettings, honouring, mode_class
 from .output import ValveOutput
 from .robust_kernel import RobustEvaluator
-from .tuning import DEFAULT_MODE
+from .tuning import DEFAULT_MODE, DIVERGED_MAGNITUDE
 
 
 class PowerValve:
@@ -168,10 +168,11 @@ class PowerValve:
         if q.shape != self._shape_q or v.shape != self._shape_v or a_ref.shape != self._shape_a:
             self.system.check_state(q, v)
             self.system.check_actuated(a_ref)
-        # an infinite or NaN v: raise before numpy warns on a product with it (v·v never
-        # warns; about 0.4 µs)
-        if not math.isfinite(v.dot(v)):
+        # an infinite, NaN or diverged v: raise before numpy warns on a product with it (v·v
+        # never warns; about 0.4 µs)
+        if not v.dot(v) < _DIVERGED_SQUARED:
             self.system.check_state(q, v)
+            raise _non_finite_output(q, v, a_ref)
         try:
             out = self._mode.step(q, v, a_ref, certified)
         except np.linalg.LinAlgError:
@@ -183,10 +184,7 @@ class PowerValve:
         if not math.isfinite(out.energy + out.reference_power + out.power):
             self.system.check_state(q, v)
             self.system.check_actuated(a_ref)
-            raise NonFiniteError(
-                "the valve produced a non-finite value at a finite state; please report it",
-                "output",
-            )
+            raise _non_finite_output(q, v, a_ref)
         return out
 
     def reset(self) -> None:
@@ -194,6 +192,24 @@ class PowerValve:
         :mod:`powervalve.valve.guard`). :func:`powervalve.rollout` calls it at the start of
         every run."""
         self._mode.reset()
+
+
+_DIVERGED_SQUARED = DIVERGED_MAGNITUDE**2
+
+
+def _non_finite_output(q: np.ndarray, v: np.ndarray, a_ref: np.ndarray) -> NonFiniteError:
+    """The error for a non-finite output at a finite state: a diverged run where the state
+    is beyond the range in which the valve's products fit a float, else a bug to report."""
+    size = max(float(np.abs(x).max(initial=0.0)) for x in (q, v, a_ref))
+    if size > DIVERGED_MAGNITUDE:
+        return NonFiniteError(
+            f"the state has diverged (max |q|, |v|, |a_ref| = {size:.3g}): the valve's "
+            "power overflows a float there",
+            "state",
+        )
+    return NonFiniteError(
+        "the valve produced a non-finite value at a finite state; please report it", "output"
+    )
 
 
 def _honoured(kind: type[ValveMode], **options: Any) -> None:

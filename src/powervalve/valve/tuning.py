@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 DEFAULT_MODE = "predictive"
+#: A finite state whose largest |q|, |v| or |a_ref| exceeds this has diverged for the valve:
+#: P_u is cubic in the velocities, and (1.8e308)^(1/3) ≈ 5.6e102, so its products overflow
+#: a float there and the output is NaN. The valve then says the run diverged.
+DIVERGED_MAGNITUDE = 1e100
 #: Relative tolerance of the valve's one-sample energy prediction: a best effort predicted
 #: within it of E_umax is reported as holding the bound (the test bound is 1e-3 too).
 PREDICTION_TOLERANCE = 1e-3
