@@ -58,6 +58,22 @@ def integrator(model: pin.Model) -> Callable[[pin.Model, np.ndarray, np.ndarray]
     return _add if model.nq == model.nv else pin.integrate
 
 
+#: (h/2, h, h²/6, h/6) as 0-d arrays, per step size h: numpy 2 multiplies an array by a
+#: 0-d array in about 60 % of the time it takes with a Python float (the float's conversion
+#: is the difference), for the same bits. Bounded: cleared when it grows past this.
+_COEFFICIENT_CACHE = 64
+_coefficients: dict[float, tuple[np.ndarray, ...]] = {}
+
+
+def _step_coefficients(h: float) -> tuple[np.ndarray, ...]:
+    c = _coefficients.get(h)
+    if c is None:
+        if len(_coefficients) >= _COEFFICIENT_CACHE:
+            _coefficients.clear()
+        c = _coefficients[h] = tuple(np.array(x) for x in (0.5 * h, h, h * h / 6.0, h / 6.0))
+    return c
+
+
 def rk4_step(
     model: pin.Model, q: np.ndarray, v: np.ndarray, h: float, accel: Accel, k1: np.ndarray,
     integrate: Callable[[pin.Model, np.ndarray, np.ndarray], np.ndarray] = pin.integrate,
@@ -65,20 +81,27 @@ def rk4_step(
     """(q, v) after h, from k1 = accel(q, v) (the caller may need it too);
     ``pin.integrate`` keeps continuous joints and free-flyers on their manifolds
     (``integrate``: see :func:`integrator`)."""
-    hh = 0.5 * h
+    hh, h1, h2_6, h_6 = _step_coefficients(h)
     v2 = v + k1 * hh
-    k2 = accel(integrate(model, q, v * hh), v2)
-    v3 = v + k2 * hh
-    k3 = accel(integrate(model, q, v2 * hh), v3)
-    k4 = accel(integrate(model, q, v3 * h), v + k3 * h)
+    v3: np.ndarray
+    if integrate is _add:  # q + dq inline (the same bits as the call)
+        k2 = accel(q + v * hh, v2)
+        v3 = v + k2 * hh
+        k3 = accel(q + v2 * hh, v3)
+        k4 = accel(q + v3 * h1, v + k3 * h1)
+    else:
+        k2 = accel(integrate(model, q, v * hh), v2)
+        v3 = v + k2 * hh
+        k3 = accel(integrate(model, q, v2 * hh), v3)
+        k4 = accel(integrate(model, q, v3 * h1), v + k3 * h1)
     # v + 2 v2 + 2 v3 + v4 = 6 v + h (k1 + k2 + k3), with v4 = v + h k3: fewer vector ops
     s = k1 + k2
     s += k3
-    q = integrate(model, q, v * h + s * (h * h / 6.0))
+    q = integrate(model, q, v * h1 + s * h2_6)
     s += k2
     s += k3
     s += k4
-    s *= h / 6.0
+    s *= h_6
     return q, v + s
 
 
