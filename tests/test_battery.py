@@ -30,8 +30,10 @@ CHAINS = {
 #: CANNOT_HOLD conservatively: where even braking at once is predicted to exceed the limit
 #: within the brake, although the run then holds it.
 COUPLED = {"pendubot"}
-#: How long the unfiltered baselines run [s].
-UNFILTERED_SECONDS = 12.0
+#: How long the unfiltered baselines run [s]: each passes 10 x E_umax within 0.24 s, the
+#: pendubot (whose swing builds up over its first move) at 8.85 s.
+UNFILTERED_SECONDS = {"pendubot": 12.0}
+UNFILTERED_DEFAULT_SECONDS = 2.0
 
 
 @pytest.fixture(scope="module")
@@ -39,8 +41,8 @@ def runs():
     out = {}
     for name in CHAINS:
         sc = pv.load_scenario(BATTERY / f"{name}.toml")
-        # the unfiltered run passes 10 x E_umax within 9 s on every chain (the pendubot last)
-        baseline = dataclasses.replace(sc, duration=min(sc.duration, UNFILTERED_SECONDS))
+        seconds = UNFILTERED_SECONDS.get(name, UNFILTERED_DEFAULT_SECONDS)
+        baseline = dataclasses.replace(sc, duration=min(sc.duration, seconds))
         out[name] = (sc, pv.simulate(baseline, mode="none"), pv.simulate(sc))
     return out
 

@@ -5,6 +5,8 @@ differences (the envelope theorem), and the crane's energy unchanged where U sep
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -115,9 +117,11 @@ def test_valve_and_scenario_take_the_reference(arm, tmp_path):
 
 @pytest.fixture(scope="session")
 def arm_run():
-    """The arm's scenario under the default valve, within its limits (shared: it is slow)."""
+    """The arm's scenario under the default valve, within its limits (shared: it is slow),
+    over its first move and the first 4 s of the second (from 8 s): its peak (at 8.92 s) and
+    the time held back at the limit come from there (the last 4 s add none)."""
     sc = pv.load_scenario(ROOT / "examples" / "vertical_arm_3link.toml")
-    return sc, pv.simulate(sc)
+    return sc, pv.simulate(dataclasses.replace(sc, duration=12.0))
 
 
 def test_the_arm_under_the_default_valve_holds_the_bound_and_never_goes_negative(arm_run):

@@ -10,10 +10,6 @@ import powervalve as pv
 
 from .conftest import CRANE_UNACTUATED, CRANE_URDF, PAPER_TOML, ROOT
 
-#: The module's fixtures are expensive: its tests share one xdist worker (pyproject's
-#: --dist loadgroup), so that they are computed once.
-pytestmark = pytest.mark.xdist_group("limits")
-
 LIMIT = {"slew": 0.5, "trolley": 0.4}
 
 

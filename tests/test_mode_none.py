@@ -12,10 +12,6 @@ from powervalve.valve.modes import base
 
 from .conftest import CRANE_UNACTUATED, CRANE_URDF
 
-#: The module's fixtures are expensive: its tests share one xdist worker (pyproject's
-#: --dist loadgroup), so that they are computed once.
-pytestmark = pytest.mark.xdist_group("mode_none")
-
 
 @pytest.fixture(scope="module")
 def crane():

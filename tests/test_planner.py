@@ -18,10 +18,6 @@ from powervalve.sim import metrics
 
 from .conftest import CRANE_UNACTUATED, CRANE_URDF, ROOT, cart_pendulum_urdf, random_state, write
 
-#: The module's fixtures are expensive: its tests share one xdist worker (pyproject's
-#: --dist loadgroup), so that they are computed once.
-pytestmark = pytest.mark.xdist_group("planner")
-
 LIMITS = {"slew": 0.873, "trolley": 0.8}  # the paper's PD's own peaks
 MOVE_1 = {"slew": 0.4363323129985824, "trolley": 0.5}
 

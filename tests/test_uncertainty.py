@@ -116,11 +116,17 @@ def test_bad_uncertainty_is_a_clear_error():
     assert issubclass(UncertaintyError, pv.PowerValveError)
 
 
-def _closed_loop(scenario, system, parameters, uncertainty):
+def _closed_loop(scenario, system, parameters, uncertainty, duration=None):
     valve = pv.PowerValve(system, scenario.energy_limit, scenario.dt, uncertainty=uncertainty)
     plant = ModelPlant(perturbed_system(system, parameters), scenario.substeps)
     return pv.rollout(valve, scenario.reference(system), scenario.initial_configuration(system),
-                      duration=scenario.duration, plant=plant)  # fmt: skip
+                      duration=duration or scenario.duration, plant=plant)  # fmt: skip
+
+
+#: The uncertain crane's second move (from t = 7 s) has its actuated joints within 1e-3 of the
+#: origin by 12.71 s on every plant of the box under the robust valve, and the nominal valve
+#: on the heavy long rope peaks at 7.57 s: the runs stop after both, not at 20 s.
+SETTLED_BY, PEAKED_BY = 14.0, 9.0
 
 
 @pytest.mark.slow
@@ -138,11 +144,12 @@ def test_robust_valve_holds_the_true_energy_on_every_plant_of_the_box():
         box.at([0.6, 0.9]),
     ]
     for p in points:
-        tr = _closed_loop(scenario, system, p, box)
+        tr = _closed_loop(scenario, system, p, box, SETTLED_BY)
         assert tr.energy_peak.max() <= 1.001 * scenario.energy_limit, p
         assert np.max(np.abs(tr.q[-1][system.sqa])) < 1e-3, p  # the last target is the origin
     # without the box, the valve of the nominal model breaks the bound on the heavy long rope
-    heavy = _closed_loop(scenario, system, {"payload": {"mass": 1.5, "com_scale": 1.2}}, None)
+    heavy = _closed_loop(scenario, system, {"payload": {"mass": 1.5, "com_scale": 1.2}}, None,
+                         PEAKED_BY)  # fmt: skip
     assert heavy.energy_peak.max() > 1.5 * scenario.energy_limit
 
 
@@ -154,10 +161,11 @@ def test_robust_valve_on_the_hoisting_crane_brakes_every_vertex_model():
     system = scenario.system()
     box = {"payload": {"mass": (0.5, 1.5)}}
     heavy = {"payload": {"mass": 1.5}}
-    tr = _closed_loop(scenario, system, heavy, box)
+    # its second move (from t = 7 s) is within 1e-3 of the origin by 12.25 s; the nominal
+    # valve's run passes 1.4 E_umax at 7.24 s
+    tr = _closed_loop(scenario, system, heavy, box, SETTLED_BY)
     assert tr.energy_peak.max() <= 1.001 * scenario.energy_limit
     np.testing.assert_allclose(tr.q[-1][[0, 1, 4]], 0.0, atol=1e-3)
     # the nominal valve on the same plant: 1.5 times the nominal run's peak
-    assert (
-        _closed_loop(scenario, system, heavy, None).energy_peak.max() > 1.4 * scenario.energy_limit
-    )
+    nominal = _closed_loop(scenario, system, heavy, None, PEAKED_BY)
+    assert nominal.energy_peak.max() > 1.4 * scenario.energy_limit

@@ -15,10 +15,6 @@ from powervalve.apps.cli import main
 
 from .conftest import CRANE_UNACTUATED, CRANE_URDF, PAPER_TOML, ROOT, write
 
-#: The module's fixtures are expensive: its tests share one xdist worker (pyproject's
-#: --dist loadgroup), so that they are computed once.
-pytestmark = pytest.mark.xdist_group("user_facing")
-
 LIMITS = {"slew": 0.873, "trolley": 0.8}
 
 

@@ -211,7 +211,7 @@ def run_bench(json_path: str | None = None, quick: bool = False) -> int:
     full = sim if not quick else bench_simulation(1)  # the ratio is to the whole 20 s scenario
     planning: list[PlanningRow] = []
     if available("plan"):
-        planning = bench_planning(full.simulate_s, repeats=1 if quick else 3)
+        planning = bench_planning(full.simulate_s, repeats=1 if quick else 3, warm_up=not quick)
         _print_planning(planning, full.simulate_s)
     else:
         print("planning: skipped (the planner needs the [plan] extra)")

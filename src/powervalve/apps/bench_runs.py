@@ -202,9 +202,10 @@ class PlanningRow:
 PAPER_LIMITS = {"slew": 0.873, "trolley": 0.8}
 
 
-def bench_planning(simulate_s: float, repeats: int = 3) -> list[PlanningRow]:
+def bench_planning(simulate_s: float, repeats: int = 3, warm_up: bool = True) -> list[PlanningRow]:
     """Each move of the paper's scenario planned from rest, with a fixed 3.2 s horizon and
-    in minimum time under PAPER_LIMITS; medians of ``repeats`` plans (after a warm-up)."""
+    in minimum time under PAPER_LIMITS; medians of ``repeats`` plans (after a warm-up plan,
+    unless ``warm_up`` is False: then the first plan is one of the repeats)."""
     from ..plan import plan_move
     from ..sim.scenario_file import load_scenario
 
@@ -219,8 +220,9 @@ def bench_planning(simulate_s: float, repeats: int = 3) -> list[PlanningRow]:
                 return plan_move(system, q, None, goal, energy_limit=sc.energy_limit,
                                  acceleration_limit=PAPER_LIMITS, horizon=horizon, sample_dt=sc.dt)  # fmt: skip
 
-            p = plan()  # warm-up
-            times = [plan().solve_time for _ in range(repeats)]
+            p = plan()  # the warm-up, or the first repeat
+            first = [] if warm_up else [p.solve_time]
+            times = first + [plan().solve_time for _ in range(repeats - len(first))]
             t = statistics.median(times)
             rows.append(
                 PlanningRow(
