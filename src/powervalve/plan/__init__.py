@@ -15,7 +15,9 @@ C++, its rows), :mod:`~powervalve.plan.action_models` (the terminal node, the en
 gradient), :mod:`~powervalve.plan.goal` (the rest posture a move ends in),
 :mod:`~powervalve.plan.resimulation` (the fine-grid run that decides feasibility),
 :mod:`~powervalve.plan.result` (:class:`Plan`), :mod:`~powervalve.plan.tracking` (a plan
-as a reference) and :mod:`~powervalve.plan.planner_tuning`. It depends on :mod:`powervalve.model`
+as a reference), :mod:`~powervalve.plan.replanning` (the rest of a move planned again from
+a measured state, warm-started: model-predictive control) and
+:mod:`~powervalve.plan.planner_tuning`. It depends on :mod:`powervalve.model`
 only. crocoddyl is imported on first use of a name that needs it.
 """
 

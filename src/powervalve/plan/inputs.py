@@ -11,7 +11,8 @@ from ..exceptions import PlanError
 from ..model.limits import Limit, checked_limit
 from ..model.system import UnderactuatedSystem
 
-__all__ = ["Limit", "check_within_limits", "checked_limit", "fastest_period"]
+__all__ = ["Limit", "check_within_limits", "checked_limit", "fastest_period", "slowest_period",
+           "swing_periods"]  # fmt: skip
 
 
 def check_within_limits(system: UnderactuatedSystem, q: np.ndarray) -> None:
@@ -32,12 +33,25 @@ def check_within_limits(system: UnderactuatedSystem, q: np.ndarray) -> None:
             )
 
 
-def fastest_period(system: UnderactuatedSystem, q: np.ndarray) -> float:
-    """2π / the largest swing frequency at q with the actuated joints held:
-    eig(M_uu⁻¹ ∂g_u/∂q_u); infinite where gravity does not hold the unactuated joints."""
+def swing_periods(system: UnderactuatedSystem, q: np.ndarray) -> np.ndarray:
+    """2π / the swing frequencies at q with the actuated joints held, ascending periods:
+    eig(M_uu⁻¹ ∂g_u/∂q_u); the modes that gravity does not hold are left out."""
     m, d = system.model, system.data
     M = pin.crba(m, d, q)[system.ix_uu]
     K = pin.computeGeneralizedGravityDerivatives(m, d, q)[system.ix_uu]
     w2 = np.linalg.eigvals(np.linalg.solve(M, K)).real
-    top = float(np.max(w2, initial=0.0))
-    return 2.0 * math.pi / math.sqrt(top) if top > 0.0 else math.inf
+    return np.sort(2.0 * math.pi / np.sqrt(w2[w2 > 0.0]))
+
+
+def fastest_period(system: UnderactuatedSystem, q: np.ndarray) -> float:
+    """The shortest of :func:`swing_periods`; infinite where gravity holds no unactuated
+    joint."""
+    periods = swing_periods(system, q)
+    return float(periods[0]) if periods.size else math.inf
+
+
+def slowest_period(system: UnderactuatedSystem, q: np.ndarray) -> float:
+    """The longest of :func:`swing_periods`; infinite where gravity holds no unactuated
+    joint."""
+    periods = swing_periods(system, q)
+    return float(periods[-1]) if periods.size else math.inf

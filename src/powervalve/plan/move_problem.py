@@ -47,7 +47,7 @@ from .planner_tuning import (
     TERMINATION_TOLERANCE,
 )
 from .resimulation import FineGridRun, resimulate
-from .result import Attempt, Plan, PlanStatus
+from .result import Attempt, Plan, PlanStatus, Seed
 
 _log = logging.getLogger("powervalve.plan")
 
@@ -101,7 +101,7 @@ class MoveProblem:
         self._scale = scale
         self._running: dict[float, HeldAccelerationNode] = {}
         self.x0 = np.concatenate([self.q0, self.v0])
-        self.seed: Plan | None = None
+        self.seed: Plan | Seed | None = None
         """A previous plan to start from (``plan_move(..., initial_guess=...)``)."""
         self.verbose = False
         """Print the solver's iterations (mim-solvers' callbacks)."""

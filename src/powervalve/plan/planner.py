@@ -19,7 +19,7 @@ from ..model.system import UnderactuatedSystem
 from .move_problem import Limit, MoveProblem
 from .objectives import Objective, objective_for
 from .planner_tuning import ENERGY_MARGIN
-from .result import Plan
+from .result import Plan, Seed
 
 
 def plan_move(
@@ -38,7 +38,7 @@ def plan_move(
     margin: float = ENERGY_MARGIN,
     max_horizon: float | None = None,
     objective: Objective | None = None,
-    initial_guess: Plan | None = None,
+    initial_guess: Plan | Seed | None = None,
     max_iterations: int | None = None,
     verbose: bool = False,
 ) -> Plan:
@@ -65,8 +65,9 @@ def plan_move(
             120 s).
         objective: An :class:`~powervalve.plan.objectives.Objective` instead of
             ``horizon`` / ``max_horizon`` / ``max_iterations`` (which then go unused).
-        initial_guess: A previous :class:`Plan` to start from (a warm start: its
-            accelerations, stretched to the horizon tried), instead of a quintic.
+        initial_guess: A previous :class:`Plan`, or a :class:`~powervalve.plan.result.Seed`
+            of accelerations, to start from (a warm start: its accelerations, stretched to
+            the horizon tried), instead of a quintic.
         max_iterations: SQP iterations at most per solve (default: 100 for a fixed
             horizon, 30 for each horizon the minimum-time search tries).
         verbose: Print the solver's iterations (mim-solvers' callbacks).

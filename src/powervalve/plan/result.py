@@ -6,7 +6,7 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
@@ -30,6 +30,14 @@ class PlanStatus(enum.Enum):
     """The solver stopped before the plan met the constraints (fixed horizon)."""
     FAILED = "failed"
     """The model could not be evaluated (a NaN, or an error inside the model)."""
+
+
+class Seed(NamedTuple):
+    """An initial guess for :func:`powervalve.plan_move`: actuated accelerations held over
+    equal intervals of ``duration`` [s] (a :class:`Plan` serves as one too)."""
+
+    a: np.ndarray
+    duration: float
 
 
 @dataclass(frozen=True)

@@ -9,14 +9,19 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import PlanError
+from ..exceptions import ConfigurationError, PlanError, check_positive
 from ..model.joint_values import DEFAULT_KD, DEFAULT_KP, Gains, actuated_vector, resolve_targets
 from ..model.system import UnderactuatedSystem
 from ..plan.objectives import objective_for
 from ..plan.planner import plan_move
+from ..plan.replanning import extension, replan_move
 from ..plan.result import Plan
 from ..plan.tracking import PlanReference, plan_summary
 from .references import BaseReference
+
+#: Model-predictive replanning goes on after a plan's end while the measured E_u is above
+#: this fraction of E_umax (the swing a plant that is not the model leaves).
+REST_ENERGY = 1e-5
 
 
 class PlannedReference(BaseReference):
@@ -39,6 +44,16 @@ class PlannedReference(BaseReference):
         replan: Plan the current move again from the measured state when the motion has
             left its plan (a plant that is not the model), at most every this many
             seconds; None (default): never.
+        iterations: With ``replan``: model-predictive replanning
+            (:mod:`powervalve.plan.replanning`). Every ``replan`` seconds while the motion
+            is off its plan, and after the plan's end while the measured swing's E_u is
+            above REST_ENERGY · E_umax (until the next move), the rest of the move is planned
+            again to the move's end with at most this many SQP iterations, warm-started from
+            the last replan shifted in time; a replan that does not converge keeps the last
+            plan, and moves the end to ``extension`` from now. None (default): each replan
+            is a whole new plan of the move.
+        extension: [s] (default: two slowest swing periods at the move's goal, or the
+            move's plan's duration where gravity holds no unactuated joint).
         **options: Passed on to :func:`powervalve.plan_move` (``node_dt``, ``margin``, …).
 
     Raises (from :meth:`observe`):
@@ -59,10 +74,14 @@ class PlannedReference(BaseReference):
         kp: Gains = DEFAULT_KP,
         kd: Gains = DEFAULT_KD,
         replan: float | None = None,
+        iterations: int | None = None,
+        extension: float | None = None,
         **options: Any,
     ) -> None:
         self.system = system
-        self.replan = replan
+        self.replan = None if replan is None else check_positive("replan", replan, "s")
+        self.iterations = _checked_iterations(iterations, replan)
+        self.extension = None if extension is None else check_positive("extension", extension, "s")
         self._moves = resolve_targets(system, targets, start)
         self._start = system.neutral() if start is None else np.array(start, dtype=float)
         self._options = dict(energy_limit=energy_limit, acceleration_limit=acceleration_limit,
@@ -78,6 +97,8 @@ class PlannedReference(BaseReference):
         self._dt = float(dt)
         self._moves_started = 0
         self._last_plan = -math.inf
+        self._iterate: tuple[Plan, float] | None = None  # the last replan and its start
+        self._end = math.inf  # when the current move is to end (model-predictive replanning)
 
     def observe(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
         """Plan the next move when its time has come, from the measured (q, v); with
@@ -89,11 +110,43 @@ class PlannedReference(BaseReference):
             self._plan(t, q, v, k)
             return
         current = self._current
-        if (self.replan is not None and current is not None and k > 0
-                and t - self._last_plan >= self.replan - 0.5 * self._dt
-                and t - current.start_time < current.plan.duration
-                and current.certified_limit(t, q, v) is None):  # fmt: skip
+        if (self.replan is None or current is None or k == 0
+                or t - self._last_plan < self.replan - 0.5 * self._dt
+                or current.certified_limit(t, q, v) is not None):  # fmt: skip
+            return
+        if self.iterations is not None:
+            if t < self._end or self._swinging(q, v):
+                self._replan(t, q, v, k - 1, current, self.iterations)
+        elif t - current.start_time < current.plan.duration:
             self._plan(t, q, v, k - 1, replanning=True)
+
+    def _extension(self, plan: Plan) -> float:
+        if self.extension is None:
+            self.extension = extension(self.system, plan.goal, plan.duration)
+        return self.extension
+
+    def _swinging(self, q: np.ndarray, v: np.ndarray) -> bool:
+        return self.system.energy(q, v) > REST_ENERGY * self._options["energy_limit"]
+
+    def _replan(self, t: float, q: np.ndarray, v: np.ndarray, k: int, current: PlanReference,
+                iterations: int) -> None:  # fmt: skip
+        """One model-predictive replan of move k from (q, v) at t."""
+        goal = self._moves[k][1]
+        options = {key: x for key, x in self._options.items() if key != "horizon"}
+        if self._end - t < current.plan.node_dt:  # past the end: a new end
+            self._end = t + self._extension(current.plan)
+        # the solver's iterations carry on from the last replan's, converged or not
+        base, start = self._iterate or (current.plan, current.start_time)
+        plan = replan_move(base, t - start, q, v, goal, horizon=self._end - t,
+                           iterations=iterations, **options)  # fmt: skip
+        self._last_plan = t
+        self._iterate = (plan, t)
+        if not plan.feasible:
+            self.failed_replans.append(plan)
+            self._end = t + self._extension(current.plan)
+            return
+        self.plans.append(plan)
+        self._current = plan.reference(t, self.kp, self.kd)
 
     def _plan(
         self, t: float, q: np.ndarray, v: np.ndarray, k: int, replanning: bool = False
@@ -112,6 +165,8 @@ class PlannedReference(BaseReference):
             )
         self.plans.append(plan)
         self._current = plan.reference(t, self.kp, self.kd)
+        self._iterate = None
+        self._end = t + plan.duration
 
     def certified_limit(self, t: float, q: np.ndarray, v: np.ndarray) -> float | None:
         """See :meth:`PlanReference.certified_limit` (None before the first plan)."""
@@ -126,6 +181,20 @@ class PlannedReference(BaseReference):
         """``plan_time`` (total wall time [s]), ``plan_iterations`` and ``plan_status``
         (one per move planned so far), as :class:`powervalve.Trajectory` records them."""
         return plan_summary(self.plans)
+
+
+def _checked_iterations(value: object, replan: float | None) -> int | None:
+    """``iterations`` as None or an int ≥ 1 that goes with ``replan``."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+        raise ConfigurationError(
+            f"iterations must be an integer ≥ 1, got {value!r}", "iterations", value
+        )
+    if replan is None:
+        raise ConfigurationError("iterations goes with replan (the replanning period [s])",
+                                 "iterations", value)  # fmt: skip
+    return int(value)
 
 
 class _Hold(BaseReference):

@@ -56,6 +56,11 @@ class Scenario:
     """Planned, ``objective = "fixed_horizon"``: each move's duration [s]."""
     node_dt: float | None = None
     """Planned: the planner's node spacing [s] (default: from the swing period)."""
+    replan: float | None = None
+    """Planned: replan from the measured state at most this often [s] (see
+    :class:`powervalve.PlannedReference`)."""
+    iterations: int | None = None
+    """Planned, with ``replan``: SQP iterations per model-predictive replan."""
     acceleration_limit: float | dict[str, float] | None = None
     """``[limits] acceleration`` [m/s², rad/s²]: honoured by the planner and the default valve."""
     velocity_limit: float | dict[str, float] | str | None = None
@@ -113,6 +118,7 @@ class Scenario:
                 acceleration_limit=self.acceleration_limit, velocity_limit=self.velocity_limit,
                 horizon=self.horizon if OBJECTIVES[self.objective].needs_horizon else None, dt=self.dt,
                 start=q0, kp=self.kp, kd=self.kd, node_dt=self.node_dt, substeps=self.substeps,
+                replan=self.replan, iterations=self.iterations,
             ))  # fmt: skip
         return self._wrap(lambda: PDReference(system, self.targets, self.kp, self.kd, start=q0))
 

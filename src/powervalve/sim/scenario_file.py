@@ -33,7 +33,17 @@ _TOP = {
     "gravity": False, "substeps": False, "free_flyer": False, "initial": False,
     "rest": False, "reference": False, "valve": False, "limits": False, "uncertainty": False,
 }  # fmt: skip
-_REFERENCE = {"kp", "kd", "targets", "type", "objective", "horizon", "node_dt"}
+_REFERENCE = {
+    "kp",
+    "kd",
+    "targets",
+    "type",
+    "objective",
+    "horizon",
+    "node_dt",
+    "replan",
+    "iterations",
+}
 _REFERENCE_TYPES = ("pd", "planned")
 _LIMITS = {"acceleration", "velocity"}
 _VALVE = {"mode", "energy_reference"}
@@ -178,7 +188,7 @@ def _targets(ref: Mapping[str, Any], fail: Any) -> list[tuple[float, Positions]]
 
 
 def _planning(ref: Mapping[str, Any], fail: Any) -> dict[str, Any]:
-    """reference.type, objective, horizon, node_dt."""
+    """reference.type, objective, horizon, node_dt, replan, iterations."""
     kind = ref.get("type", "pd")
     if kind not in _REFERENCE_TYPES:
         raise fail(
@@ -189,7 +199,7 @@ def _planning(ref: Mapping[str, Any], fail: Any) -> dict[str, Any]:
     if objective not in OBJECTIVES:
         raise fail(f"reference.objective must be one of: {', '.join(OBJECTIVES)}; got {objective!r}",
                    "reference.objective")  # fmt: skip
-    for key in ("objective", "horizon", "node_dt"):
+    for key in ("objective", "horizon", "node_dt", "replan", "iterations"):
         if key in ref and kind != "planned":
             raise fail(f'reference.{key} goes with reference.type = "planned"', f"reference.{key}")
     horizon = _positive(ref, "horizon", fail, "reference.horizon") if "horizon" in ref else None
@@ -204,7 +214,16 @@ def _planning(ref: Mapping[str, Any], fail: Any) -> dict[str, Any]:
             "reference.horizon",
         )
     node_dt = _positive(ref, "node_dt", fail, "reference.node_dt") if "node_dt" in ref else None
-    return {"reference_type": kind, "objective": objective, "horizon": horizon, "node_dt": node_dt}
+    replan = _positive(ref, "replan", fail, "reference.replan") if "replan" in ref else None
+    iterations = ref.get("iterations")
+    if iterations is not None and (not isinstance(iterations, int) or isinstance(iterations, bool)
+                                   or iterations < 1):  # fmt: skip
+        raise fail(f"reference.iterations must be an integer ≥ 1, got {iterations!r}",
+                   "reference.iterations")  # fmt: skip
+    if iterations is not None and replan is None:
+        raise fail("reference.iterations goes with reference.replan [s]", "reference.iterations")
+    return {"reference_type": kind, "objective": objective, "horizon": horizon, "node_dt": node_dt,
+            "replan": replan, "iterations": iterations}  # fmt: skip
 
 
 def _uncertainty(table: Any, fail: Any) -> ParameterBox | None:
