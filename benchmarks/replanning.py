@@ -38,6 +38,7 @@ RUNS = {
     "whole replans every 0.5 s": {"replan": 0.5},
     "MPC 0.2 s, 3 iterations": {"replan": 0.2, "iterations": 3},
     "MPC 0.1 s, 2 iterations": {"replan": 0.1, "iterations": 2},
+    "MPC 0.2 s, 3 it., identified": {"replan": 0.2, "iterations": 3, "identify": "box"},
 }
 DURATION = 14.0
 #: The box the valve holds the bound over (the issue's): the plants above are two of its points.
@@ -50,7 +51,7 @@ def run(plant_name: str, run_name: str) -> dict:  # type: ignore[type-arg]
     q0 = sc.initial_configuration(model)
     ref = pv.PlannedReference(model, sc.targets, energy_limit=sc.energy_limit,
                               acceleration_limit=sc.acceleration_limit, dt=sc.dt, start=q0,
-                              **RUNS[run_name])  # fmt: skip
+                              **{k: BOX if x == "box" else x for k, x in RUNS[run_name].items()})  # fmt: skip
     plant = ModelPlant(perturbed_system(model, PLANTS[plant_name]), sc.substeps)
     valve = pv.PowerValve(model, sc.energy_limit, sc.dt, uncertainty=BOX)
     t0 = time.perf_counter()
@@ -89,13 +90,15 @@ def fmt(r: dict) -> str:  # type: ignore[type-arg]
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", help="write the rows as JSON here")
+    parser.add_argument("--run", help="one run only (a name of RUNS)")
     args = parser.parse_args()
     print(f"{'plant':14s} {'run':27s} {'peak':>7s} {'settle [s]':>13s} {'E(7 s)':>9s} "
           f"{'E(5 s)':>9s} {'E(12 s)':>9s} {'E(end)':>9s} {'plans':>5s} {'failed':>6s} "
           f"{'median':>6s} {'max':>6s} [ms]")  # fmt: skip
     rows = []
+    only = args.run
     for plant_name in PLANTS:
-        for run_name in RUNS:
+        for run_name in [r for r in RUNS if only is None or r == only]:
             rows.append(run(plant_name, run_name))
             print(fmt(rows[-1]), flush=True)
     print(

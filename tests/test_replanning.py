@@ -1,6 +1,6 @@
 """Model-predictive replanning (``PlannedReference(replan=T, iterations=k)``): the shifted
 warm start, nothing replanned while the plant is the model, the swing a plant that is not
-the model leaves removed, and its inputs checked."""
+the model leaves removed, the model a measured motion identifies, and the inputs checked."""
 
 from __future__ import annotations
 
@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 import powervalve as pv
-from powervalve.model.uncertainty import perturbed_system
+from powervalve.model.identification import MotionRecord, identify
+from powervalve.model.uncertainty import ParameterBox, perturbed_system
 from powervalve.plan.replanning import shifted
 from powervalve.sim.plants import ModelPlant
 
@@ -100,3 +101,45 @@ def test_replanning_inputs_are_checked(crane, tmp_path):
         pv.ScenarioError, match='reference.replan goes with reference.type = "planned"'
     ):
         pv.load_scenario(path)
+
+
+def _recorded(system, plant, seconds=1.0):
+    """The last ``seconds`` of a PD move of ``plant`` under its own valve, as a record."""
+    q0 = system.configuration({"trolley": 0.1})
+    ref = pv.PDReference(plant, [(0.0, MOVE_1)], start=q0)
+    tr = pv.rollout(pv.PowerValve(plant, 0.025, 0.005), ref, q0, duration=1.5)
+    record = MotionRecord(0.005, round(seconds / 0.005))
+    for q, v in zip(tr.q, tr.v, strict=True):
+        record.add(q, v)
+    return record
+
+
+@pytest.mark.parametrize("rope", [0.87, 1.2])
+def test_the_rope_is_identified_and_the_unobserved_mass_takes_its_worst_case(crane, rope):
+    """Under prescribed accelerations a payload's mass scales M_ua, M_uu and g_u alike
+    (eq. 7 cannot see it), its rope length sets the swing: the fit finds the rope, and the
+    mass at the end of its range where the motion carries more energy."""
+    box = ParameterBox.from_mapping(BOX)
+    plant = perturbed_system(crane, {"payload": {"mass": 0.7, "com_scale": rope}})
+    found = identify(crane, box, _recorded(crane, plant))
+    assert found["payload"]["com_scale"] == pytest.approx(rope, abs=2e-3)
+    assert found["payload"]["mass"] == 1.5
+    # a record at rest observes nothing: the prior stays
+    record = MotionRecord(0.005, 10)
+    for _ in range(5):
+        record.add(crane.configuration({"trolley": 0.3}), np.zeros(crane.nv))
+    prior = {"payload": {"mass": 0.9, "com_scale": 1.1}}
+    assert identify(crane, box, record, prior) == prior
+
+
+@pytest.mark.slow
+def test_replanning_on_the_identified_rope_leaves_no_swing(crane):
+    """Planned on the nominal crane, run on a rope 20 % longer: replanning on the model
+    that the measured swing identifies ends the move at rest on the plant."""
+    plant = ModelPlant(perturbed_system(crane, {"payload": {"com_scale": 1.2}}))
+    q0, ref = _reference(crane, replan=0.2, iterations=3, identify=BOX)
+    valve = pv.PowerValve(crane, 0.025, 0.005, uncertainty=BOX)
+    tr = pv.rollout(valve, ref, q0, duration=5.0, plant=plant)
+    assert ref.identified[-1]["payload"]["com_scale"] == pytest.approx(1.2, abs=2e-3)
+    assert tr.peak_ratio <= 1.0 + 1e-3 and tr.cannot_hold_steps == 0
+    assert tr.energy[-1] < 1e-4 * 0.025

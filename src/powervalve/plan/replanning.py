@@ -56,13 +56,14 @@ def replan_move(
     *,
     horizon: float,
     iterations: int,
+    system: UnderactuatedSystem | None = None,
     **options: Any,
 ) -> Plan:
     """The rest of ``plan``'s move planned again from (q, v), ``elapsed`` [s] into it, over
     ``horizon`` [s] (at least one node), warm-started from :func:`shifted`, with at most
-    ``iterations`` SQP iterations. ``options`` go to :func:`plan_move` (energy_limit,
-    acceleration_limit, ...)."""
+    ``iterations`` SQP iterations, on ``system`` (default: the plan's). ``options`` go to
+    :func:`plan_move` (energy_limit, acceleration_limit, ...)."""
     horizon = max(horizon, plan.node_dt)
-    return plan_move(plan.system, q, v, target, horizon=horizon,
+    return plan_move(system or plan.system, q, v, target, horizon=horizon,
                      initial_guess=shifted(plan, elapsed, horizon), max_iterations=iterations,
                      **options)  # fmt: skip

@@ -10,8 +10,10 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import ConfigurationError, PlanError, check_positive
+from ..model.identification import MotionRecord, identify
 from ..model.joint_values import DEFAULT_KD, DEFAULT_KP, Gains, actuated_vector, resolve_targets
 from ..model.system import UnderactuatedSystem
+from ..model.uncertainty import ParameterBox, Parameters, perturbed_system
 from ..plan.objectives import objective_for
 from ..plan.planner import plan_move
 from ..plan.replanning import extension, replan_move
@@ -22,6 +24,8 @@ from .references import BaseReference
 #: Model-predictive replanning goes on after a plan's end while the measured E_u is above
 #: this fraction of E_umax (the swing a plant that is not the model leaves).
 REST_ENERGY = 1e-5
+#: With ``identify``: the measured motion each identification fits [s].
+IDENTIFY_SECONDS = 1.0
 
 
 class PlannedReference(BaseReference):
@@ -54,6 +58,11 @@ class PlannedReference(BaseReference):
             is a whole new plan of the move.
         extension: [s] (default: two slowest swing periods at the move's goal, or the
             move's plan's duration where gravity holds no unactuated joint).
+        identify: An uncertainty box (as for :class:`powervalve.PowerValve`): each plan and
+            replan is made on the box's model that best explains the last IDENTIFY_SECONDS
+            of measured motion (:mod:`powervalve.model.identification`; what the motion
+            does not observe, such as a payload's mass, stays at the box's centre).
+            :attr:`identified` holds each plan's parameters. None (default): the model.
         **options: Passed on to :func:`powervalve.plan_move` (``node_dt``, ``margin``, …).
 
     Raises (from :meth:`observe`):
@@ -76,9 +85,14 @@ class PlannedReference(BaseReference):
         replan: float | None = None,
         iterations: int | None = None,
         extension: float | None = None,
+        identify: Mapping[str, Any] | ParameterBox | None = None,
         **options: Any,
     ) -> None:
         self.system = system
+        self._box = None if identify is None else ParameterBox.from_mapping(identify)
+        self._record = MotionRecord(dt, round(IDENTIFY_SECONDS / dt))
+        self.identified: list[Parameters] = []
+        """With ``identify``: the box point each plan in :attr:`plans` was made on."""
         self.replan = None if replan is None else check_positive("replan", replan, "s")
         self.iterations = _checked_iterations(iterations, replan)
         self.extension = None if extension is None else check_positive("extension", extension, "s")
@@ -104,6 +118,8 @@ class PlannedReference(BaseReference):
         """Plan the next move when its time has come, from the measured (q, v); with
         ``replan``, plan the current move again from (q, v) when the motion has left its
         plan, at most every ``replan`` seconds (a replan that fails keeps the last plan)."""
+        if self._box is not None:
+            self._record.add(q, v)
         k = self._moves_started
         if k < len(self._moves) and t >= self._moves[k][0] - 0.5 * self._dt:
             self._moves_started += 1
@@ -137,22 +153,40 @@ class PlannedReference(BaseReference):
             self._end = t + self._extension(current.plan)
         # the solver's iterations carry on from the last replan's, converged or not
         base, start = self._iterate or (current.plan, current.start_time)
+        system, parameters = self._model()
         plan = replan_move(base, t - start, q, v, goal, horizon=self._end - t,
-                           iterations=iterations, **options)  # fmt: skip
+                           iterations=iterations, system=system, **options)  # fmt: skip
         self._last_plan = t
         self._iterate = (plan, t)
         if not plan.feasible:
             self.failed_replans.append(plan)
             self._end = t + self._extension(current.plan)
             return
+        self._follow(plan, t, parameters)
+
+    def _model(self) -> tuple[UnderactuatedSystem, Parameters | None]:
+        """The system to plan on, and its box point (with ``identify``)."""
+        if self._box is None:
+            return self.system, None
+        prior = self.identified[-1] if self.identified else self._box.center()
+        if len(self._record.states) < 2:
+            parameters = prior
+        else:
+            parameters = identify(self.system, self._box, self._record, prior)
+        return perturbed_system(self.system, parameters), parameters
+
+    def _follow(self, plan: Plan, t: float, parameters: Parameters | None) -> None:
         self.plans.append(plan)
+        if parameters is not None:
+            self.identified.append(parameters)
         self._current = plan.reference(t, self.kp, self.kd)
 
     def _plan(
         self, t: float, q: np.ndarray, v: np.ndarray, k: int, replanning: bool = False
     ) -> None:
         time, goal = self._moves[k]
-        plan = plan_move(self.system, q, v, goal, **self._options)
+        system, parameters = self._model()
+        plan = plan_move(system, q, v, goal, **self._options)
         self._last_plan = t
         if not plan.feasible and replanning:
             self.failed_replans.append(plan)
@@ -163,8 +197,7 @@ class PlannedReference(BaseReference):
                 f"after {plan.iterations} iterations in {plan.solve_time:.2f} s",
                 plan.status,
             )
-        self.plans.append(plan)
-        self._current = plan.reference(t, self.kp, self.kd)
+        self._follow(plan, t, parameters)
         self._iterate = None
         self._end = t + plan.duration
 

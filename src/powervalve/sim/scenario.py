@@ -58,7 +58,8 @@ class Scenario:
     """Planned: the planner's node spacing [s] (default: from the swing period)."""
     replan: float | None = None
     """Planned: replan from the measured state at most this often [s] (see
-    :class:`powervalve.PlannedReference`)."""
+    :class:`powervalve.PlannedReference`); with ``[uncertainty]``, each plan is made on the
+    box's model that best explains the measured motion (``identify``)."""
     iterations: int | None = None
     """Planned, with ``replan``: SQP iterations per model-predictive replan."""
     acceleration_limit: float | dict[str, float] | None = None
@@ -119,6 +120,7 @@ class Scenario:
                 horizon=self.horizon if OBJECTIVES[self.objective].needs_horizon else None, dt=self.dt,
                 start=q0, kp=self.kp, kd=self.kd, node_dt=self.node_dt, substeps=self.substeps,
                 replan=self.replan, iterations=self.iterations,
+                identify=self.uncertainty if self.replan is not None else None,
             ))  # fmt: skip
         return self._wrap(lambda: PDReference(system, self.targets, self.kp, self.kd, start=q0))
 
