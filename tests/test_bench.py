@@ -40,5 +40,6 @@ def test_bench_cli_writes_json(tmp_path, monkeypatch, capsys):
         (1, "minimum time"),
         (2, "fixed horizon"),
         (2, "minimum time"),
+        (1, "replan, 3 it."),
     ]
     assert all(r["status"] == "converged" and r["median_s"] > 0 and r["ratio"] > 0 for r in plans)

@@ -25,6 +25,7 @@ from .bench_runs import (
     PlanningRow,
     RunStepsRow,
     bench_planning,
+    bench_replan,
     bench_run_steps,
     bench_simulation,
     median_us,
@@ -212,6 +213,7 @@ def run_bench(json_path: str | None = None, quick: bool = False) -> int:
     planning: list[PlanningRow] = []
     if available("plan"):
         planning = bench_planning(full.simulate_s, repeats=1 if quick else 3, warm_up=not quick)
+        planning.append(bench_replan(full.simulate_s, repeats=1 if quick else 5))
         _print_planning(planning, full.simulate_s)
     else:
         print("planning: skipped (the planner needs the [plan] extra)")

@@ -231,3 +231,40 @@ def bench_planning(simulate_s: float, repeats: int = 3, warm_up: bool = True) ->
             )
         q = p.goal
     return rows
+
+
+#: The replan the bench times: 0.2 s into move 1's minimum-time plan, run on a rope this much
+#: longer than the planner's model, with this many SQP iterations (as ``PlannedReference(...,
+#: replan=0.2, iterations=3)`` would).
+REPLAN_ROPE, REPLAN_AT, REPLAN_ITERATIONS = 1.2, 0.2, 3
+
+
+def bench_replan(simulate_s: float, repeats: int = 3) -> PlanningRow:
+    """One model-predictive replan (:func:`powervalve.plan.replanning.replan_move`) of the
+    paper's move 1 from the state a longer rope has left it in; the median of ``repeats``."""
+    from ..model.uncertainty import perturbed_system
+    from ..plan import plan_move
+    from ..plan.replanning import replan_move
+    from ..sim.plants import ModelPlant
+    from ..sim.rollout import rollout
+    from ..sim.scenario_file import load_scenario
+
+    sc = load_scenario(bundled_scenario())
+    system = sc.system()
+    q0 = sc.initial_configuration(system)
+    goal = sc.targets[0][1]
+    kw = dict(energy_limit=sc.energy_limit, acceleration_limit=PAPER_LIMITS, sample_dt=sc.dt)
+    plan = plan_move(system, q0, None, goal, **kw)  # type: ignore[arg-type]
+    plant = ModelPlant(perturbed_system(system, {"payload": {"com_scale": REPLAN_ROPE}}))
+    valve = PowerValve(system, sc.energy_limit, sc.dt)
+    tr = rollout(valve, plan.reference(), q0, duration=REPLAN_AT, plant=plant)
+    q, v = tr.q[-1], tr.v[-1]
+
+    def replan() -> Any:
+        return replan_move(plan, REPLAN_AT, q, v, goal, horizon=plan.duration - REPLAN_AT,
+                           iterations=REPLAN_ITERATIONS, **kw)  # type: ignore[arg-type]  # fmt: skip
+
+    p = replan()
+    t = statistics.median([p.solve_time] + [replan().solve_time for _ in range(repeats - 1)])
+    label = f"replan, {REPLAN_ITERATIONS} it."
+    return PlanningRow(1, label, t, p.duration, p.iterations, p.status.value, t / simulate_s)
