@@ -79,7 +79,7 @@ def test_replanning_removes_the_swing_a_heavier_payload_leaves(crane):
 def test_replanning_inputs_are_checked(crane, tmp_path):
     with pytest.raises(pv.ConfigurationError, match="iterations goes with replan"):
         _reference(crane, iterations=2)
-    with pytest.raises(pv.ConfigurationError, match="iterations must be an integer ≥ 1"):
+    with pytest.raises(pv.ConfigurationError, match="iterations must be None or an integer ≥ 1"):
         _reference(crane, replan=0.2, iterations=0)
     with pytest.raises(pv.ConfigurationError, match="replan must be positive"):
         _reference(crane, replan=-0.1)

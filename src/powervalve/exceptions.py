@@ -201,6 +201,20 @@ def check_positive(name: str, value: object, unit: str) -> float:
     return x
 
 
+def check_count(name: str, value: object) -> int | None:
+    """``value`` as None or an int ≥ 1 (an integer type, not a bool), else a
+    ConfigurationError that names it."""
+    import numbers
+
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or int(value) < 1:
+        raise ConfigurationError(
+            f"{name} must be None or an integer ≥ 1, got {value!r}", name, value
+        )
+    return int(value)
+
+
 class MissingExtraError(PowerValveError):
     """A part of powervalve needs an optional dependency that is not installed.
 

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import ConfigurationError, PlanError, check_positive
+from ..exceptions import ConfigurationError, PlanError, check_count, check_positive
 from ..model.identification import MotionRecord, identify
 from ..model.joint_values import DEFAULT_KD, DEFAULT_KP, Gains, actuated_vector, resolve_targets
 from ..model.system import UnderactuatedSystem
@@ -61,7 +61,7 @@ class PlannedReference(BaseReference):
         identify: An uncertainty box (as for :class:`powervalve.PowerValve`): each plan and
             replan is made on the box's model that best explains the last IDENTIFY_SECONDS
             of measured motion (:mod:`powervalve.model.identification`; what the motion
-            does not observe, such as a payload's mass, stays at the box's centre).
+            does not observe, such as a payload's mass, takes its worst case).
             :attr:`identified` holds each plan's parameters. None (default): the model.
         **options: Passed on to :func:`powervalve.plan_move` (``node_dt``, ``margin``, …).
 
@@ -94,7 +94,10 @@ class PlannedReference(BaseReference):
         self.identified: list[Parameters] = []
         """With ``identify``: the box point each plan in :attr:`plans` was made on."""
         self.replan = None if replan is None else check_positive("replan", replan, "s")
-        self.iterations = _checked_iterations(iterations, replan)
+        self.iterations = check_count("iterations", iterations)
+        if self.iterations is not None and replan is None:
+            raise ConfigurationError("iterations goes with replan (the replanning period [s])",
+                                     "iterations", iterations)  # fmt: skip
         self.extension = None if extension is None else check_positive("extension", extension, "s")
         self._moves = resolve_targets(system, targets, start)
         self._start = system.neutral() if start is None else np.array(start, dtype=float)
@@ -214,20 +217,6 @@ class PlannedReference(BaseReference):
         """``plan_time`` (total wall time [s]), ``plan_iterations`` and ``plan_status``
         (one per move planned so far), as :class:`powervalve.Trajectory` records them."""
         return plan_summary(self.plans)
-
-
-def _checked_iterations(value: object, replan: float | None) -> int | None:
-    """``iterations`` as None or an int ≥ 1 that goes with ``replan``."""
-    if value is None:
-        return None
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-        raise ConfigurationError(
-            f"iterations must be an integer ≥ 1, got {value!r}", "iterations", value
-        )
-    if replan is None:
-        raise ConfigurationError("iterations goes with replan (the replanning period [s])",
-                                 "iterations", value)  # fmt: skip
-    return int(value)
 
 
 class _Hold(BaseReference):

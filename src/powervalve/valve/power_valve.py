@@ -9,7 +9,13 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import ConfigurationError, NonFiniteError, ValveModeError, check_positive
+from ..exceptions import (
+    ConfigurationError,
+    NonFiniteError,
+    ValveModeError,
+    check_count,
+    check_positive,
+)
 from ..model.limits import Limit, checked_limit
 from ..model.system import UnderactuatedSystem
 from ..model.uncertainty import ParameterBox, perturbed_system
@@ -110,7 +116,7 @@ class PowerValve:
             vertices = [perturbed_system(system, p) for p in self.uncertainty.vertices()]
             self._ev = RobustEvaluator(system, vertices)
         self._shape_q, self._shape_v, self._shape_a = (system.nq,), (system.nv,), (system.n_a,)
-        self.rollout_budget = _checked_budget(rollout_budget)
+        self.rollout_budget = check_count("rollout_budget", rollout_budget)
         settings = ValveSettings(system=system, energy_limit=self.energy_limit, dt=self.dt,
                                  recovery_time=self.recovery_time, shed_time=self.shed_time,
                                  braking_lookahead=braking_lookahead,
@@ -219,14 +225,3 @@ def _honoured(kind: type[ValveMode], **options: Any) -> None:
         if value is not None and name not in kind.options:
             modes = " or ".join(f"'{m}'" for m in honouring(name))
             raise ValveModeError(f"{name} works with mode {modes} only", name, value)
-
-
-def _checked_budget(value: object) -> int | None:
-    """``rollout_budget`` as None or an int ≥ 1, else a ConfigurationError."""
-    if value is None:
-        return None
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-        raise ConfigurationError(
-            f"rollout_budget must be None or an integer ≥ 1, got {value!r}", "rollout_budget", value
-        )
-    return int(value)
