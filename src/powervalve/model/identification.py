@@ -45,9 +45,6 @@ class MotionRecord:
     def add(self, q: np.ndarray, v: np.ndarray) -> None:
         self.states.append((np.array(q, dtype=float), np.array(v, dtype=float)))
 
-    def clear(self) -> None:
-        self.states.clear()
-
 
 def prediction_residual(system: UnderactuatedSystem, record: MotionRecord) -> float:
     """Σ over the record's samples of |Δv_u / dt − a_u(midpoint)|², a_u by eq. (7) under the
