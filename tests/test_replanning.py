@@ -103,14 +103,16 @@ def test_replanning_inputs_are_checked(crane, tmp_path):
         pv.load_scenario(path)
 
 
-def _recorded(system, plant, seconds=1.0):
-    """The last ``seconds`` of a PD move of ``plant`` under its own valve, as a record."""
+def _recorded(system, plant, seconds=1.0, noise=0.0):
+    """The last ``seconds`` of a PD move of ``plant`` under its own valve, as a record of
+    states measured with ``noise`` [m or rad] on q and 10 times that per second on v."""
     q0 = system.configuration({"trolley": 0.1})
     ref = pv.PDReference(plant, [(0.0, MOVE_1)], start=q0)
     tr = pv.rollout(pv.PowerValve(plant, 0.025, 0.005), ref, q0, duration=1.5)
     record = MotionRecord(0.005, round(seconds / 0.005))
+    rng = np.random.default_rng(3)
     for q, v in zip(tr.q, tr.v, strict=True):
-        record.add(q, v)
+        record.add(q + rng.normal(0.0, noise, q.shape), v + rng.normal(0.0, 10 * noise, v.shape))
     return record
 
 
@@ -130,6 +132,15 @@ def test_the_rope_is_identified_and_the_unobserved_mass_takes_its_worst_case(cra
         record.add(crane.configuration({"trolley": 0.3}), np.zeros(crane.nv))
     prior = {"payload": {"mass": 0.9, "com_scale": 1.1}}
     assert identify(crane, box, record, prior) == prior
+
+
+def test_the_rope_is_identified_from_noisy_measurements(crane):
+    """Position noise 1e-4 m (rad) and velocity noise 1e-3 per sample: the windows keep the
+    fit within 2 % of the rope (per-sample differences put it at the box's edge)."""
+    box = ParameterBox.from_mapping(BOX)
+    plant = perturbed_system(crane, {"payload": {"com_scale": 1.1}})
+    found = identify(crane, box, _recorded(crane, plant, noise=1e-4))
+    assert found["payload"]["com_scale"] == pytest.approx(1.1, abs=0.02)
 
 
 @pytest.mark.slow

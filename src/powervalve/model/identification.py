@@ -3,7 +3,8 @@ observable, such as a rope length from the swing's frequency).
 
 Over a sample of dt with the actuated acceleration held, the measured velocities give
 a_a = Δv_a / dt exactly and the mean unactuated acceleration Δv_u / dt; a candidate model
-predicts the latter by eq. (7) at the sample's midpoint (to O(dt²)). :func:`identify` picks
+predicts the latter by eq. (7) at the sample's midpoint (to O(dt²)). Both are averaged over
+windows of WINDOW samples, which divides what velocity noise does to them. :func:`identify` picks
 the point of the box whose predictions miss the measurements least, in the least-squares
 sense, one range at a time (a grid, then a golden-section search about its best point).
 A range the motion does not observe (the payload's mass under prescribed accelerations
@@ -26,6 +27,8 @@ from .held_dynamics import HeldDynamics
 from .system import UnderactuatedSystem
 from .uncertainty import ParameterBox, Parameters, perturbed_system
 
+#: Samples per window over which the measured and the predicted accelerations are averaged.
+WINDOW = 10
 #: Grid points per range before the golden-section refinement about the best one.
 GRID = 7
 #: Golden-section steps about the grid's best point (each shrinks the bracket by 0.618).
@@ -47,17 +50,23 @@ class MotionRecord:
 
 
 def prediction_residual(system: UnderactuatedSystem, record: MotionRecord) -> float:
-    """Σ over the record's samples of |Δv_u / dt − a_u(midpoint)|², a_u by eq. (7) under the
-    measured a_a = Δv_a / dt [(m/s² or rad/s²)²]."""
+    """Σ over windows of WINDOW samples of |Δv_u / (WINDOW dt) − the mean of a_u over the
+    window|², a_u by eq. (7) at each sample's midpoint under its measured a_a = Δv_a / dt
+    [(m/s² or rad/s²)²]. Over a window, noise in the measured velocities enters the measured
+    mean as noise / (WINDOW dt) instead of noise / dt."""
     held, m, dt = HeldDynamics(system), system.model, record.dt
     sa, su = system.sa, system.su
     states = list(record.states)
     total = 0.0
-    for (q0, v0), (q1, v1) in zip(states, states[1:], strict=False):
-        a = (v1 - v0) / dt
-        held.hold(a[sa])
-        mid = held.acceleration(pin.interpolate(m, q0, q1, 0.5), 0.5 * (v0 + v1))
-        e = a[su] - mid[su]
+    for k in range(0, len(states) - WINDOW, WINDOW):
+        predicted = np.zeros(system.n_u)
+        for (q0, v0), (q1, v1) in zip(states[k : k + WINDOW], states[k + 1 : k + WINDOW + 1],
+                                      strict=True):  # fmt: skip
+            held.hold((v1[sa] - v0[sa]) / dt)
+            mid = pin.interpolate(m, q0, q1, 0.5)
+            predicted += held.acceleration(mid, 0.5 * (v0 + v1))[su]
+        measured = (states[k + WINDOW][1][su] - states[k][1][su]) / (WINDOW * dt)
+        e = measured - predicted / WINDOW
         total += float(e.dot(e))
     return total
 
