@@ -92,6 +92,9 @@ def test_replanning_inputs_are_checked(crane, tmp_path):
     sc = pv.load_scenario(path)
     ref = sc.reference(sc.system())
     assert (sc.replan, sc.iterations) == (0.2, 3) and (ref.replan, ref.iterations) == (0.2, 3)
+    mpc = pv.load_scenario(ROOT / "examples" / "tower_crane_mpc.toml")  # the bundled example
+    ref = mpc.reference(mpc.system())
+    assert (ref.replan, ref.iterations) == (0.2, 3) and ref.box == mpc.uncertainty
     path.write_text(text.replace('type = "planned"', 'type = "planned"\niterations = 3'))
     with pytest.raises(pv.ScenarioError, match="reference.iterations goes with reference.replan"):
         pv.load_scenario(path)

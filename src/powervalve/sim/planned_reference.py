@@ -89,7 +89,8 @@ class PlannedReference(BaseReference):
         **options: Any,
     ) -> None:
         self.system = system
-        self._box = None if identify is None else ParameterBox.from_mapping(identify)
+        self.box = None if identify is None else ParameterBox.from_mapping(identify)
+        """With ``identify``: the box the plans' models are identified in."""
         self._record = MotionRecord(dt, round(IDENTIFY_SECONDS / dt))
         self.identified: list[Parameters] = []
         """With ``identify``: the box point each plan in :attr:`plans` was made on."""
@@ -121,7 +122,7 @@ class PlannedReference(BaseReference):
         """Plan the next move when its time has come, from the measured (q, v); with
         ``replan``, plan the current move again from (q, v) when the motion has left its
         plan, at most every ``replan`` seconds (a replan that fails keeps the last plan)."""
-        if self._box is not None:
+        if self.box is not None:
             self._record.add(q, v)
         k = self._moves_started
         if k < len(self._moves) and t >= self._moves[k][0] - 0.5 * self._dt:
@@ -169,13 +170,13 @@ class PlannedReference(BaseReference):
 
     def _model(self) -> tuple[UnderactuatedSystem, Parameters | None]:
         """The system to plan on, and its box point (with ``identify``)."""
-        if self._box is None:
+        if self.box is None:
             return self.system, None
-        prior = self.identified[-1] if self.identified else self._box.center()
+        prior = self.identified[-1] if self.identified else self.box.center()
         if len(self._record.states) < 2:
             parameters = prior
         else:
-            parameters = identify(self.system, self._box, self._record, prior)
+            parameters = identify(self.system, self.box, self._record, prior)
         return perturbed_system(self.system, parameters), parameters
 
     def _follow(self, plan: Plan, t: float, parameters: Parameters | None) -> None:
