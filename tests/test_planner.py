@@ -158,6 +158,11 @@ def test_minimum_time_crane_move_meets_the_bound_and_ends_at_rest(crane_move, cr
     assert np.all(np.abs(plan.a) <= np.array([0.873, 0.8]) + 1e-12)
     # minimum time: shorter than what the acceleration limits allow with a quintic
     assert 1.41 < plan.duration < 2.2
+    # what the search reports: the limits' own bound (bang-bang on either joint: 2 sqrt(d / A)
+    # with d / A = 0.5 s²), and a horizon it failed at, within one node of the plan's
+    assert plan.lower_bound == pytest.approx(2.0 * math.sqrt(0.5), rel=1e-6)
+    assert plan.lower_bound < plan.longest_failed < plan.duration
+    assert plan.duration - plan.longest_failed <= plan.node_dt + 1e-12
 
 
 def test_fine_grid_agrees_with_the_nodes(crane_move):

@@ -36,6 +36,7 @@ def test_the_warm_start_is_the_plan_from_now_on_then_rest(crane):
     q0 = crane.configuration({"trolley": 0.1})
     plan = pv.plan_move(crane, q0, None, MOVE_1, energy_limit=0.025, acceleration_limit=LIMITS,
                         horizon=3.2)  # fmt: skip
+    assert plan.lower_bound == 0.0 and plan.longest_failed == 0.0  # no search: a fixed horizon
     a = plan.sampled_acceleration()  # 640 samples of 5 ms
     seed = shifted(plan, 0.5, 4.0)
     assert seed.duration == pytest.approx(4.0) and seed.a.shape == (800, 2)

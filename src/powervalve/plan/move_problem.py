@@ -305,4 +305,5 @@ class MoveProblem:
             energy_peak=tr.peak_energy if tr is not None else math.nan,
             residual_energy=attempt.residual, goal=self.goal.copy(), sample_dt=self.sample_dt,
             resimulated=tr, system=s, problem=attempt.problem, solver=attempt.solver,  # type: ignore[arg-type]
+            lower_bound=attempt.lower_bound, longest_failed=attempt.longest_failed,
         )  # fmt: skip

@@ -162,8 +162,10 @@ def minimum_time(
         else max_horizon
     )
     # fewer nodes than the limits' bound: infeasible from rest (a moving start: unknown)
-    lo = max(0, math.ceil(T_lb / h - 1e-9) - 1) if starts_at_rest(problem, T_lb) else 0
+    at_rest = starts_at_rest(problem, T_lb)
+    lo = max(0, math.ceil(T_lb / h - 1e-9) - 1) if at_rest else 0
     nodes = max(lo + 1, math.ceil(1.15 * T_lb / h))
+    failed = 0  # the most nodes tried without a feasible plan
     total = 0
     best: Attempt | None = None
     last: Attempt | None = None
@@ -183,7 +185,7 @@ def minimum_time(
         if attempt.status is PlanStatus.CONVERGED:
             best = attempt
         else:
-            lo, last = nodes, attempt
+            lo, last, failed = nodes, attempt, nodes
             nodes = max(nodes + 1, math.ceil(nodes * GROWTH))
     hi = best.nodes
     while hi - lo > 1:
@@ -193,6 +195,8 @@ def minimum_time(
         if attempt.status is PlanStatus.CONVERGED:
             best, hi = attempt, mid
         else:
-            lo = mid
+            lo = failed = mid
     best.iterations = total
+    best.lower_bound = T_lb if at_rest else 0.0
+    best.longest_failed = failed * h
     return best

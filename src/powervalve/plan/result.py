@@ -83,6 +83,13 @@ class Plan:
     are :class:`~powervalve.plan.held_node.HeldAccelerationNode`)."""
     solver: Any = field(default=None, repr=False)
     """The mim-solvers ``SolverCSQP`` that solved it (``solver.xs``, ``solver.us``, ...)."""
+    lower_bound: float = 0.0
+    """Minimum time: the shortest move the acceleration (and velocity) limits allow from
+    rest [s], which no plan can beat (0 for a fixed horizon, or from a moving start)."""
+    longest_failed: float = 0.0
+    """Minimum time: the longest horizon [s] the search tried without finding a feasible plan
+    (0 if it tried none below ``duration``). The shortest feasible move lies between it and
+    ``duration`` as far as the solver can tell: a failed solve is not a proof."""
 
     @property
     def feasible(self) -> bool:
@@ -128,3 +135,7 @@ class Attempt:
     """The crocoddyl ShootingProblem of this solve."""
     solver: Any = None
     """The mim-solvers SolverCSQP that solved it."""
+    lower_bound: float = 0.0
+    """Minimum time: the limits' own lower bound on the duration [s] (see :class:`Plan`)."""
+    longest_failed: float = 0.0
+    """Minimum time: the longest horizon tried without a feasible plan [s]."""
