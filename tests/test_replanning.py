@@ -84,6 +84,10 @@ def test_replanning_inputs_are_checked(crane, tmp_path):
         _reference(crane, replan=0.2, iterations=0)
     with pytest.raises(pv.ConfigurationError, match="replan must be positive"):
         _reference(crane, replan=-0.1)
+    with pytest.raises(
+        pv.ConfigurationError, match="unknown link 'paylod'.*did you mean 'payload'"
+    ):
+        _reference(crane, replan=0.2, iterations=2, identify={"paylod": {"mass": (0.5, 1.5)}})
     text = (ROOT / "examples" / "tower_crane_planned.toml").read_text()
     text = text.replace('"../urdf/tower_crane.urdf"', f'"{CRANE_URDF}"')
     path = tmp_path / "s.toml"

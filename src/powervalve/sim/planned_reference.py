@@ -91,6 +91,8 @@ class PlannedReference(BaseReference):
         self.system = system
         self.box = None if identify is None else ParameterBox.from_mapping(identify)
         """With ``identify``: the box the plans' models are identified in."""
+        if self.box is not None:
+            perturbed_system(system, self.box.center())  # an unknown link: raise here
         self._record = MotionRecord(dt, round(IDENTIFY_SECONDS / dt))
         self.identified: list[Parameters] = []
         """With ``identify``: the box point each plan in :attr:`plans` was made on."""
