@@ -33,17 +33,8 @@ _TOP = {
     "gravity": False, "substeps": False, "free_flyer": False, "initial": False,
     "rest": False, "reference": False, "valve": False, "limits": False, "uncertainty": False,
 }  # fmt: skip
-_REFERENCE = {
-    "kp",
-    "kd",
-    "targets",
-    "type",
-    "objective",
-    "horizon",
-    "node_dt",
-    "replan",
-    "iterations",
-}
+_REFERENCE = {"kp", "kd", "targets", "type", "objective", "horizon", "node_dt", "replan",
+              "iterations"}  # fmt: skip
 _REFERENCE_TYPES = ("pd", "planned")
 _LIMITS = {"acceleration", "velocity"}
 _VALVE = {"mode", "energy_reference"}
