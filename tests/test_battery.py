@@ -97,14 +97,15 @@ def test_paper_mode_is_refused_where_m_ua_is_not_square(name):
 @pytest.mark.parametrize("name", [n for n, how in CHAINS.items() if how == "diverges"])
 def test_paper_mode_diverges_on_brisk_chains(name):
     """Eq. (10) with a near-singular M_ua drives the run chaotic: it diverges, or leaves
-    E_u by orders of magnitude over the bound (which one depends on round-off)."""
+    E_u an order of magnitude or more over the bound (which one depends on round-off; the
+    pendubot's swing about its equilibrium reached 31 E_umax)."""
     sc = pv.load_scenario(BATTERY / f"{name}.toml")
     try:
         tr = pv.simulate(sc, mode="paper")
     except pv.NonFiniteError as exc:
         assert "diverged" in str(exc)
     else:
-        assert tr.peak_energy > 100 * sc.energy_limit
+        assert tr.peak_energy > 10 * sc.energy_limit
 
 
 def test_paper_mode_overshoots_on_the_cart_pendulum():

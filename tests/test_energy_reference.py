@@ -30,10 +30,9 @@ def arm():
 
 
 def test_auto_takes_the_equilibrium_where_gravity_couples_and_rest_where_it_separates(arm):
-    assert pv.UnderactuatedSystem.from_urdf(ARM, ["elbow"]).energy_reference == "rest"  # default
-    auto = pv.UnderactuatedSystem.from_urdf(ARM, ["elbow"], energy_reference="auto")
-    assert auto.energy_reference == "equilibrium" and "couples" in auto.energy_reference_why
-    crane = pv.UnderactuatedSystem.from_urdf(CRANE_URDF, CRANE_UNACTUATED, energy_reference="auto")
+    default = pv.UnderactuatedSystem.from_urdf(ARM, ["elbow"])
+    assert default.energy_reference == "equilibrium" and "couples" in default.energy_reference_why
+    crane = pv.UnderactuatedSystem.from_urdf(CRANE_URDF, CRANE_UNACTUATED)  # "auto" is the default
     assert crane.energy_reference == "rest" and "does not couple" in crane.energy_reference_why
     pendubot = pv.UnderactuatedSystem.from_urdf(PENDUBOT, ["elbow"], energy_reference="auto")
     assert pendubot.energy_reference == "equilibrium"
@@ -82,7 +81,7 @@ def test_power_is_the_derivative_of_the_energy(arm):
 
 
 def test_rest_reference_is_the_old_energy_and_separable_chains_are_unchanged(arm):
-    rest = pv.UnderactuatedSystem.from_urdf(ARM, ["elbow"])
+    rest = pv.UnderactuatedSystem.from_urdf(ARM, ["elbow"], energy_reference="rest")
     q = arm.configuration({"shoulder": 0.6, "wrist": 0.4})
     assert rest.energy(q, np.zeros(3)) == 0.0  # the elbow at its rest posture
     assert arm.energy(q, np.zeros(3)) > 1.0  # ... but far from where it hangs
@@ -140,3 +139,81 @@ def test_a_move_held_back_at_the_limit_is_reported(arm_run):
 
     msgs = checks.trajectory_warnings(sc.system(), tr)
     assert any("held the reference back for" in m and "E_u sat at E_umax" in m for m in msgs)
+
+
+def _tilted_arm() -> pv.UnderactuatedSystem:
+    """A 3-link chain whose passive middle link's centre of mass is off its axis: at the
+    URDF's zero posture it does not hang at rest."""
+    from .conftest import inertial, joint
+
+    links = ['<link name="l0"/>'] + [
+        f'<link name="l{i}">{inertial(1.0, f"{0.1 * (i == 2):.1f} 0 -0.3", 0.01)}</link>'
+        for i in (1, 2, 3)
+    ]
+    joints = [joint(f"j{i}", "revolute", f"l{i}", f"l{i + 1}", axis="0 1 0",
+                    xyz=f"0 0 {-0.4 if i else 0}") for i in range(3)]  # fmt: skip
+    urdf = '<robot name="tilted">' + "".join(links) + "".join(joints) + "</robot>"
+    return pv.UnderactuatedSystem(pv.urdf.build_model(urdf), ["j1"])
+
+
+def test_the_default_rests_at_the_equilibrium_and_rest_keeps_the_given_posture():
+    """Under the equilibrium reference (the default where gravity couples), q_u⁰ is where the
+    unactuated joints hang at the neutral actuated posture: neutral() starts at rest with
+    E_u = 0. "rest" measures from the posture as given (the URDF's zero here)."""
+    system = _tilted_arm()
+    assert system.energy_reference == "equilibrium"
+    q0 = system.neutral()
+    g = pin.computeGeneralizedGravity(system.model, system.model.createData(), q0)
+    assert abs(g[system.idx_u]).max() < 1e-9 and abs(q0[system.iq_u]).max() > 0.05
+    assert abs(system.energy(q0, np.zeros(3))) < 1e-12
+    rest = system.with_energy_reference("rest")
+    np.testing.assert_array_equal(rest.neutral(), pin.neutral(system.model))
+    assert rest.energy(rest.neutral(), np.zeros(3)) == 0.0
+    assert rest.energy(q0, np.zeros(3)) < -1e-3  # where it hangs is below the given posture
+
+
+def test_a_rollouts_follower_agrees_with_the_tracker_and_leaves_it_alone(arm):
+    """The braking lookahead's rollouts follow q_u*(q_a) to FOLLOW_TOLERANCE on a tracker of
+    their own: E_u along a brake from a moving state equals the system's (converged to 1e-7
+    per step) to 1e-12 of E_u's swing, and the system's tracker is where it was."""
+    from powervalve.model.held_dynamics import HeldDynamics
+    from powervalve.model.integrate import integrator, rk4_step
+
+    q = arm.configuration({"shoulder": 0.5, "wrist": -0.3})
+    v = np.array([1.2, -0.7, 0.9])
+    before = arm.rest_configuration(q)  # the system's tracker at this state
+    fast, exact = HeldDynamics(arm, follow=True), HeldDynamics(arm)
+    fast.start()
+    fast.hold(np.array([-1.5, 1.0]))
+    exact.hold(np.array([-1.5, 1.0]))
+    step, got, want = integrator(arm.model), [], []
+    x, y = q, v
+    for _ in range(40):  # 40 steps of 25 ms: the shoulder travels about 0.5 rad
+        got.append(fast.energy(x, y))
+        x, y = rk4_step(arm.model, x, y, 0.025, fast.acceleration, fast.acceleration(x, y), step)
+    np.testing.assert_array_equal(arm.rest_configuration(q), before)  # untouched by it
+    x, y = q, v
+    for _ in range(40):
+        want.append(exact.energy(x, y))
+        x, y = rk4_step(arm.model, x, y, 0.025, exact.acceleration, exact.acceleration(x, y), step)
+    swing = np.ptp(want)
+    assert swing > 1e-2
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * swing)
+
+
+def test_a_hoist_moves_the_potential_but_not_the_equilibrium():
+    """The hoisting crane: the hoist couples gravity (the rope's length changes U), but the
+    payload hangs straight down at every length, so q_u* is fixed, found once, and E_u is
+    the rest reference's, to the bit."""
+    path = ROOT / "urdf" / "hoisting_tower_crane.urdf"
+    unactuated = ["swing_radial", "swing_tangential"]
+    default = pv.UnderactuatedSystem.from_urdf(path, unactuated)
+    assert not default.gravity_separates and default.energy_reference == "equilibrium"
+    assert "does not move" in default.energy_reference_why
+    assert default.equilibrium_follower() is None  # nothing to track
+    rest = pv.UnderactuatedSystem.from_urdf(path, unactuated, energy_reference="rest")
+    rng = np.random.default_rng(8)
+    for _ in range(5):
+        q = pin.integrate(default.model, default.neutral(), rng.uniform(-0.4, 0.4, default.nv))
+        v = rng.normal(size=default.nv)
+        assert default.energy(q, v) == rest.energy(q, v)

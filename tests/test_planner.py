@@ -384,7 +384,10 @@ def test_certified_plan_on_a_coupled_chain():
     assert tr.peak_ratio <= 1.0 and tr.cannot_hold_steps == 0
     q0 = scenario.initial_configuration(system)
     settle = metrics.settle_times(tr, scenario.targets, {"shoulder": float(q0[0])})
-    assert max(settle) < 1.77  # the default valve alone: 1.77 s and 11.30 s
+    # the default valve alone: 2.51 s and 2.84 s (on the rest energy, which let the swing
+    # end at -8.8 E_umax: 1.77 s and 11.30 s); the plan ends at rest about its equilibrium
+    assert max(settle) < 2.5
+    assert abs(tr.energy[-1]) < 1e-4 * scenario.energy_limit
 
 
 def test_rollout_takes_the_system_from_the_valve(crane):

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from .linalg import negated_solver
+from .linalg import negated_matrix_solver, negated_solver
 
 if TYPE_CHECKING:
     from .system import UnderactuatedSystem
@@ -26,12 +26,16 @@ NEWTON_STEPS = 50
 NEWTON_TOLERANCE = 1e-12
 #: An eigenvalue of ∂g_u/∂q_u below this (relative to the gravity scale) is neutral.
 STIFFNESS_TOLERANCE = 1e-9
-#: Tracking stops once a Newton step is this small [rad or m]: Newton converges
+#: Tracking stops once a Newton step is this small (its Euclidean norm) [rad or m]: Newton converges
 #: quadratically, so the posture is then exact to about its square. (At 1e-4 the arm of
 #: examples/vertical_arm_3link.toml peaked at 1.0004 E_umax: P_g's error is first order.)
 STEP_TOLERANCE = 1e-7
 #: ... and takes at most this many steps from its prediction (then starts cold).
 TRACKING_STEPS = 8
+#: A rollout's follower (:meth:`EquilibriumTracker.follower`) stops once a step is this
+#: small: the reference potential's error is second order in the posture's (g_u = 0 there),
+#: ½ εᵀ K_uu ε with ε about the square of the last step, so 1e-9 or less of K_uu [J].
+FOLLOW_TOLERANCE = 1e-4
 
 
 def gravity_scale(system: UnderactuatedSystem, q: np.ndarray) -> float:
@@ -88,59 +92,88 @@ class EquilibriumTracker:
     Args:
         system: The system.
         q_equilibrium: A stable equilibrium posture to start from (full q).
+        tolerance: Newton stops once a step is this small [rad or m].
     """
 
-    def __init__(self, system: UnderactuatedSystem, q_equilibrium: np.ndarray) -> None:
+    def __init__(self, system: UnderactuatedSystem, q_equilibrium: np.ndarray,
+                 tolerance: float = STEP_TOLERANCE) -> None:  # fmt: skip
         self.system = system
+        self._tolerance2 = tolerance * tolerance
         m = system.model
         self.data = m.createData()
-        self._q = np.array(q_equilibrium, dtype=float)  # the last equilibrium posture
-        self._K = pin.computeGeneralizedGravityDerivatives(m, self.data, self._q).copy()
-        self._qa_list = self._q[system.sqa].tolist()
-        self._step = np.zeros(system.nv)
+        self._flat = m.nq == m.nv  # q + dq is pin.integrate, q − q' pin.difference
         self._neg_solve = negated_solver(system.n_u)  # −K_uu⁻¹ r, closed form for n_u ≤ 2
+        self._neg_solve_matrix = negated_matrix_solver(system.n_u)
+        self._step = np.zeros(system.nv)  # its actuated part stays zero
+        self._q = np.array(q_equilibrium, dtype=float)  # the last equilibrium posture
+        self._qa_list = self._q[system.sqa].tolist()
+        self._G = self._sensitivity(pin.computeGeneralizedGravityDerivatives(m, self.data, self._q))
         self._start = self._q.copy()  # for a cold start, where tracking fails
+        self._leader: EquilibriumTracker | None = None
+
+    def _sensitivity(self, K: np.ndarray) -> np.ndarray:
+        """∂q_u*/∂q_a = −K_uu⁻¹ K_ua (the implicit function theorem on g_u = 0)."""
+        s = self.system
+        return self._neg_solve_matrix(K[s.ix_uu], K[s.ix_ua])
+
+    def follower(self) -> EquilibriumTracker:
+        """A tracker for rollouts from the state this one tracks, on its own ``pin.Data``,
+        to FOLLOW_TOLERANCE: :meth:`restart` starts it from this tracker's last equilibrium,
+        so that a rollout neither moves this one nor depends on the rollouts before it."""
+        follower = EquilibriumTracker(self.system, self._start, FOLLOW_TOLERANCE)
+        follower._leader = self
+        return follower
+
+    def restart(self) -> None:
+        """A follower: continue from its leader's last equilibrium (whose arrays are never
+        changed in place)."""
+        lead = self._leader
+        if lead is not None:
+            self._q, self._G, self._qa_list = lead._q, lead._G, lead._qa_list
 
     def posture(self, q: np.ndarray) -> np.ndarray:
         """(q_a, q_u*(q_a)) for q's actuated posture: valid until the next call."""
         s = self.system
         qa = q[s.sqa]
-        if qa.tolist() == self._qa_list:  # the same actuated posture as the last call
+        key = qa.tolist()
+        if key == self._qa_list:  # the same actuated posture as the last call
             return self._q
-        m, su, sa = s.model, s.su, s.sa
-        x = self._q.copy()
+        last = self._q
+        x = last.copy()
         x[s.sqa] = qa
         step = self._step
-        # the first-order prediction: K_uu δq_u + K_ua δq_a = 0
-        dqa = pin.difference(m, self._q, x)[sa]
-        K = self._K
-        found: np.ndarray | None = None
-        try:
-            step[su] = self._neg_solve(K[s.ix_uu], K[s.ix_ua] @ dqa)
-            found = self._newton(pin.integrate(m, x, step))
-        except np.linalg.LinAlgError:
-            pass
-        if found is not None:
-            x = found
-        else:  # cold: from the first equilibrium's unactuated posture
+        # the first-order prediction δq_u = (∂q_u*/∂q_a) δq_a
+        dqa = qa - last[s.sqa] if self._flat else pin.difference(s.model, last, x)[s.sa]
+        step[s.su] = self._G @ dqa
+        found = self._newton(x + step if self._flat else pin.integrate(s.model, x, step))
+        if found is None:  # cold: from the first equilibrium's unactuated posture
             cold = self._start.copy()
             cold[s.sqa] = qa
             found = solve_equilibrium(s, cold, self.data)
-            if found is not None:  # else the last posture's q_u: E_u stays continuous
-                x = found
-        self._q, self._qa_list = x, qa.tolist()
-        return x
+            if found is not None:
+                self._G = self._sensitivity(
+                    pin.computeGeneralizedGravityDerivatives(s.model, self.data, found)
+                )
+            else:  # the last posture's q_u: E_u stays continuous
+                found = x
+        self._q, self._qa_list = found, key
+        return found
 
     def _newton(self, x: np.ndarray) -> np.ndarray | None:
-        s, step = self.system, self._step
-        for _ in range(TRACKING_STEPS):
-            K = pin.computeGeneralizedGravityDerivatives(s.model, self.data, x)
-            step[s.su] = self._neg_solve(K[s.ix_uu], self.data.g[s.su])
-            x = pin.integrate(s.model, x, step)
-            if not np.all(np.isfinite(x)):
+        """Newton on g_u = 0 from x; None where it does not converge in TRACKING_STEPS (a
+        non-finite step never passes the test)."""
+        s, step, data, solve = self.system, self._step, self.data, self._neg_solve
+        m, su, ix_uu, flat = s.model, s.su, s.ix_uu, self._flat
+        for i in range(TRACKING_STEPS):
+            K = pin.computeGeneralizedGravityDerivatives(m, data, x)
+            try:
+                step[su] = solve(K[ix_uu], data.g[su])
+            except np.linalg.LinAlgError:
                 return None
-            if float(np.max(np.abs(step))) <= STEP_TOLERANCE:
-                self._K = K.copy()
+            x = x + step if flat else pin.integrate(m, x, step)
+            if float(step.dot(step)) <= self._tolerance2:
+                if i > 0:  # the prediction missed: ∂q_u*/∂q_a anew (else it still serves)
+                    self._G = self._sensitivity(K)
                 return x
         return None
 
@@ -149,17 +182,35 @@ class EquilibriumTracker:
 #: equilibrium, or "auto" (the equilibrium where gravity couples q_a and q_u and a stable one
 #: exists, else rest).
 REFERENCES = ("auto", "rest", "equilibrium")
-#: The default stays "rest" in this version: under "auto", the braking lookahead's rollouts
-#: track the equilibrium at every step (the random-chain suite ran 6x longer), and the
-#: battery's coupled chains are calibrated on the rest reference (docs/valve.md).
-DEFAULT_REFERENCE = "rest"
+#: The default: the swing's energy wherever gravity couples and a stable equilibrium exists;
+#: elsewhere "rest", which is the same where U separates (the crane: bit-identical).
+DEFAULT_REFERENCE = "auto"
+
+
+#: :func:`equilibrium_is_fixed` samples this many actuated postures (seeded: the same each time).
+FIXED_SAMPLES, FIXED_SEED = 6, 20261217
+
+
+def equilibrium_is_fixed(system: UnderactuatedSystem, q_eq: np.ndarray) -> bool:
+    """True when q_eq's unactuated posture stays an equilibrium (g_u = 0 to 1e-12 of the
+    gravity scale) at random actuated postures: q_u* does not move with q_a, as a crane's
+    payload under a hoist, so E_u about it is E_u from that fixed posture."""
+    m, d = system.model, system.model.createData()
+    rng = np.random.default_rng(FIXED_SEED)
+    for _ in range(FIXED_SAMPLES):
+        q = pin.integrate(m, pin.neutral(m), rng.uniform(-1.0, 1.0, m.nv))
+        q[system.squ] = q_eq[system.squ]
+        g = pin.computeGeneralizedGravity(m, d, q)
+        if float(np.max(np.abs(g[system.su]), initial=0.0)) > 1e-12 * gravity_scale(system, q):
+            return False
+    return True
 
 
 def choose_reference(
     system: UnderactuatedSystem, requested: str
 ) -> tuple[str, str, EquilibriumTracker | None, np.ndarray | None]:
-    """(the reference, why, its tracker where q_u* moves with q_a, the fixed q_u* where
-    U separates). ``"auto"``: the equilibrium where gravity couples q_a and q_u and the
+    """(the reference, why, its tracker where q_u* moves with q_a, the rest posture q_u⁰ it
+    implies: q_u* at the neutral actuated posture, or None to keep q_u⁰). ``"auto"``: the equilibrium where gravity couples q_a and q_u and the
     unactuated joints have a stable equilibrium at the neutral actuated posture, else rest.
 
     Raises:
@@ -188,4 +239,8 @@ def choose_reference(
         raise ConfigurationError(f"energy_reference 'equilibrium': {why}", "energy_reference")
     if separates:  # q_u* does not move with q_a: a fixed rest posture, found once
         return "equilibrium", "asked for (gravity separates: q_u* is fixed)", None, q_eq[system.squ]
-    return "equilibrium", "gravity couples q_a and q_u", EquilibriumTracker(system, q_eq), None
+    if equilibrium_is_fixed(system, q_eq):  # a hoist: it changes U, not where q_u hangs
+        why = "gravity couples q_a and q_u, but q_u* does not move with q_a (found once)"
+        return "equilibrium", why, None, q_eq[system.squ]
+    tracker = EquilibriumTracker(system, q_eq)
+    return "equilibrium", "gravity couples q_a and q_u", tracker, q_eq[system.squ]

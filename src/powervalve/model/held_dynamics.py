@@ -44,10 +44,14 @@ def actuated_armature(model: pin.Model, scale: float = ARMATURE_SCALE) -> float:
 class HeldDynamics:
     """Eq. (7) under the actuated acceleration set by :meth:`hold`, by one ABA pass on an
     armature copy of the model (:meth:`acceleration`), and E_u without M (:meth:`energy`).
-    Owns its models and their ``pin.Data``; the reference potential uses the system's."""
+    Owns its models and their ``pin.Data``; the reference potential uses the system's, or,
+    with ``follow``, its own follower of the moving equilibrium (a rollout's:
+    :meth:`start` begins it at the system's last equilibrium).
+    """
 
-    def __init__(self, system: UnderactuatedSystem) -> None:
+    def __init__(self, system: UnderactuatedSystem, follow: bool = False) -> None:
         self.system = system
+        self._follower = system.equilibrium_follower() if follow else None
         base = system.model
         model = pin.Model(base)
         self.armature = actuated_armature(base)
@@ -69,6 +73,12 @@ class HeldDynamics:
         armature_u = 0.5 * np.array(base.armature, dtype=float)[system.idx_u]
         self._armature_u = armature_u if np.any(armature_u) else None
 
+    def start(self) -> None:
+        """Begin a rollout from the state the system tracks: the follower (if any) restarts
+        from the system's last equilibrium."""
+        if self._follower is not None:
+            self._follower.restart()
+
     def hold(self, a_a: np.ndarray) -> None:
         """Hold the actuated acceleration a_a (in the order of ``system.actuated``)."""
         self._tau[self._sa] = a_a * self.armature
@@ -84,4 +94,10 @@ class HeldDynamics:
         if self._armature_u is not None:
             v_u = v[self.system.su]
             total += float(self._armature_u.dot(v_u * v_u))
-        return float(total - self.system.reference_potential(q))
+        follower = self._follower
+        if follower is None:
+            return float(total - self.system.reference_potential(q))
+        reference = pin.computePotentialEnergy(
+            self.system.model, follower.data, follower.posture(q)
+        )
+        return float(total - reference)

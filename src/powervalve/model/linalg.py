@@ -61,6 +61,22 @@ def negated_solver(n: int) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
     return lambda A, r: -solve(A, r)
 
 
+def negated_matrix_solver(n: int) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """X = −A⁻¹ R for a small n × n block A and a matrix R: closed form for n ≤ 2, LAPACK
+    otherwise (as :func:`negated_solver`)."""
+    if n == 1:
+        return lambda A, R: R * (-1.0 / float(A[0, 0]))
+    if n == 2:
+
+        def solve2(A: np.ndarray, R: np.ndarray) -> np.ndarray:
+            (a, b), (c, e) = A.tolist()
+            det = a * e - b * c
+            return np.array([[-e, b], [c, -a]]).dot(R) * (1.0 / det)
+
+        return solve2
+    return lambda A, R: -np.linalg.solve(A, R)
+
+
 def norm(x: np.ndarray) -> float:
     """|x| of a 1-D float array: what ``numpy.linalg.norm`` computes (sqrt of x·x, the same
     bits), without its Python-level dispatch (about a microsecond a call)."""

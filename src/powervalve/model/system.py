@@ -62,8 +62,10 @@ class UnderactuatedSystem(Energy, Analysis):
             ``"equilibrium"`` (U(q_a, q_u*(q_a)), the stable static equilibrium of the
             unactuated joints at the actuated posture: the energy of the swing, zero at rest
             in any posture), or ``"auto"`` (the equilibrium where gravity couples q_a and q_u
-            and a stable one exists, else rest). The default is "rest". Resolved in
-            ``energy_reference``, with the reason in ``energy_reference_why``.
+            and a stable one exists, else rest; the default). Resolved in
+            ``energy_reference``, with the reason in ``energy_reference_why``. With the
+            equilibrium, q_u⁰ (``q_rest_u``, :meth:`neutral`) is where the unactuated joints
+            hang at the neutral actuated posture; "rest" measures from ``rest`` as given.
 
     Raises:
         UnknownJointError: A name is not a joint of the model (the message lists them).
@@ -117,7 +119,9 @@ class UnderactuatedSystem(Energy, Analysis):
                 raise UnknownJointError(name, self.unactuated, "rest (unactuated joints)")
             set_joint(m, q0, name, value, "rest")
         self.q_rest_u: np.ndarray = q0[self.squ].copy()
-        """Rest configuration q_u⁰ of the unactuated coordinates."""
+        """Rest configuration q_u⁰ of the unactuated coordinates (with the equilibrium
+        reference, the stable equilibrium at the neutral actuated posture)."""
+        self._given_rest_u = self.q_rest_u.copy()  # as given: what "rest" measures from
         self._qr = q0.copy()  # scratch (q_a, q_u⁰): its u-part always holds q_u⁰
         self._separates: bool | None = None
         self._fixed: tuple[np.ndarray, float] | None = None  # (q_a*, q_u) buffer, U(q_a*, q_u⁰)
@@ -128,12 +132,16 @@ class UnderactuatedSystem(Energy, Analysis):
     def _set_reference(self, requested: str) -> None:
         """Resolve E_u's potential reference (:func:`~powervalve.model.equilibrium.choose_reference`)."""
         self._tracker: EquilibriumTracker | None = None
-        self.energy_reference, self.energy_reference_why, self._tracker, fixed = choose_reference(
+        self._place_rest(self._given_rest_u)
+        self.energy_reference, self.energy_reference_why, self._tracker, rest = choose_reference(
             self, requested
         )
-        if fixed is not None:
-            self.q_rest_u = fixed.copy()
-            self._qr[self.squ] = fixed
+        if rest is not None:  # the unactuated joints at rest hang at their equilibrium
+            self._place_rest(rest)
+
+    def _place_rest(self, rest_u: np.ndarray) -> None:
+        self.q_rest_u = np.array(rest_u, dtype=float)
+        self._qr[self.squ] = rest_u
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -188,8 +196,7 @@ class UnderactuatedSystem(Energy, Analysis):
         kinematics (a plant whose link parameters differ: :mod:`powervalve.model.uncertainty`)."""
         other = type(self)(model, self.unactuated, gravity=self.gravity.tolist(),
                            energy_reference="rest")  # fmt: skip
-        other.q_rest_u = self.q_rest_u.copy()
-        other._qr[other.squ] = self.q_rest_u
+        other._given_rest_u = self._given_rest_u.copy()
         other.urdf_path = self.urdf_path
         other._set_reference(self.energy_reference)  # its own equilibrium, from the same rest
         return other
@@ -299,6 +306,12 @@ class UnderactuatedSystem(Energy, Analysis):
         qr = self._qr
         qr[self.sqa] = np.asarray(q, dtype=float)[self.sqa]
         return qr
+
+    def equilibrium_follower(self) -> EquilibriumTracker | None:
+        """Where E_u is measured from a moving equilibrium: a tracker of q_u*(q_a) for
+        rollouts from the state the system tracks (:meth:`EquilibriumTracker.follower`);
+        else None."""
+        return None if self._tracker is None else self._tracker.follower()
 
     @property
     def gravity_separates(self) -> bool:

@@ -110,7 +110,7 @@ class BrakingGuard:
             return out
         cert = self._certificate
         if self.budget is not None and cert is not None:
-            bounded = self._bounded(st, out, radius, target, T, cert)
+            bounded = self._bounded(st, out, radius, target, T, cert, R if box is None else None)
             if bounded is not None:
                 return bounded
         G, _ = self._peak(q, v, out.acceleration, radius)
@@ -144,10 +144,11 @@ class BrakingGuard:
                             power=float(st.w @ a) + st.b, active=True)  # fmt: skip
 
     def _bounded(self, st: State, out: ValveOutput, radius: float, target: float, T: float,
-                 cert: Certificate) -> ValveOutput | None:  # fmt: skip
+                 cert: Certificate, R: float | None) -> ValveOutput | None:  # fmt: skip
         """Within the budget (:mod:`powervalve.valve.budget`): the blends the last steps
         point to, else the tail of the certificate's brake; None where they fail and the
-        tail is not certified (stale, or its brake outlasts the horizon): the full search
+        tail is not certified (stale, its brake outlasts the horizon, or, without limits, it
+        leaves the ball max(|a_ref| = R, |a_iso|) that has shrunk since): the full search
         follows."""
         aim = target - BRAKE_SLACK * (target - out.energy)
         s, last, slope = cert.next_s, (cert.s, cert.G), cert.slope
@@ -180,14 +181,19 @@ class BrakingGuard:
         complete = speed == 0.0 or (
             r > 0.0 and brake_samples(speed, r, self.dt) * self.dt <= HORIZON
         )
-        if cert.stale or not complete:
+        a = brake(v_a, r, self.dt)
+        if cert.stale or not complete or (R is not None and not self._in_ball(st, a, R)):
             self._certificate = cert._replace(next_s=s, slope=slope)
             return None
         self._certificate = cert._replace(next_s=s, slope=slope, stale=True)
         self._brake_radius = cert.radius
-        a = brake(v_a, r, self.dt)
         return out._replace(acceleration=a, beta=BRAKE_BETA, power=float(st.w @ a) + st.b,
                             active=True, predicted_peak=max(out.energy, cert.G))  # fmt: skip
+
+    def _in_ball(self, st: State, a: np.ndarray, R: float) -> bool:
+        """|a| ≤ max(R, |a_iso|): within the admissible ball without limits."""
+        n = norm(a)
+        return n <= R or n <= norm(self._ev.isolating(st))
 
     def _far(self, st: State, out: ValveOutput, radius: float, flow: float, T: float) -> bool:
         """Far from the limit: STATIC_SAFETY times a rough account of what the brake could

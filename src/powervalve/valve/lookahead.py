@@ -79,7 +79,8 @@ class BrakingLookahead:
         self.dt = dt
         self.horizon = horizon
         self.limit = limit  # the actuators' acceleration limits: the brake stays within them
-        self._held = HeldDynamics(system)  # eq. (7) by one ABA, E_u without M
+        # eq. (7) by one ABA, E_u without M (the moving equilibrium followed per rollout)
+        self._held = HeldDynamics(system, follow=True)
         self._integrate = integrator(system.model)
 
     def _run(
@@ -106,6 +107,7 @@ class BrakingLookahead:
         two samples are integrated on SUBSTEPS steps each, the rest of the brake on at most
         BRAKE_STEPS."""
         sa, held = self.system.sa, self._held
+        held.start()
         held.hold(a_first)
         h = self.dt / SUBSTEPS
         q, v, peak, first = self._run(q, v, h, SUBSTEPS, -math.inf, False)
