@@ -190,3 +190,28 @@ def test_shedding_option_lowers_residual_energy_and_keeps_the_bound():
     assert shed.energy[-1] < 0.9 * plain.energy[-1]
     with pytest.raises(pv.ValveModeError, match="shed_time"):
         pv.PowerValve(system, 0.025, 0.005, mode="paper", shed_time=0.5)
+
+
+def test_automatic_shedding_is_off_where_the_equilibrium_does_not_move(runs):
+    """shed_time "auto" (the default) sheds only where the equilibrium moves with q_a: on
+    the crane the default valve is the one without shedding, to the bit; on the pendubot it
+    sheds, and leaves less swing at the end (0.026 against 0.085 E_umax) within the bound."""
+    sc = pv.load_scenario(ROOT / "examples" / "tower_crane_paper.toml")
+    system = sc.system()
+    q0 = sc.initial_configuration(system)
+
+    def run(scenario, system, q0, duration, **kw):
+        valve = pv.PowerValve(system, scenario.energy_limit, scenario.dt, **kw)
+        return pv.rollout(valve, scenario.reference(system), q0, duration=duration,
+                          substeps=scenario.substeps)  # fmt: skip
+
+    default, off = run(sc, system, q0, 4.0), run(sc, system, q0, 4.0, shed_time=None)
+    assert pv.PowerValve(system, 0.025, 0.005).shed_time == "auto"
+    np.testing.assert_array_equal(default.a, off.a)
+    sc, _, default = runs["pendubot"]
+    system = sc.system()
+    off = run(sc, system, sc.initial_configuration(system), sc.duration, shed_time=None)
+    assert default.energy_peak.max() <= sc.energy_limit * (1 + 1e-3)
+    assert default.energy[-1] < 0.5 * off.energy[-1]
+    with pytest.raises(pv.ConfigurationError, match="shed_time"):
+        pv.PowerValve(system, 0.025, 0.005, shed_time=-1.0)

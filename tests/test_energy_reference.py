@@ -13,6 +13,7 @@ import pytest
 
 import powervalve as pv
 from powervalve.model.equilibrium import solve_equilibrium
+from powervalve.sim.metrics import move_settle_times
 
 from .conftest import CRANE_UNACTUATED, CRANE_URDF, ROOT
 
@@ -116,11 +117,9 @@ def test_valve_and_scenario_take_the_reference(arm, tmp_path):
 
 @pytest.fixture(scope="session")
 def arm_run():
-    """The arm's scenario under the default valve, within its limits (shared: it is slow),
-    over its first move and the first 4 s of the second (from 8 s): its peak (at 8.92 s) and
-    the time held back at the limit come from there (the last 4 s add none)."""
+    """The arm's scenario under the default valve, within its limits (shared: it is slow)."""
     sc = pv.load_scenario(ROOT / "examples" / "vertical_arm_3link.toml")
-    return sc, pv.simulate(dataclasses.replace(sc, duration=12.0))
+    return sc, pv.simulate(sc)
 
 
 def test_the_arm_under_the_default_valve_holds_the_bound_and_never_goes_negative(arm_run):
@@ -132,12 +131,29 @@ def test_the_arm_under_the_default_valve_holds_the_bound_and_never_goes_negative
     assert tr.peak_ratio <= 1.0 + 1e-3 and tr.cannot_hold_steps < 0.05 * tr.status.size
 
 
-def test_a_move_held_back_at_the_limit_is_reported(arm_run):
+def test_the_arm_settles_each_move_within_twice_the_pds_time(arm_run):
+    """The automatic shedding (shed_time "auto") removes the swing the first move leaves
+    at the limit, which otherwise holds the second back for good (below)."""
     sc, tr = arm_run
+    pd = pv.simulate(dataclasses.replace(sc, acceleration_limit=None), mode="none")
+    ours, theirs = move_settle_times(tr, sc.targets), move_settle_times(pd, sc.targets)
+    assert all(np.isfinite(theirs)) and all(np.isfinite(ours))
+    assert all(a <= 2.0 * b for a, b in zip(ours, theirs, strict=True)), (ours, theirs)
+
+
+def test_a_move_held_back_at_the_limit_is_reported():
+    """Without the shedding, the swing left by the first move sits at the limit and the
+    valve holds the second back: the run says so (its first 12 s hold 3 s of it)."""
+    sc = pv.load_scenario(ROOT / "examples" / "vertical_arm_3link.toml")
+    system = sc.system()
+    valve = pv.PowerValve(system, sc.energy_limit, sc.dt, shed_time=None,
+                          acceleration_limit=sc.acceleration_limit)  # fmt: skip
+    tr = pv.rollout(valve, sc.reference(system), system.neutral(), duration=12.0)
     assert tr.held_back_time > 1.0
+    assert not np.isfinite(move_settle_times(tr, sc.targets)[1])
     from powervalve.sim import checks
 
-    msgs = checks.trajectory_warnings(sc.system(), tr)
+    msgs = checks.trajectory_warnings(system, tr)
     assert any("held the reference back for" in m and "E_u sat at E_umax" in m for m in msgs)
 
 

@@ -233,7 +233,7 @@ def choose_reference(
     q_eq = stable_equilibrium(system, system.neutral())
     if q_eq is None:
         why = ("the unactuated joints have no stable static equilibrium near their rest "
-               "posture (a free-flyer in gravity, an inverted pendulum)")  # fmt: skip
+               "posture (a free-flyer in gravity, an inverted pendulum, a joint on a vertical axis)")  # fmt: skip
         if requested == "auto":
             return "rest", why, None, None
         raise ConfigurationError(f"energy_reference 'equilibrium': {why}", "energy_reference")

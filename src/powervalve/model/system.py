@@ -307,6 +307,11 @@ class UnderactuatedSystem(Energy, Analysis):
         qr[self.sqa] = np.asarray(q, dtype=float)[self.sqa]
         return qr
 
+    @property
+    def equilibrium_moves(self) -> bool:
+        """True where E_u is measured from an equilibrium that moves with q_a (tracked)."""
+        return self._tracker is not None
+
     def equilibrium_follower(self) -> EquilibriumTracker | None:
         """Where E_u is measured from a moving equilibrium: a tracker of q_u*(q_a) for
         rollouts from the state the system tracks (:meth:`EquilibriumTracker.follower`);

@@ -76,12 +76,13 @@ class BrakingGuard:
         self._brake_radius = self._certificate = None
 
     def check(self, st: State, a_ref: np.ndarray, out: ValveOutput, flow: float,
-              box: Box | None = None) -> ValveOutput:  # fmt: skip
+              box: Box | None = None, shed_only: bool = False) -> ValveOutput:  # fmt: skip
         """Where U couples q_a and q_u: keep the state after the sample one from which
         braking v_a to rest holds the bound (:mod:`powervalve.valve.lookahead`), else blend the
         one-sample choice toward the brake, at the evaluated state ``st``. ``flow``: the energy
         flow of the prediction that accepted the reference [W] (for the rough account);
-        ``box``: the step's admissible box, with limits."""
+        ``box``: the step's admissible box, with limits; ``shed_only``: the output is the
+        reference changed only by the automatic shedding (not busier than the reference)."""
         ev = self._ev
         q, v = st.q, st.v
         E0 = out.energy
@@ -100,7 +101,7 @@ class BrakingGuard:
             # above the reference's magnitude (a harder brake than the reference asks for is
             # tried only where this one fails, see _toward_brake)
             radius = min(self._brake_radius, R)
-        busy = out.active or E0 > T
+        busy = (out.active and not shed_only) or E0 > T
         self.rollouts = 0
         if not busy and self._far(st, out, radius, flow, T):
             self._brake_radius = self._certificate = None

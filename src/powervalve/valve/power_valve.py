@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -38,7 +38,11 @@ class PowerValve:
         recovery_time: Mode "predictive", above E_umax: the time scale [s] of the damping
             injection that brings E_u down (it never lets E_u rise on the way).
         shed_time: Mode "predictive": also shed unactuated energy, on this time scale [s],
-            by damping injection added to the reference (None, the default: off).
+            by damping injection added to the reference; None: off; ``"auto"`` (the
+            default): on where the unactuated joints' equilibrium moves with q_a (an arm with
+            passive joints in gravity, where swing left at the limit would hold every later
+            move back), on the ``recovery_time`` scale and within the ball or the box as
+            recovery is, except on steps a plan certifies; off elsewhere.
         braking_lookahead: Mode "predictive": check each step against a brake of the
             actuated joints to rest (:mod:`powervalve.valve.guard`). None (the default): on
             where the potential couples q_a and q_u, and wherever ``acceleration_limit`` is
@@ -80,7 +84,7 @@ class PowerValve:
         mode: str | None = None,
         *,
         recovery_time: float = 1.0,
-        shed_time: float | None = None,
+        shed_time: float | Literal["auto"] | None = "auto",
         braking_lookahead: bool | None = None,
         acceleration_limit: Limit | None = None,
         velocity_limit: Limit | None = None,
@@ -94,11 +98,16 @@ class PowerValve:
         self.energy_limit = check_positive("energy_limit", energy_limit, "J")
         self.dt = check_positive("dt", dt, "s")
         self.recovery_time = check_positive("recovery_time", recovery_time, "s")
-        self.shed_time = None if shed_time is None else check_positive("shed_time", shed_time, "s")
+        auto_shed = isinstance(shed_time, str) and shed_time == "auto"
+        if auto_shed or shed_time is None:
+            shed: float | None = None
+        else:
+            shed = check_positive("shed_time", shed_time, "s")  # type: ignore[arg-type]
+        self.shed_time: float | str | None = "auto" if auto_shed else shed
         self.mode: str = DEFAULT_MODE if mode is None else mode
         kind = mode_class(self.mode)
         kind.check_system(system)
-        _honoured(kind, shed_time=shed_time, acceleration_limit=acceleration_limit,
+        _honoured(kind, shed_time=shed, acceleration_limit=acceleration_limit,
                   velocity_limit=velocity_limit, uncertainty=uncertainty,
                   braking_lookahead=braking_lookahead or None)  # fmt: skip
         if velocity_limit is not None and acceleration_limit is None:
@@ -118,7 +127,8 @@ class PowerValve:
         self._shape_q, self._shape_v, self._shape_a = (system.nq,), (system.nv,), (system.n_a,)
         self.rollout_budget = check_count("rollout_budget", rollout_budget)
         settings = ValveSettings(system=system, energy_limit=self.energy_limit, dt=self.dt,
-                                 recovery_time=self.recovery_time, shed_time=self.shed_time,
+                                 recovery_time=self.recovery_time, shed_time=shed,
+                                 auto_shed=auto_shed,
                                  braking_lookahead=braking_lookahead,
                                  acceleration_limit=self.acceleration_limit,
                                  velocity_limit=self.velocity_limit,

@@ -30,6 +30,8 @@ class ValveSettings:
         dt: Sampling period T_s [s].
         recovery_time: Time scale of the damping injection above E_umax [s].
         shed_time: Time scale of the optional shedding [s], or None.
+        auto_shed: Shed on the recovery time scale where the equilibrium moves with q_a
+            (``shed_time="auto"``).
         braking_lookahead: Whether the user asked for the braking lookahead (None: the
             mode's default).
         acceleration_limit: Per actuated coordinate [rad/s², m/s²], or None.
@@ -46,6 +48,7 @@ class ValveSettings:
     acceleration_limit: np.ndarray | None
     velocity_limit: np.ndarray | None
     rollout_budget: int | None = DEFAULT_ROLLOUT_BUDGET
+    auto_shed: bool = False
 
 
 class ValveMode(ABC):

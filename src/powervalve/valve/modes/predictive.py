@@ -39,6 +39,9 @@ class PredictiveValve(ValveMode):
         super().__init__(ev, settings)
         self.system = system = settings.system
         self.recovery_time, self.shed_time = settings.recovery_time, settings.shed_time
+        # shed_time "auto": swing left at the limit where the equilibrium moves with q_a
+        # would hold later moves back, so it is shed on the recovery time scale
+        self.sheds_swing = settings.auto_shed and system.equilibrium_moves
         self.acceleration_limit = settings.acceleration_limit
         self.velocity_limit = settings.velocity_limit
         lookahead = settings.braking_lookahead
@@ -85,11 +88,13 @@ class PredictiveValve(ValveMode):
         if certified:
             if self.guard is not None:
                 self.guard.release()
-            return self.one_sample(st, a_ref, box, braking_reserve=False)[0]
+            return self.one_sample(st, a_ref, box, braking_reserve=False, shedding=False)[0]
         out, flow = self.one_sample(st, a_ref, box)
         if self.guard is None:
             return out
-        return self.guard.check(st, a_ref, out, flow, box)
+        # a reference that only the automatic shedding changed is no busier than its own
+        shed_only = self.sheds_swing and out.active and out.beta == 1.0
+        return self.guard.check(st, a_ref, out, flow, box, shed_only)
 
     def _box(self, st: State) -> Box | None:
         """The admissible box of the step, with the actuators' limits (None without)."""
@@ -97,20 +102,22 @@ class PredictiveValve(ValveMode):
             return None
         return Box.at(self.acceleration_limit, st.v[self.system.sa], self.dt, self.velocity_limit)
 
-    def one_sample(self, st: State, a_ref: np.ndarray, box: Box | None,
-                   braking_reserve: bool = True) -> tuple[ValveOutput, float]:  # fmt: skip
+    def one_sample(self, st: State, a_ref: np.ndarray, box: Box | None, braking_reserve: bool = True,
+                   shedding: bool = True) -> tuple[ValveOutput, float]:  # fmt: skip
         """The one-sample valve (docs/design.md §4) at the evaluated state, and the energy flow [W] of the
         prediction that decided an accepted reference (the braking guard's rough account).
         ``box``: the actuators' admissible box, if any. ``braking_reserve``: where U couples,
         count what P_g > 0 would still bring in while a brake follows (a certified step
-        knows what follows instead)."""
+        knows what follows instead). ``shedding``: the automatic shedding may act (not on a
+        certified step: the plan accounts for its own swing)."""
         ev = self._ev
         E0, dt = st.E, self.dt
         P_max = (self.energy_limit - E0) / dt  # eq. (11), reported for comparison
         T = self.energy_limit * (1.0 - TARGET_MARGIN)
         P_user = st.P_ref
         a_user = a_ref
-        a_ref, P_ref, shed, a_iso, response = self._shaped(st, a_ref, box, T)
+        sheds = shedding and self.sheds_swing
+        a_ref, P_ref, shed, a_iso, response = self._shaped(st, a_ref, box, T, sheds)
 
         def accept(status: ValveStatus, peak: float) -> ValveOutput:  # the reference, shaped
             return ValveOutput(acceleration=a_ref.copy(), beta=1.0, power=P_ref, power_limit=P_max,
@@ -149,35 +156,36 @@ class PredictiveValve(ValveMode):
         return out, ref.flow
 
     def _shaped(
-        self, st: State, a_ref: np.ndarray, box: Box | None, T: float
+        self, st: State, a_ref: np.ndarray, box: Box | None, T: float, sheds: bool
     ) -> tuple[np.ndarray, float, bool, np.ndarray | None, Response | None]:
         """The reference pulled into the actuators' box, then damped where damping is
-        injected (:meth:`_damped`). Returns (a_ref, P_ref, changed, a_iso if computed, the
-        state's eq. (7) map if computed)."""
+        injected (:meth:`_damped`; ``sheds``: the automatic shedding). Returns (a_ref, P_ref,
+        changed, a_iso if computed, the state's eq. (7) map if computed)."""
         clipped = False
         if box is not None and not box.contains(a_ref):  # more than the actuators give
             a_ref = box.pull_in(a_ref)
             clipped = True
-        if self.shed_time is None and st.E <= T:  # no damping injection
+        if self.shed_time is None and st.E <= T and not sheds:  # no damping injection
             P_ref = st.P_ref if not clipped else float(st.w @ a_ref) + st.b
             return a_ref, P_ref, clipped, None, None
-        a_ref, P_ref, shed, a_iso, response = self._damped(st, a_ref, st.E, T, box)
+        a_ref, P_ref, shed, a_iso, response = self._damped(st, a_ref, st.E, T, box, sheds)
         return a_ref, P_ref, shed or clipped, a_iso, response
 
     def _damped(
-        self, st: State, a_ref: np.ndarray, E0: float, T: float, box: Box | None
+        self, st: State, a_ref: np.ndarray, E0: float, T: float, box: Box | None, sheds: bool
     ) -> tuple[np.ndarray, float, bool, np.ndarray | None, Response | None]:
         """Damping injection a_ref − κ w lowers P_u by κ |w|², κ = 1 / (τ tr(M_uu⁻¹ M_ua M_uaᵀ)),
         so that the scale does not depend on the masses; no frequency is needed. Above the
         limit it is how the valve comes down (τ = recovery_time); below it, only with the
-        shedding option (τ = shed_time). Returns (a_ref, P_ref, shed, a_iso if computed, the
+        shedding option (τ = shed_time) or the automatic shedding (τ = recovery_time, in
+        the ball as recovery). Returns (a_ref, P_ref, shed, a_iso if computed, the
         state's eq. (7) map if computed)."""
         ev = self._ev
         w, b = st.w, st.b
         P_ref = P_user = st.P_ref
         shed = False
         tau = self.shed_time
-        if E0 > T:
+        if E0 > T or (tau is None and sheds):
             tau = self.recovery_time if tau is None else min(tau, self.recovery_time)
         a_iso: np.ndarray | None = None
         response: Response | None = None
