@@ -44,6 +44,8 @@ def test_run_writes_npz_csv_and_plot(tmp_path):
     )
     assert r.returncode == 0, r.stderr
     assert "peak E_u" in r.stdout
+    # which energy, and why (the crane's gravity separates: its rest posture)
+    assert "E_u is measured from the rest posture (gravity does not couple" in r.stdout
     with np.load(tmp_path / "r.npz", allow_pickle=False) as z:
         assert z["t"].shape == (201,) and str(z["mode"]) == "paper"
     assert (tmp_path / "r.csv").read_text().startswith("t,")

@@ -209,6 +209,12 @@ def _print_table(
         "E_u sat at E_umax; 'not held': samples where the valve reported that the bound may not "
         "hold, CANNOT_HOLD or UNRESOLVED)"
     )
+    system = getattr(scenario, "system", None)
+    if system is not None:
+        s = system()
+        where = ("the unactuated joints' moving equilibrium" if s.energy_reference == "equilibrium"
+                 else "the rest posture")  # fmt: skip
+        print(f"E_u is measured from {where} ({s.energy_reference_why})")
 
 
 def _settle_text(tr, scenario) -> str:  # type: ignore[no-untyped-def]
