@@ -183,7 +183,7 @@ def run_variant(name: str, scenario: pv.Scenario, urdf: Path | None, design_syst
     for label, mode, shed in (
         ("PD unfiltered", "none", None),
         ("paper valve", "paper", None),
-        ("power valve (default)", None, None),
+        ("power valve (default)", None, "auto"),
         ("power valve, shed_time = 0.5 s", None, 0.5),
     ):
         try:

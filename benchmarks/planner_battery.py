@@ -67,7 +67,7 @@ def chain(name: str) -> dict:
     planned = pv.load_scenario(ROOT / "examples" / "battery" / "planned" / f"{name}.toml")
     system = pd.system()
     rows = [row("planner, minimum time, + default valve", planned, lambda: pv.simulate(planned))]
-    for label, mode, shed in (("default valve", None, None), ("default valve, shed_time = 0.5 s", None, 0.5),
+    for label, mode, shed in (("default valve", None, "auto"), ("default valve, shed_time = 0.5 s", None, 0.5),
                               ("paper valve", "paper", None)):  # fmt: skip
 
         def run(mode=mode, shed=shed):  # type: ignore[no-untyped-def]
