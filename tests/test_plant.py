@@ -90,6 +90,32 @@ def test_mujoco_energy_matches_pinocchio_at_random_states():
         assert plant.energy() == pytest.approx(system.energy(q, v), rel=1e-9, abs=1e-12)
 
 
+def test_mujoco_measures_the_swing_about_its_own_moving_equilibrium():
+    """The vertical arm (its equilibrium moves with q_a): MuJoCo's E_u about its own static
+    equilibrium, found by Newton on its own gravity forces, is Pinocchio's about the
+    tracked one, at random states along a path of actuated postures (zero at rest there)."""
+    from powervalve.sim.mujoco_plant import MujocoPlant
+
+    from .conftest import ROOT
+
+    system = pv.UnderactuatedSystem.from_urdf(ROOT / "urdf" / "vertical_arm_3link.urdf", ["elbow"])
+    assert system.equilibrium_moves
+    plant = MujocoPlant(system)
+    rng = np.random.default_rng(9)
+    qa = np.zeros(2)
+    for _ in range(10):
+        qa += rng.uniform(-0.3, 0.3, 2)  # a path: each equilibrium near the last
+        q = system.configuration({"shoulder": qa[0], "wrist": qa[1]})
+        rest = system.rest_configuration(q)  # Pinocchio's equilibrium there
+        plant.reset(rest, np.zeros(3))
+        assert abs(plant.energy()) < 1e-10
+        q = rest.copy()
+        q[system.iq_u] += rng.uniform(-0.5, 0.5)
+        v = rng.uniform(-1, 1, 3)
+        plant.reset(q, v)
+        assert plant.energy() == pytest.approx(system.energy(q, v), rel=1e-9, abs=1e-12)
+
+
 def test_mujoco_plant_matches_the_pinocchio_plant_under_the_default_valve():
     """The issue's target: the nominal crane's peak E_u to 1e-3 relative."""
     from powervalve.sim.mujoco_plant import MujocoPlant

@@ -6,7 +6,10 @@ MuJoCo builds its own model from the URDF and integrates it with its own RK4 on
 joint torques by computed torque on MuJoCo's own M and bias forces: a_u = −M_uu⁻¹
 (M_ua a_a + c_u), τ_a = M_aa a_a + M_au a_u + c_a, with τ_u = 0. Joint limits and contacts
 are off, as in the valve's model. E_u is MuJoCo's too: ½ v_uᵀ M_uu v_u from its mass
-matrix, and the potential from ``mj_energyPos`` at q and at (q_a, q_u⁰).
+matrix, and the potential from ``mj_energyPos`` at q and at (q_a, q_u⁰), or, where the
+system measures E_u about an equilibrium that moves with q_a, at MuJoCo's own static
+equilibrium (q_a, q_u*(q_a)): Newton on MuJoCo's gravity forces on the unactuated joints,
+from the last one.
 
 Joints: revolute, continuous and prismatic (MuJoCo's hinge and slide). A continuous joint's
 (cos, sin) in Pinocchio is an angle in MuJoCo.
@@ -16,6 +19,7 @@ from __future__ import annotations
 
 import math
 import os
+from typing import Any
 
 import numpy as np
 
@@ -27,6 +31,11 @@ from .plants import Sensors
 #: MuJoCo steps per sample by default: 0.5 ms at the crane's 5 ms period, short enough that
 #: the torque held over a step keeps a_a within about 1e-4 of its command.
 DEFAULT_STEPS = 10
+
+
+#: MuJoCo's own static equilibrium (:meth:`MujocoPlant._equilibrate`): Newton steps at
+#: most, the residual relative to the gravity scale, and the forward-difference step [rad, m].
+EQUILIBRIUM_STEPS, EQUILIBRIUM_TOLERANCE, FD_STEP = 20, 1e-12, 1e-7
 
 
 class MujocoPlant:
@@ -94,6 +103,8 @@ class MujocoPlant:
         q_rest = system.neutral()
         self._rest_u = self._to_qpos(q_rest)  # qpos with every unactuated joint at rest
         self._qpos_u = np.array([self._qpos_index(i) for i in system.idx_u])
+        self._moving = system.equilibrium_moves
+        self._last_u = self._rest_u[self._qpos_u].copy()  # the last equilibrium's q_u
 
     def _qpos_index(self, iv: int) -> int:
         return int(self.model.jnt_qposadr[self.model.dof_jntid[self._dof[iv]]])
@@ -113,6 +124,36 @@ class MujocoPlant:
                 q[iq], q[iq + 1] = math.cos(qpos[adr]), math.sin(qpos[adr])
         return q
 
+    def _gravity_u(self, r: Any) -> np.ndarray:
+        """MuJoCo's gravity forces on the unactuated joints at r.qpos (bias forces at rest)."""
+        self._mj.mj_forward(self.model, r)
+        return r.qfrc_bias[self._dof_u].copy()
+
+    def _equilibrate(self, r: Any) -> None:
+        """r.qpos[u] ← the static equilibrium at r's actuated posture: Newton from the last
+        one on g_u = 0, with a forward-difference Jacobian; the last one where it fails."""
+        iu, n = self._qpos_u, self._qpos_u.size
+        r.qvel[:] = 0.0
+        r.qpos[iu] = self._last_u
+        for _ in range(EQUILIBRIUM_STEPS):
+            g = self._gravity_u(r)
+            if float(np.max(np.abs(g))) <= EQUILIBRIUM_TOLERANCE * (
+                1.0 + float(np.max(np.abs(r.qfrc_bias)))
+            ):
+                self._last_u = r.qpos[iu].copy()
+                return
+            x = r.qpos[iu].copy()
+            J = np.empty((n, n))
+            for j in range(n):
+                r.qpos[iu] = x
+                r.qpos[iu[j]] += FD_STEP
+                J[:, j] = (self._gravity_u(r) - g) / FD_STEP
+            try:
+                r.qpos[iu] = x - np.linalg.solve(J, g)
+            except np.linalg.LinAlgError:
+                break
+        r.qpos[iu] = self._last_u
+
     # ------------------------------------------------------------------ the Plant protocol
     def reset(self, q: np.ndarray, v: np.ndarray) -> None:
         q, v = self.system.check_state(q, v)
@@ -122,6 +163,7 @@ class MujocoPlant:
         d.qvel[self._dof] = v
         mj.mj_forward(self.model, d)
         self._actual = np.zeros(self.system.n_a)
+        self._last_u = self._rest_u[self._qpos_u].copy()
         if self.sensors is not None:
             self.sensors.reset()
 
@@ -142,7 +184,10 @@ class MujocoPlant:
         kinetic = 0.5 * float(vu @ self._M[self._ix["uu"]] @ vu)
         mj.mj_energyPos(m, d)
         r.qpos[:] = d.qpos
-        r.qpos[self._qpos_u] = self._rest_u[self._qpos_u]
+        if self._moving:
+            self._equilibrate(r)
+        else:
+            r.qpos[self._qpos_u] = self._rest_u[self._qpos_u]
         mj.mj_kinematics(m, r)
         mj.mj_comPos(m, r)
         mj.mj_energyPos(m, r)
