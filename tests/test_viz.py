@@ -80,47 +80,61 @@ def _chromium() -> str | None:
 PAGE_W, PAGE_H = 800, 600
 
 
-def _screenshot(chromium: str, html_path, png_path, profile, size: tuple[int, int]) -> np.ndarray:
-    """Screenshot a page in headless Chromium. Under --virtual-time-budget, Chromium 150 never
-    draws about one WebGL page in three; --timeout (a stop after at most 15 s of real time) draws them
-    in about 2 s. Each attempt still runs in its own process group, is killed whole after
-    45 s, and is retried (three attempts) with a fresh profile."""
+def _launch(chromium: str, html_path, png_path, profile, size: tuple[int, int]):
+    """One headless Chromium that screenshots a page, in its own process group. Under
+    --virtual-time-budget, Chromium 150 never draws about one WebGL page in three;
+    --timeout (a stop after at most 15 s of real time) draws them in about 1 s."""
+    cmd = [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
+           "--enable-unsafe-swiftshader", "--disable-background-networking",
+           "--disable-component-update", "--disable-sync", "--no-first-run",
+           "--disable-default-apps", "--allow-file-access-from-files",
+           f"--user-data-dir={profile}", f"--window-size={size[0]},{size[1]}",
+           "--timeout=15000", f"--screenshot={png_path}", f"file://{html_path}"]  # fmt: skip
+    return subprocess.Popen(
+        cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
+
+
+def _screenshots(chromium: str, pages: dict[str, Path], tmp: Path) -> dict[str, np.ndarray]:
+    """Every page drawn at PAGE_W x PAGE_H, one headless Chromium per page, all at once (each
+    mostly waits: about 0.6 s of CPU in 1.2 s). Each attempt is killed whole after 45 s, and
+    a page that did not draw is tried again with a fresh profile (three attempts). A grid of
+    the pages as iframes in one launch was tried: Chromium 150 never finishes it (five WebGL
+    contexts under a virtual time budget)."""
     import os
     import signal
 
     import matplotlib.image as mpimg
 
+    shots: dict[str, np.ndarray] = {}
     for attempt in range(3):
-        cmd = [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
-               "--enable-unsafe-swiftshader", "--disable-background-networking",
-               "--disable-component-update", "--disable-sync", "--no-first-run",
-               "--disable-default-apps", "--allow-file-access-from-files",
-               f"--user-data-dir={profile}-{attempt}", f"--window-size={size[0]},{size[1]}",
-               "--timeout=15000", f"--screenshot={png_path}", f"file://{html_path}"]  # fmt: skip
-        proc = subprocess.Popen(
-            cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
-        )
-        try:
-            proc.wait(timeout=45)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-            continue
-        if proc.returncode == 0 and os.path.exists(png_path):
-            return mpimg.imread(str(png_path))[..., :3]
-    raise AssertionError(f"headless Chromium did not produce {png_path} in 3 attempts")
-
-
-def _screenshots(chromium: str, pages: dict[str, Path], tmp: Path) -> dict[str, np.ndarray]:
-    """Every page drawn at PAGE_W x PAGE_H, one headless Chromium per page (a few seconds
-    each). A grid of the pages as iframes in one launch was tried: Chromium 150 never
-    finishes it (five WebGL contexts under a virtual time budget)."""
-    return {
-        name: _screenshot(
-            chromium, path, tmp / f"{name}.png", tmp / f"profile-{name}", (PAGE_W, PAGE_H)
-        )
-        for name, path in pages.items()
-    }
+        todo = [name for name in pages if name not in shots]
+        if not todo:
+            break
+        procs = {
+            name: _launch(
+                chromium,
+                pages[name],
+                tmp / f"{name}.png",
+                tmp / f"profile-{name}-{attempt}",
+                (PAGE_W, PAGE_H),
+            )  # fmt: skip
+            for name in todo
+        }
+        for name, proc in procs.items():
+            try:
+                proc.wait(timeout=45)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+                continue
+            png = tmp / f"{name}.png"
+            if proc.returncode == 0 and png.exists():
+                shots[name] = mpimg.imread(str(png))[..., :3]
+    missing = [name for name in pages if name not in shots]
+    if missing:
+        raise AssertionError(f"headless Chromium did not draw {missing} in 3 attempts")
+    return shots
 
 
 @pytest.fixture(scope="module")
