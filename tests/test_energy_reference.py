@@ -233,3 +233,34 @@ def test_a_hoist_moves_the_potential_but_not_the_equilibrium():
         q = pin.integrate(default.model, default.neutral(), rng.uniform(-0.4, 0.4, default.nv))
         v = rng.normal(size=default.nv)
         assert default.energy(q, v) == rest.energy(q, v)
+
+
+def test_tracking_through_a_neutral_posture_stays_finite():
+    """A passive joint whose axis the actuated one tilts: at the tilt where the axis is
+    vertical, gravity does not hold it (∂g_u/∂q_u = 0, no equilibrium to follow). E_u stays
+    finite and continuous there, and the valve runs through it."""
+    from .conftest import inertial
+
+    urdf = (
+        '<robot name="tilt"><link name="base"/>'
+        f'<link name="l1">{inertial(0.5, "0 0 -0.1", 0.01)}</link>'
+        f'<link name="l2">{inertial(1.0, "0.3 0 0", 0.01)}</link>'
+        '<joint name="tilt" type="revolute"><parent link="base"/><child link="l1"/>'
+        '<origin xyz="0 0 0"/><axis xyz="1 0 0"/>'
+        '<limit lower="-3" upper="3" effort="10" velocity="10"/></joint>'
+        '<joint name="swing" type="revolute"><parent link="l1"/><child link="l2"/>'
+        '<origin xyz="0 0 -0.2" rpy="0.6 0 0"/><axis xyz="0 0 1"/>'
+        '<limit lower="-3" upper="3" effort="0" velocity="10"/></joint></robot>'
+    )
+    system = pv.UnderactuatedSystem(pv.urdf.build_model(urdf), ["swing"], rest={"swing": -1.2})
+    assert system.energy_reference == "equilibrium"  # stable at the neutral tilt
+    energies = []
+    for tilt in np.linspace(0.0, -1.2, 121):  # through -0.6, where the swing axis is vertical
+        q = system.configuration({"tilt": float(tilt)})
+        q[1] += 0.4
+        energies.append(system.energy(q, np.array([0.0, 0.5])))
+    assert np.all(np.isfinite(energies)) and min(energies) > -1e-9
+    valve = pv.PowerValve(system, 0.01, 0.005)
+    ref = pv.PDReference(system, [(0.0, {"tilt": -1.2})], kp=4.0, kd=4.0)
+    tr = pv.rollout(valve, ref, system.neutral(), duration=3.0)
+    assert np.all(np.isfinite(tr.energy)) and tr.energy.min() > -1e-9 * 0.01

@@ -107,9 +107,15 @@ def test_far_gate_gives_what_the_full_prediction_gives(tmp_path, monkeypatch):
             a_ref = rng.uniform(-1, 1, s.n_a)
             E = s.energy(q, v)
             limit = abs(E) * rng.uniform(1.0, 4.0) + 1e-3
-            fast = pv.PowerValve(s, limit, 0.005, braking_lookahead=False).filter(q, v, a_ref)
+            # each on a copy of the system that has tracked nothing yet: where E_u is measured
+            # about a moving equilibrium, each posture is tracked from the one before, equal
+            # only within Newton's tolerance, and the search's choices can amplify that
+            # (1.4e-8 on the free-flyer arm, whose candidates' end states differ by 1e-3)
+            fast = pv.PowerValve(s.with_model(s.model), limit, 0.005, braking_lookahead=False)
+            fast = fast.filter(q, v, a_ref)
             monkeypatch.setattr(predictive_mod, "FAR_FRACTION", -np.inf)
-            full = pv.PowerValve(s, limit, 0.005, braking_lookahead=False).filter(q, v, a_ref)
+            full = pv.PowerValve(s.with_model(s.model), limit, 0.005, braking_lookahead=False)
+            full = full.filter(q, v, a_ref)
             monkeypatch.undo()
             np.testing.assert_array_equal(fast.acceleration, full.acceleration)
             assert (fast.status, fast.active) == (full.status, full.active)

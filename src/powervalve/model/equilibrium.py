@@ -11,6 +11,7 @@ first-order prediction from the last equilibrium (the implicit function theorem:
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -26,8 +27,8 @@ NEWTON_STEPS = 50
 NEWTON_TOLERANCE = 1e-12
 #: An eigenvalue of ∂g_u/∂q_u below this (relative to the gravity scale) is neutral.
 STIFFNESS_TOLERANCE = 1e-9
-#: Tracking stops once a Newton step is this small (its Euclidean norm) [rad or m]: Newton converges
-#: quadratically, so the posture is then exact to about its square. (At 1e-4 the arm of
+#: Tracking stops once a Newton step is this small (its Euclidean norm) [rad or m]: Newton
+#: converges quadratically, so the posture is then exact to about its square. (At 1e-4 the arm of
 #: examples/vertical_arm_3link.toml peaked at 1.0004 E_umax: P_g's error is first order.)
 STEP_TOLERANCE = 1e-7
 #: ... and takes at most this many steps from its prediction (then starts cold).
@@ -73,16 +74,59 @@ def stiffness(system: UnderactuatedSystem, q: np.ndarray) -> tuple[np.ndarray, n
     return np.linalg.eigh(0.5 * (K[system.ix_uu] + K[system.ix_uu].T))
 
 
+#: :func:`lowest_equilibrium`'s descent: steps at most, the longest step [rad or m], the step
+#: out of a maximum or saddle along its most negative curvature, and backtracking halvings.
+DESCENT_STEPS, LONGEST_STEP, ESCAPE_STEP, HALVINGS = 100, 0.5, 0.3, 30
+
+
+def lowest_equilibrium(
+    system: UnderactuatedSystem, q_start: np.ndarray, data: pin.Data | None = None
+) -> np.ndarray | None:
+    """A stable static equilibrium at q_start's actuated posture: a local minimum of U over
+    q_u, by a modified Newton descent from q_start (Newton steps on the curvatures' moduli,
+    so that a maximum or a saddle repels; out of one along its most negative curvature; a
+    backtracking line search on U). None where the minimum is neutral (an eigenvalue of
+    ∂g_u/∂q_u within the tolerance) or none is found (U unbounded below: a free-flyer)."""
+    m, su, ix_uu = system.model, system.su, system.ix_uu
+    d = data if data is not None else m.createData()
+    q = np.array(q_start, dtype=float)
+    scale = gravity_scale(system, q)
+    floor = STIFFNESS_TOLERANCE * scale
+    U = pin.computePotentialEnergy(m, d, q)
+    for _ in range(DESCENT_STEPS):
+        K = pin.computeGeneralizedGravityDerivatives(m, d, q)
+        g = np.array(d.g[su])
+        if not (np.all(np.isfinite(K)) and np.all(np.isfinite(g))):
+            return None
+        eig, vec = np.linalg.eigh(0.5 * (K[ix_uu] + K[ix_uu].T))
+        if float(np.max(np.abs(g), initial=0.0)) <= NEWTON_TOLERANCE * scale:
+            if eig[0] > floor:
+                return q
+            if eig[0] >= -floor:
+                return None  # neutral
+            direction = vec[:, 0] * ESCAPE_STEP
+        else:
+            direction = -vec @ ((vec.T @ g) / np.maximum(np.abs(eig), floor))
+        size = float(np.linalg.norm(direction))
+        if size > LONGEST_STEP:
+            direction *= LONGEST_STEP / size
+        step, t = np.zeros(system.nv), 1.0
+        for _ in range(HALVINGS):
+            step[su] = t * direction
+            x = pin.integrate(m, q, step)
+            U_x = pin.computePotentialEnergy(m, d, x)
+            if U_x <= U + 1e-14 * (1.0 + abs(U)):  # downhill, or level within round-off
+                break
+            t *= 0.5
+        else:
+            return None
+        q, U = x, U_x
+    return None
+
+
 def stable_equilibrium(system: UnderactuatedSystem, q_start: np.ndarray) -> np.ndarray | None:
-    """The equilibrium found from q_start where it is stable (every eigenvalue of
-    ∂g_u/∂q_u above the neutral tolerance), else None."""
-    q = solve_equilibrium(system, q_start)
-    if q is None:
-        return None
-    eig, _ = stiffness(system, q)
-    if eig.size and eig[0] <= STIFFNESS_TOLERANCE * gravity_scale(system, q):
-        return None
-    return q
+    """A stable equilibrium near q_start (:func:`lowest_equilibrium`), else None."""
+    return lowest_equilibrium(system, q_start)
 
 
 class EquilibriumTracker:
@@ -110,11 +154,16 @@ class EquilibriumTracker:
         self._G = self._sensitivity(pin.computeGeneralizedGravityDerivatives(m, self.data, self._q))
         self._start = self._q.copy()  # for a cold start, where tracking fails
         self._leader: EquilibriumTracker | None = None
+        self._floor = STIFFNESS_TOLERANCE * gravity_scale(system, self._q)
 
     def _sensitivity(self, K: np.ndarray) -> np.ndarray:
-        """∂q_u*/∂q_a = −K_uu⁻¹ K_ua (the implicit function theorem on g_u = 0)."""
+        """∂q_u*/∂q_a = −K_uu⁻¹ K_ua (the implicit function theorem on g_u = 0); zero where
+        K_uu is singular (a neutral posture: the prediction is then the last q_u)."""
         s = self.system
-        return self._neg_solve_matrix(K[s.ix_uu], K[s.ix_ua])
+        try:
+            return self._neg_solve_matrix(K[s.ix_uu], K[s.ix_ua])
+        except (ZeroDivisionError, np.linalg.LinAlgError):
+            return np.zeros((s.n_u, s.n_a))
 
     def follower(self) -> EquilibriumTracker:
         """A tracker for rollouts from the state this one tracks, on its own ``pin.Data``,
@@ -146,10 +195,12 @@ class EquilibriumTracker:
         dqa = qa - last[s.sqa] if self._flat else pin.difference(s.model, last, x)[s.sa]
         step[s.su] = self._G @ dqa
         found = self._newton(x + step if self._flat else pin.integrate(s.model, x, step))
-        if found is None:  # cold: from the first equilibrium's unactuated posture
-            cold = self._start.copy()
-            cold[s.sqa] = qa
-            found = solve_equilibrium(s, cold, self.data)
+        if found is None:  # the branch turned unstable, or tracking failed: descend
+            found = lowest_equilibrium(s, x, self.data)
+            if found is None:  # cold: from the first equilibrium's unactuated posture
+                cold = self._start.copy()
+                cold[s.sqa] = qa
+                found = lowest_equilibrium(s, cold, self.data)
             if found is not None:
                 self._G = self._sensitivity(
                     pin.computeGeneralizedGravityDerivatives(s.model, self.data, found)
@@ -160,22 +211,33 @@ class EquilibriumTracker:
         return found
 
     def _newton(self, x: np.ndarray) -> np.ndarray | None:
-        """Newton on g_u = 0 from x; None where it does not converge in TRACKING_STEPS (a
-        non-finite step never passes the test)."""
+        """Newton on g_u = 0 from x; None where it does not converge in TRACKING_STEPS, where
+        a step is not finite, or where it converges to an unstable equilibrium."""
         s, step, data, solve = self.system, self._step, self.data, self._neg_solve
         m, su, ix_uu, flat = s.model, s.su, s.ix_uu, self._flat
         for i in range(TRACKING_STEPS):
             K = pin.computeGeneralizedGravityDerivatives(m, data, x)
             try:
                 step[su] = solve(K[ix_uu], data.g[su])
-            except np.linalg.LinAlgError:
+            except (ZeroDivisionError, np.linalg.LinAlgError):
+                return None
+            size = float(step.dot(step))
+            if not size < math.inf:  # a singular K_uu or a non-finite posture
                 return None
             x = x + step if flat else pin.integrate(m, x, step)
-            if float(step.dot(step)) <= self._tolerance2:
+            if size <= self._tolerance2:
+                if not self._stable(K[ix_uu]):  # past a neutral posture: a maximum now
+                    return None
                 if i > 0:  # the prediction missed: ∂q_u*/∂q_a anew (else it still serves)
                     self._G = self._sensitivity(K)
                 return x
         return None
+
+    def _stable(self, K_uu: np.ndarray) -> bool:
+        """Every eigenvalue of ∂g_u/∂q_u above the neutral tolerance (U has a minimum)."""
+        if K_uu.shape[0] == 1:
+            return float(K_uu[0, 0]) > self._floor
+        return float(np.linalg.eigvalsh(0.5 * (K_uu + K_uu.T))[0]) > self._floor
 
 
 #: The energy references: E_u's potential from the fixed rest posture, from the moving
@@ -192,16 +254,21 @@ FIXED_SAMPLES, FIXED_SEED = 6, 20261217
 
 
 def equilibrium_is_fixed(system: UnderactuatedSystem, q_eq: np.ndarray) -> bool:
-    """True when q_eq's unactuated posture stays an equilibrium (g_u = 0 to 1e-12 of the
-    gravity scale) at random actuated postures: q_u* does not move with q_a, as a crane's
-    payload under a hoist, so E_u about it is E_u from that fixed posture."""
+    """True when q_eq's unactuated posture stays a stable equilibrium (g_u = 0 to 1e-12 of
+    the gravity scale, ∂g_u/∂q_u positive definite) at random actuated postures: q_u* does
+    not move with q_a, as a crane's payload under a hoist, so E_u about it is E_u from that
+    fixed posture."""
     m, d = system.model, system.model.createData()
     rng = np.random.default_rng(FIXED_SEED)
     for _ in range(FIXED_SAMPLES):
         q = pin.integrate(m, pin.neutral(m), rng.uniform(-1.0, 1.0, m.nv))
         q[system.squ] = q_eq[system.squ]
         g = pin.computeGeneralizedGravity(m, d, q)
-        if float(np.max(np.abs(g[system.su]), initial=0.0)) > 1e-12 * gravity_scale(system, q):
+        scale = gravity_scale(system, q)
+        if float(np.max(np.abs(g[system.su]), initial=0.0)) > 1e-12 * scale:
+            return False
+        eig, _ = stiffness(system, q)
+        if eig.size and eig[0] <= STIFFNESS_TOLERANCE * scale:
             return False
     return True
 
