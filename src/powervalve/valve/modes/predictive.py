@@ -92,7 +92,8 @@ class PredictiveValve(ValveMode):
         out, flow = self.one_sample(st, a_ref, box)
         if self.guard is None:
             return out
-        # a reference that only the automatic shedding changed is no busier than its own
+        # where the valve sheds by itself nearly every step is active: a reference it only
+        # shaped (shed, or pulled into the box) and accepted is no busier than the reference
         shed_only = self.sheds_swing and out.active and out.beta == 1.0
         return self.guard.check(st, a_ref, out, flow, box, shed_only)
 
