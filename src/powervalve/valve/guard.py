@@ -82,8 +82,7 @@ class BrakingGuard:
         one-sample choice toward the brake, at the evaluated state ``st``. ``flow``: the energy
         flow of the prediction that accepted the reference [W] (for the rough account);
         ``box``: the step's admissible box, with limits; ``shed_only``: the output is the
-        reference as the automatic shedding shaped it, accepted (no busier than the
-        reference: the rough account and the gate may skip the rollout)."""
+        reference as the automatic shedding shaped it, accepted (no busier than it)."""
         ev = self._ev
         q, v = st.q, st.v
         E0 = out.energy
