@@ -95,6 +95,10 @@ def test_lookahead_matches_an_independent_rollout(radius):
     assert abs(first - ref.energy[1]) <= 1e-6 * scale
 
 
+#: The one-sample valve's pendubot run is judged on its first seconds (its first move).
+ONE_SAMPLE_SECONDS = 4.0
+
+
 @pytest.mark.parametrize("elbow", ["revolute", "continuous"])
 def test_pendubot_holds_with_the_lookahead_and_not_without(elbow):
     """Also with the passive elbow on a continuous joint (nq = 3, nv = 2)."""
@@ -109,17 +113,18 @@ def test_pendubot_holds_with_the_lookahead_and_not_without(elbow):
         assert (system.nq, system.nv) == (3, 2)
     limit = sc.energy_limit
 
-    def run(**kw):
+    def run(duration=sc.duration, **kw):
         valve = pv.PowerValve(system, limit, sc.dt, **kw)
         return pv.rollout(
             valve,
             sc.reference(system),
             sc.initial_configuration(system),
-            duration=sc.duration,
+            duration=duration,
             substeps=sc.substeps,
         )
 
-    held, one_sample = run(), run(braking_lookahead=False)
+    # the one-sample valve's excess comes in the first move (1.5 E_umax passed by 1.1 s)
+    held, one_sample = run(), run(ONE_SAMPLE_SECONDS, braking_lookahead=False)
     assert system.energy_reference == "equilibrium"  # the default where gravity couples
     assert held.energy_peak.max() <= limit * (1 + 1e-3)
     # the one-sample valve notices too late: 1.84 E_umax (on the rest energy, 5 and more)
