@@ -16,6 +16,8 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import numpy as np
+
 #: Rollouts per step of the braking guard once it holds a certificate (the default of
 #: ``PowerValve(..., rollout_budget=)``): one re-certifies the step; None runs the full
 #: search every step.
@@ -37,6 +39,16 @@ class Certificate(NamedTuple):
     """dG/ds, the rollout's peak along the blend, as last measured [J] (0: unknown)."""
     stale: bool = False
     """The tail was applied since, without a check."""
+
+
+class Backup(NamedTuple):
+    """A backup the braking guard rolled out: the first sample's acceleration, the brake's
+    radius after it, the rollout's peak and E_u after the first sample."""
+
+    a: np.ndarray
+    radius: float
+    G: float
+    first: float
 
 
 def secant(s0: float, G0: float, s1: float, G1: float, slope: float) -> float:

@@ -6,14 +6,13 @@ blend toward the brake where the one-sample choice fails. The rollout itself is
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 
 from ..model.linalg import norm, solve
 from ..model.system import UnderactuatedSystem
 from .admissible import Box
-from .budget import DEFAULT_ROLLOUT_BUDGET, Certificate, next_blend, secant
+from .budget import DEFAULT_ROLLOUT_BUDGET, Backup, Certificate, next_blend, secant
 from .gate import LookaheadGate
 from .kernel import Evaluator, State
 from .lookahead import (
@@ -110,11 +109,13 @@ class BrakingGuard:
             self._certificate = None  # an unchecked step: no tail to fall back on
             return out
         cert = self._certificate
+        G = None  # the one-sample choice's peak, where the budget rolled it out already
         if self.budget is not None and cert is not None:
-            bounded = self._bounded(st, out, radius, target, T, cert, R if box is None else None)
+            bounded, G = self._bounded(st, out, radius, target, T, cert, R if box is None else None)
             if bounded is not None:
                 return bounded
-        G, _ = self._peak(q, v, out.acceleration, radius)
+        if G is None:
+            G, _ = self._peak(q, v, out.acceleration, radius)
         if G <= target:
             # engaged once the rollout comes near the target: within a fraction of E_umax,
             # or of the rise of the rollout (a brake that lifts E_u by several limits is
@@ -145,22 +146,25 @@ class BrakingGuard:
                             power=float(st.w @ a) + st.b, active=True)  # fmt: skip
 
     def _bounded(self, st: State, out: ValveOutput, radius: float, target: float, T: float,
-                 cert: Certificate, R: float | None) -> ValveOutput | None:  # fmt: skip
+                 cert: Certificate, R: float | None) -> tuple[ValveOutput | None, float | None]:  # fmt: skip
         """Within the budget (:mod:`powervalve.valve.budget`): the blends the last steps
         point to, else the tail of the certificate's brake; None where they fail and the
         tail is not certified (stale, its brake outlasts the horizon, or, without limits, it
         leaves the ball max(|a_ref| = R, |a_iso|) that has shrunk since): the full search
-        follows."""
+        follows. Also returns the one-sample choice's peak where a try rolled it out (the
+        full search starts from it), else None."""
         aim = target - BRAKE_SLACK * (target - out.energy)
         s, last, slope = cert.next_s, (cert.s, cert.G), cert.slope
         budget = self.budget or 0
-        guess = s
+        guess, G_choice = s, None
         if budget > 1 and s < 1.0:
             s = 1.0  # the one-sample choice first, as the full search tries it
         for k in range(budget):
             tried = out if s >= 1.0 else self._blend(st, out, radius, s)
             G, first = self._peak(st.q, st.v, tried.acceleration, radius)
             slope = secant(*last, s, G, slope)
+            if s >= 1.0:
+                G_choice = G
             # the brake itself may stay above the target where the full search's least bad
             # choice left it (held within the prediction's tolerance), never rising
             if G <= target or (s == 0.0 and G <= cert.G):
@@ -170,7 +174,7 @@ class BrakingGuard:
                     radius, s, G, next_blend(s, G, slope, aim, True), slope
                 )
                 self._gate.checked(G, target, radius, engaged)
-                return tried._replace(predicted_peak=max(out.energy, first))
+                return tried._replace(predicted_peak=max(out.energy, first)), G_choice
             s, last = (
                 (guess if k == 0 and guess < s else next_blend(s, G, slope, aim, False)),
                 (s, G),
@@ -185,11 +189,12 @@ class BrakingGuard:
         a = brake(v_a, r, self.dt)
         if cert.stale or not complete or (R is not None and not self._in_ball(st, a, R)):
             self._certificate = cert._replace(next_s=s, slope=slope)
-            return None
+            return None, G_choice
         self._certificate = cert._replace(next_s=s, slope=slope, stale=True)
         self._brake_radius = cert.radius
-        return out._replace(acceleration=a, beta=BRAKE_BETA, power=float(st.w @ a) + st.b,
+        tail = out._replace(acceleration=a, beta=BRAKE_BETA, power=float(st.w @ a) + st.b,
                             active=True, predicted_peak=max(out.energy, cert.G))  # fmt: skip
+        return tail, G_choice
 
     def _in_ball(self, st: State, a: np.ndarray, R: float) -> bool:
         """|a| ≤ max(R, |a_iso|): within the admissible ball without limits."""
@@ -264,8 +269,8 @@ class BrakingGuard:
             cert,
         )
 
-    def _harder(self, st: State, out: ValveOutput, R: float, backup: _Backup, target: float,
-                box: Box | None, carried: float | None) -> tuple[_Backup, float | None] | None:  # fmt: skip
+    def _harder(self, st: State, out: ValveOutput, R: float, backup: Backup, target: float,
+                box: Box | None, carried: float | None) -> tuple[Backup, float | None] | None:  # fmt: skip
         """The brake at the check's radius fails: try harder ones, the lowest kept (and
         carried to the next step: its radius). Returns None where the one-sample choice
         holds with the hardest brake after it, else (the best backup, the one-sample
@@ -297,29 +302,29 @@ class BrakingGuard:
             return None
         if box is not None:
             a_ext = box.lowest(st.w)
-            tried = _Backup(a_ext, math.inf, *self._peak(q, v, a_ext, math.inf))
+            tried = Backup(a_ext, math.inf, *self._peak(q, v, a_ext, math.inf))
             if tried.G < backup.G:
                 return tried, G_h  # the one-sample choice with the same brake after it
         return backup, None
 
-    def _braking(self, st: State, radius: float) -> _Backup:
+    def _braking(self, st: State, radius: float) -> Backup:
         """The brake from now at ``radius`` (within the limits), rolled out."""
         a = self._brake_now(st, radius)
-        return _Backup(a, radius, *self._peak(st.q, st.v, a, radius))
+        return Backup(a, radius, *self._peak(st.q, st.v, a, radius))
 
     def _brake_now(self, st: State, radius: float) -> np.ndarray:
         """The brake's first sample from the state, at ``radius`` within the limits."""
         v_a = st.v[self.system.sa]
         return brake(v_a, fitting_radius(v_a, self.limit, radius), self.dt)
 
-    def _lower(self, st: State, backup: _Backup, radius: float) -> _Backup:
+    def _lower(self, st: State, backup: Backup, radius: float) -> Backup:
         """The brake at ``radius`` where it peaks lower than ``backup``, else ``backup``."""
         tried = self._braking(st, radius)
         if tried.G < backup.G:
             return tried
         return backup
 
-    def _least_bad(self, st: State, out: ValveOutput, backup: _Backup, G: float, target: float,
+    def _least_bad(self, st: State, out: ValveOutput, backup: Backup, G: float, target: float,
                    T: float) -> ValveOutput:  # fmt: skip
         """Even braking now cannot hold the bound: brake or go on, whichever peaks lower;
         reported unless that peak is within the prediction's tolerance."""
@@ -338,13 +343,3 @@ class BrakingGuard:
             status=status,
             predicted_peak=max(out.energy, backup.first),
         )
-
-
-class _Backup(NamedTuple):
-    """A backup the guard rolled out: the first sample's acceleration, the brake's radius
-    after it, the rollout's peak and E_u after the first sample."""
-
-    a: np.ndarray
-    radius: float
-    G: float
-    first: float
