@@ -11,6 +11,7 @@ import pytest
 
 import powervalve as pv
 from powervalve.model import isolation
+from powervalve.model.integrate import rk4_step
 from powervalve.valve import lookahead as braking
 from powervalve.valve.lookahead import BrakingLookahead, brake, brake_samples
 
@@ -93,6 +94,35 @@ def test_lookahead_matches_an_independent_rollout(radius):
     assert scale > 0.0
     assert abs(got - expected) <= 1e-3 * scale, (got, expected, scale)
     assert abs(first - ref.energy[1]) <= 1e-6 * scale
+
+
+@pytest.mark.parametrize("scenario", ["battery/pendubot.toml", "vertical_arm_3link.toml"])
+def test_merged_steps_of_the_brake_keep_its_accuracy(scenario, monkeypatch):
+    """Far below the limit the brake's rest merges steps where E_u falls and a_u changes
+    slowly: on random states its peak stays within 3x the error of the unmerged rollout,
+    both against the same rollout converged (512 steps), with fewer steps. Merging 4 steps
+    without the a_u test fails it on the arm, and 32 steps on both chains."""
+    sc = pv.load_scenario(ROOT / "examples" / scenario)
+    system = sc.system()
+    rng = np.random.default_rng(7)
+    states = [(system.neutral() + rng.uniform(-0.5, 0.5, system.nq), rng.uniform(-1.5, 1.5, system.nv),
+               rng.uniform(-2.0, 2.0, system.n_a), float(rng.choice([0.0, 0.3, 1.0, 3.0])))
+              for _ in range(12)]  # fmt: skip
+
+    def peaks(energy_limit, steps=braking.BRAKE_STEPS):
+        monkeypatch.setattr(braking, "BRAKE_STEPS", steps)
+        look = BrakingLookahead(system, sc.dt, energy_limit=energy_limit)
+        return np.array([look.peak(q, v, a, r)[0] for q, v, a, r in states])
+
+    exact, plain = peaks(None, 512), peaks(None)
+    counted = []
+    monkeypatch.setattr(braking, "rk4_step", lambda *a: (counted.append(1), rk4_step(*a))[1])
+    merged = peaks(1e3)  # E_umax far above every state's E_u: merging allowed throughout
+    merged_steps = len(counted)
+    counted.clear()
+    peaks(None)
+    assert merged_steps < len(counted)
+    assert np.abs(merged - exact).max() <= 3.0 * np.abs(plain - exact).max()
 
 
 #: The one-sample valve's pendubot run is judged on its first seconds (its first move).

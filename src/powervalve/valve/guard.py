@@ -52,9 +52,9 @@ class BrakingGuard:
         self.limit = acceleration_limit  # with limits, every brake stays within them
         # over an uncertainty box, every vertex model rolls the brake out (members)
         self._lookahead: BrakingLookahead | WorstLookahead = (
-            BrakingLookahead(system, dt, limit=acceleration_limit)
+            BrakingLookahead(system, dt, limit=acceleration_limit, energy_limit=energy_limit)
             if members is None
-            else WorstLookahead(members, dt, limit=acceleration_limit)
+            else WorstLookahead(members, dt, limit=acceleration_limit, energy_limit=energy_limit)
         )
         self._brake_radius: float | None = None
         self._gate = LookaheadGate()

@@ -36,6 +36,19 @@ SUBSTEPS = 2
 #: straight line to zero), integrated in steps of half a sample, or in at most this many
 #: steps when it is longer (the cost of a check stays bounded on slow brakes).
 BRAKE_STEPS = 32
+#: The brake's rest merges its steps where they matter least. Where E_u at a node lies
+#: COARSE_HEADROOM of E_umax or more below the limit, has not risen since the last node, and
+#: a step twice as long would change a_u by at most COARSE_CHANGE of it, the next step
+#: spans twice as many of them, up to COARSE_MERGE; elsewhere one. Most rollouts of an
+#: active step peak within their first samples and fall through the rest, which this
+#: makes cheaper, while a rise or an approach to the limit is integrated on single steps.
+#: On 12 random states each of the pendubot and the 3-link arm, with merging wherever
+#: allowed, the peak errs by at most 2x the unmerged rollout's error (4.2e-4 J against
+#: 2.2e-4 J; 1.15e-3 J against 1.06e-3 J); merging up to 32 steps without the a_u condition
+#: errs by up to 0.97 J on the arm (tests/test_braking.py).
+COARSE_HEADROOM = 0.1
+COARSE_MERGE = 4
+COARSE_CHANGE = 0.5
 
 
 def brake_samples(speed: float, radius: float, dt: float) -> int:
@@ -74,8 +87,12 @@ class BrakingLookahead:
     exactly, and v_a reaches zero exactly); E_u at every step."""
 
     def __init__(self, system: UnderactuatedSystem, dt: float, horizon: float = HORIZON,
-                 limit: np.ndarray | None = None) -> None:  # fmt: skip
+                 limit: np.ndarray | None = None, energy_limit: float | None = None) -> None:  # fmt: skip
         self.system = system
+        # below this E_u the brake's rest may take merged steps (None: never)
+        self._coarse_below = (
+            None if energy_limit is None else (1.0 - COARSE_HEADROOM) * energy_limit
+        )
         self.dt = dt
         self.horizon = horizon
         self.limit = limit  # the actuators' acceleration limits: the brake stays within them
@@ -131,7 +148,37 @@ class BrakingLookahead:
         if rest <= 1e-9 * self.dt:
             return peak, first
         n = min(BRAKE_STEPS, max(1, math.ceil(rest / h - 1e-9)))
-        return self._run(q, v, rest / n, n, peak, duration <= self.horizon)[2], first
+        return self._rest(q, v, rest / n, n, peak, duration <= self.horizon), first
+
+    def _rest(
+        self, q: np.ndarray, v: np.ndarray, h: float, n: int, peak: float, stop: bool
+    ) -> float:
+        """The brake's rest: n steps of h, merged where E_u lies far enough below the limit,
+        does not rise, and a_u changes slowly (COARSE_HEADROOM, COARSE_CHANGE); the largest
+        E_u after each step."""
+        below = self._coarse_below
+        if below is None:
+            return float(self._run(q, v, h, n, peak, stop)[2])
+        m, held, integrate, su = self.system.model, self._held, self._integrate, self.system.su
+        accel, energy = held.acceleration, held.energy
+        left, k, last = n, 1, math.inf
+        k1 = accel(q, v)
+        while True:
+            q, v = rk4_step(m, q, v, k * h, accel, k1, integrate)
+            left -= k
+            if stop and left == 0:
+                v[self.system.sa] = 0.0  # the brake ends at rest (removes the rounding)
+            e = energy(q, v)
+            peak = max(peak, e)
+            if left == 0:
+                return peak
+            k0, k1 = k1, accel(q, v)
+            # merge where a twice as long step changes a_u by at most COARSE_CHANGE of it
+            # (RK4 resolves the motion there), E_u sits far below the limit and falls
+            a0, da = k0[su], k1[su] - k0[su]
+            slow = 4.0 * float(da.dot(da)) <= COARSE_CHANGE**2 * float(a0.dot(a0))
+            k = min(2 * k, COARSE_MERGE, left) if slow and e < below and e <= last else 1
+            last = e
 
 
 class WorstLookahead:
@@ -140,9 +187,12 @@ class WorstLookahead:
     the worst peak and the worst E_u after the first sample."""
 
     def __init__(
-        self, members: list[UnderactuatedSystem], dt: float, limit: np.ndarray | None = None
-    ) -> None:
-        self.members = [BrakingLookahead(m, dt, limit=limit) for m in members]
+        self, members: list[UnderactuatedSystem], dt: float, limit: np.ndarray | None = None,
+        energy_limit: float | None = None,
+    ) -> None:  # fmt: skip
+        self.members = [
+            BrakingLookahead(m, dt, limit=limit, energy_limit=energy_limit) for m in members
+        ]
 
     def peak(
         self, q: np.ndarray, v: np.ndarray, a_first: np.ndarray, radius: float
