@@ -22,6 +22,12 @@ import numpy as np
 #: ``PowerValve(..., rollout_budget=)``): one re-certifies the step; None runs the full
 #: search every step.
 DEFAULT_ROLLOUT_BUDGET = 2
+#: With a budget of two or more, a step tries the one-sample choice itself first, as the
+#: full search does, but after it failed only every CHOICE_RETRY-th step (the blend the
+#: slope points to first in between): where it keeps failing (tiago_dual's moves) a step
+#: then costs one rollout, and where it holds again (the end of a move) the valve returns
+#: to it within CHOICE_RETRY samples.
+CHOICE_RETRY = 4
 
 
 class Certificate(NamedTuple):
@@ -39,6 +45,9 @@ class Certificate(NamedTuple):
     """dG/ds, the rollout's peak along the blend, as last measured [J] (0: unknown)."""
     stale: bool = False
     """The tail was applied since, without a check."""
+    misses: int = 0
+    """Certified steps in a row since the one-sample choice itself last held or was last
+    tried and failed (CHOICE_RETRY)."""
 
 
 class Backup(NamedTuple):

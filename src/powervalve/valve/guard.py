@@ -12,7 +12,7 @@ import numpy as np
 from ..model.linalg import norm, solve
 from ..model.system import UnderactuatedSystem
 from .admissible import Box
-from .budget import DEFAULT_ROLLOUT_BUDGET, Backup, Certificate, next_blend, secant
+from .budget import CHOICE_RETRY, DEFAULT_ROLLOUT_BUDGET, Backup, Certificate, next_blend, secant
 from .gate import LookaheadGate
 from .kernel import Evaluator, State
 from .lookahead import (
@@ -156,8 +156,8 @@ class BrakingGuard:
         aim = target - BRAKE_SLACK * (target - out.energy)
         s, last, slope = cert.next_s, (cert.s, cert.G), cert.slope
         budget = self.budget or 0
-        guess, G_choice = s, None
-        if budget > 1 and s < 1.0:
+        guess, G_choice, misses = s, None, cert.misses + 1
+        if budget > 1 and s < 1.0 and cert.misses % CHOICE_RETRY == 0:
             s = 1.0  # the one-sample choice first, as the full search tries it
         for k in range(budget):
             tried = out if s >= 1.0 else self._blend(st, out, radius, s)
@@ -171,8 +171,9 @@ class BrakingGuard:
                 engaged = s < 1.0 or target - G < ENGAGED_FRACTION * max(T, G - out.energy)
                 self._brake_radius = radius if engaged else None
                 self._certificate = Certificate(
-                    radius, s, G, next_blend(s, G, slope, aim, True), slope
-                )
+                    radius, s, G, next_blend(s, G, slope, aim, True), slope,
+                    misses=0 if s >= 1.0 else misses,
+                )  # fmt: skip
                 self._gate.checked(G, target, radius, engaged)
                 return tried._replace(predicted_peak=max(out.energy, first)), G_choice
             s, last = (
@@ -188,9 +189,9 @@ class BrakingGuard:
         )
         a = brake(v_a, r, self.dt)
         if cert.stale or not complete or (R is not None and not self._in_ball(st, a, R)):
-            self._certificate = cert._replace(next_s=s, slope=slope)
+            self._certificate = cert._replace(next_s=s, slope=slope, misses=misses)
             return None, G_choice
-        self._certificate = cert._replace(next_s=s, slope=slope, stale=True)
+        self._certificate = cert._replace(next_s=s, slope=slope, stale=True, misses=misses)
         self._brake_radius = cert.radius
         tail = out._replace(acceleration=a, beta=BRAKE_BETA, power=float(st.w @ a) + st.b,
                             active=True, predicted_peak=max(out.energy, cert.G))  # fmt: skip
