@@ -45,6 +45,9 @@ class Certificate(NamedTuple):
     """dG/ds, the rollout's peak along the blend, as last measured [J] (0: unknown)."""
     stale: bool = False
     """The tail was applied since, without a check."""
+    drift: float = 0.0
+    """How far the last step's peak at its first blend came above what this certificate's
+    slope predicted for it [J] (≥ 0): the next blend aims that much lower."""
     misses: int = 0
     """Certified steps in a row since the one-sample choice itself last held or was last
     tried and failed (CHOICE_RETRY)."""

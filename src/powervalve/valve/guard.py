@@ -159,9 +159,12 @@ class BrakingGuard:
         guess, G_choice, misses = s, None, cert.misses + 1
         if budget > 1 and s < 1.0 and cert.misses % CHOICE_RETRY == 0:
             s = 1.0  # the one-sample choice first, as the full search tries it
+        drift = cert.drift
         for k in range(budget):
             tried = out if s >= 1.0 else self._blend(st, out, radius, s)
             G, first = self._peak(st.q, st.v, tried.acceleration, radius)
+            if k == 0:  # how far the state's drift lifted G above the certificate's line
+                drift = max(G - (cert.G + cert.slope * (s - cert.s)), 0.0)
             slope = secant(*last, s, G, slope)
             if s >= 1.0:
                 G_choice = G
@@ -171,8 +174,8 @@ class BrakingGuard:
                 engaged = s < 1.0 or target - G < ENGAGED_FRACTION * max(T, G - out.energy)
                 self._brake_radius = radius if engaged else None
                 self._certificate = Certificate(
-                    radius, s, G, next_blend(s, G, slope, aim, True), slope,
-                    misses=0 if s >= 1.0 else misses,
+                    radius, s, G, next_blend(s, G, slope, aim - drift, True), slope,
+                    drift=drift, misses=0 if s >= 1.0 else misses,
                 )  # fmt: skip
                 self._gate.checked(G, target, radius, engaged)
                 return tried._replace(predicted_peak=max(out.energy, first)), G_choice
