@@ -49,8 +49,8 @@ class Certificate(NamedTuple):
     """How far the last step's peak at its first blend came above what this certificate's
     slope predicted for it [J] (≥ 0): the next blend aims that much lower."""
     misses: int = 0
-    """Certified steps in a row since the one-sample choice itself last held or was last
-    tried and failed (CHOICE_RETRY)."""
+    """Steps in a row at which the one-sample choice itself did not hold (tried or not): a
+    step tries it first where this is a multiple of CHOICE_RETRY."""
 
 
 class Backup(NamedTuple):
