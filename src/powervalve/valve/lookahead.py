@@ -101,20 +101,38 @@ class BrakingLookahead:
         self._integrate = integrator(system.model)
 
     def _run(
-        self, q: np.ndarray, v: np.ndarray, h: float, n: int, peak: float, stop: bool
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        h: float,
+        n: int,
+        peak: float,
+        stop: bool,
+        below: float | None = None,
     ) -> tuple:  # type: ignore[type-arg]
         """n RK4 steps of h under the held a_a; the largest E_u after each. With ``stop``,
-        v_a ends at zero."""
-        m, held, integrate = self.system.model, self._held, self._integrate
+        v_a ends at zero. With ``below``, steps merge where E_u lies below it, does not rise,
+        and a_u changes slowly (COARSE_MERGE, COARSE_CHANGE)."""
+        m, held, integrate, su = self.system.model, self._held, self._integrate, self.system.su
         accel, energy = held.acceleration, held.energy
-        for i in range(n):
-            if i > 0:
-                peak = max(peak, energy(q, v))
-            q, v = rk4_step(m, q, v, h, accel, accel(q, v), integrate)
-        if stop:
-            v[self.system.sa] = 0.0  # the brake ends at rest (removes the rounding)
-        e = energy(q, v)
-        return q, v, max(peak, e), e
+        left, k, last = n, 1, math.inf
+        k1 = accel(q, v)
+        while True:
+            q, v = rk4_step(m, q, v, k * h, accel, k1, integrate)
+            left -= k
+            if stop and left == 0:
+                v[self.system.sa] = 0.0  # the brake ends at rest (removes the rounding)
+            e = energy(q, v)
+            peak = max(peak, e)
+            if left == 0:
+                return q, v, peak, e
+            k0, k1 = k1, accel(q, v)
+            grow = below is not None and e < below and e <= last
+            if grow:  # ... and a step twice as long changes a_u by at most COARSE_CHANGE of it
+                a0, da = k0[su], k1[su] - k0[su]
+                grow = 4.0 * float(da.dot(da)) <= COARSE_CHANGE**2 * float(a0.dot(a0))
+            k = min(2 * k, COARSE_MERGE, left) if grow else 1
+            last = e
 
     def peak(
         self, q: np.ndarray, v: np.ndarray, a_first: np.ndarray, radius: float
@@ -148,37 +166,8 @@ class BrakingLookahead:
         if rest <= 1e-9 * self.dt:
             return peak, first
         n = min(BRAKE_STEPS, max(1, math.ceil(rest / h - 1e-9)))
-        return self._rest(q, v, rest / n, n, peak, duration <= self.horizon), first
-
-    def _rest(
-        self, q: np.ndarray, v: np.ndarray, h: float, n: int, peak: float, stop: bool
-    ) -> float:
-        """The brake's rest: n steps of h, merged where E_u lies far enough below the limit,
-        does not rise, and a_u changes slowly (COARSE_HEADROOM, COARSE_CHANGE); the largest
-        E_u after each step."""
-        below = self._coarse_below
-        if below is None:
-            return float(self._run(q, v, h, n, peak, stop)[2])
-        m, held, integrate, su = self.system.model, self._held, self._integrate, self.system.su
-        accel, energy = held.acceleration, held.energy
-        left, k, last = n, 1, math.inf
-        k1 = accel(q, v)
-        while True:
-            q, v = rk4_step(m, q, v, k * h, accel, k1, integrate)
-            left -= k
-            if stop and left == 0:
-                v[self.system.sa] = 0.0  # the brake ends at rest (removes the rounding)
-            e = energy(q, v)
-            peak = max(peak, e)
-            if left == 0:
-                return peak
-            k0, k1 = k1, accel(q, v)
-            # merge where a twice as long step changes a_u by at most COARSE_CHANGE of it
-            # (RK4 resolves the motion there), E_u sits far below the limit and falls
-            a0, da = k0[su], k1[su] - k0[su]
-            slow = 4.0 * float(da.dot(da)) <= COARSE_CHANGE**2 * float(a0.dot(a0))
-            k = min(2 * k, COARSE_MERGE, left) if slow and e < below and e <= last else 1
-            last = e
+        stop = duration <= self.horizon
+        return self._run(q, v, rest / n, n, peak, stop, self._coarse_below)[2], first
 
 
 class WorstLookahead:
