@@ -35,10 +35,17 @@ PLANTS = {
 }
 RUNS = {
     "plan, no replanning": {},
+    "robust plan over the box": {"uncertainty": "box"},
     "whole replans every 0.5 s": {"replan": 0.5},
     "MPC 0.2 s, 3 iterations": {"replan": 0.2, "iterations": 3},
     "MPC 0.1 s, 2 iterations": {"replan": 0.1, "iterations": 2},
     "MPC 0.2 s, 3 it., identified": {"replan": 0.2, "iterations": 3, "identify": "box"},
+    "robust, then MPC identified": {
+        "replan": 0.2,
+        "iterations": 3,
+        "identify": "box",
+        "uncertainty": "box",
+    },
 }
 DURATION = 14.0
 #: The box the valve holds the bound over (the issue's): the plants above are two of its points.

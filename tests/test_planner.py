@@ -14,6 +14,7 @@ from powervalve.model.held_dynamics import HeldDynamics
 from powervalve.model.integrate import rk4_step
 from powervalve.plan.action_models import TargetAtRestModel
 from powervalve.plan.held_node import HeldAccelerationNode
+from powervalve.plan.members import Members
 from powervalve.sim import metrics
 
 from .conftest import CRANE_UNACTUATED, CRANE_URDF, ROOT, cart_pendulum_urdf, random_state, write
@@ -86,7 +87,7 @@ def test_derivatives_match_finite_differences(name, crane):
     system = crane if name == "tower_crane" else _battery_system(name)
     state = crocoddyl.StateMultibody(system.model)
     ones = np.ones(system.n_a)
-    model = HeldAccelerationNode(system, state, 0.02, 1.0, ones, ones, ones, 1e-2)
+    model = HeldAccelerationNode(Members([system]), state, 0.02, 1.0, ones, ones, ones, 1e-2)
     rng = np.random.default_rng(7)
     for _ in range(3):
         q, v = random_state(system, rng, 0.6)
@@ -108,7 +109,7 @@ def test_a_node_is_eq7_under_gravity_held_over_node_dt(name, crane):
         system.model.armature = np.full(system.nv, 0.04)
     state = crocoddyl.StateMultibody(system.model)
     ones = np.ones(system.n_a)
-    node = HeldAccelerationNode(system, state, 0.02, 1.0, None, None, ones, 1e-2)
+    node = HeldAccelerationNode(Members([system]), state, 0.02, 1.0, None, None, ones, 1e-2)
     held = HeldDynamics(system)
     rng = np.random.default_rng(11)
     for k in range(4):

@@ -26,6 +26,7 @@ import pinocchio as pin
 
 from ..model.system import UnderactuatedSystem
 from .backend import crocoddyl
+from .members import Members
 
 
 class Guarded:
@@ -123,6 +124,93 @@ class TargetAtRestModel(Guarded, crocoddyl.DifferentialActionModelAbstract):  # 
         if self._free:
             self._Gx[-1] = energy_gradient(s, q, v, self._v_tilde)
         data.Gx = self._Gx
+
+
+class RobustTargetModel(Guarded, crocoddyl.DifferentialActionModelAbstract):  # type: ignore[misc]
+    """The terminal node of a robust plan: the target, and near rest on every member.
+
+    Equality rows on the actuated coordinates (member 0's: the members' are equal),
+    pin.difference(q_goal, q)_a = 0 and v_a = 0; then one row per member k, E_u^k ≤
+    E_goal^k + slack, in units of ``unit`` [J] (E_umax: rows of order one). One motion
+    cannot bring several models' swings exactly to rest, and an equality per member would
+    repeat rows wherever two members move alike (a payload's mass changes its energy, not
+    its motion).
+
+    The cost w Σ_k (E_u^k − E_goal^k) / unit draws every swing on toward rest, with the
+    Hessian of E_u^k at its rest posture (the stiffness ∂g_u/∂q_u, clipped at zero, and
+    M_uu): near rest E_u is quadratic, and the rows' linearisation alone converges slowly.
+    """
+
+    def __init__(self, members: Members, state: crocoddyl.StateMultibody, goals: list[np.ndarray],
+                 goal_energies: list[float], slack: float, unit: float, weight: float) -> None:  # fmt: skip
+        system, K = members.systems[0], members.count
+        n_a, nv = system.n_a, members.model.nv
+        rows = 2 * n_a + K
+        crocoddyl.DifferentialActionModelAbstract.__init__(self, state, n_a, 1, rows, 0)
+        self._unit = 1.0 / float(unit)
+        self._goal_energy = np.asarray(goal_energies, dtype=float)
+        self.g_lb = np.concatenate([np.zeros(2 * n_a), np.full(K, -np.inf)])
+        self.g_ub = np.concatenate([np.zeros(2 * n_a), (self._goal_energy + slack) * self._unit])
+        self.system, self.members = system, members
+        self.q_goal = np.array(goals[0], dtype=float)
+        self.error: BaseException | None = None
+        self._g = np.zeros(rows)
+        self._Gx = np.zeros((rows, 2 * nv))
+        self._Gx[np.arange(n_a, 2 * n_a), nv + np.asarray(system.idx_a)] = 1.0
+        self._v_tilde = np.zeros(members.nv)
+        self._w = float(weight) * self._unit
+        self._Lx = np.zeros(2 * nv)
+        self._Lxx = np.zeros((2 * nv, 2 * nv))
+        for k, member in enumerate(members.systems):
+            dq, dv = members.tangent(k)
+            u = np.asarray(member.idx_u)
+            self._Lxx[dq, dq][np.ix_(u, u)] = _stiffness(member, goals[k])
+            self._Lxx[dv, dv][np.ix_(u, u)] = pin.crba(member.model, member.data, goals[k])[
+                member.ix_uu
+            ]
+        self._Lxx *= self._w
+
+    def _calc(
+        self, data: crocoddyl.DifferentialActionDataAbstract, x: np.ndarray, u: np.ndarray | None
+    ) -> None:
+        s, n_a = self.system, self.system.n_a
+        g = self._g
+        for k, (member, q, v) in enumerate(self.members.split(x)):
+            if k == 0:
+                g[:n_a] = pin.difference(s.model, self.q_goal, q)[s.sa]
+                g[n_a : 2 * n_a] = v[s.sa]
+            g[2 * n_a + k] = member.energy(q, v) * self._unit
+        data.g = g
+        data.cost = (
+            self._w / self._unit * float(np.sum(g[2 * n_a :] - self._goal_energy * self._unit))
+        )
+        data.xout = np.zeros(self.members.model.nv)
+
+    def _calc_diff(
+        self, data: crocoddyl.DifferentialActionDataAbstract, x: np.ndarray, u: np.ndarray | None
+    ) -> None:
+        s, members, n_a = self.system, self.members, self.system.n_a
+        Gx, Lx = self._Gx, self._Lx
+        for k, (member, q, v) in enumerate(members.split(x)):
+            if k == 0:
+                Gx[:n_a, : s.nv] = pin.dDifference(s.model, self.q_goal, q, pin.ARG1)[s.sa]
+            grad = energy_gradient(member, q, v, self._v_tilde) * self._unit
+            dq, dv = members.tangent(k)
+            Gx[2 * n_a + k, dq], Gx[2 * n_a + k, dv] = grad[: members.nv], grad[members.nv :]
+            Lx[dq], Lx[dv] = grad[: members.nv], grad[members.nv :]
+        data.Gx = Gx
+        data.Lx = Lx * (self._w / self._unit)
+        data.Lxx = self._Lxx
+
+    def _poison(self, data: Any) -> None:
+        data.xout = np.full(self.members.model.nv, np.nan)
+
+
+def _stiffness(system: UnderactuatedSystem, q: np.ndarray) -> np.ndarray:
+    """∂g_u/∂q_u at q, symmetrised, its negative eigenvalues set to zero."""
+    K = pin.computeGeneralizedGravityDerivatives(system.model, system.data, q)[system.ix_uu]
+    eig, vec = np.linalg.eigh(0.5 * (K + K.T))
+    return (vec * np.maximum(eig, 0.0)).dot(vec.T)
 
 
 def energy_gradient(system: UnderactuatedSystem, q: np.ndarray, v: np.ndarray, v_tilde: np.ndarray,

@@ -23,9 +23,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..model.held_dynamics import ARMATURE_SCALE, actuated_armature
-from ..model.system import UnderactuatedSystem
 from .action_models import Guarded, energy_gradient
 from .backend import crocoddyl
+from .members import Members
 
 
 class HeldNodeData(crocoddyl.ActionDataAbstract):  # type: ignore[misc]
@@ -40,8 +40,9 @@ class HeldAccelerationNode(Guarded, crocoddyl.ActionModelAbstract):  # type: ign
     """A running node: control a_a held for ``node_dt``, the cost and rows above.
 
     Args:
-        system: The mechanism.
-        state: Its ``crocoddyl.StateMultibody``.
+        members: The mechanism, or it and the models of an uncertainty box
+            (:class:`~powervalve.plan.members.Members`): one energy row per member.
+        state: The members' stacked ``crocoddyl.StateMultibody``.
         node_dt: The node's duration [s].
         energy_bound: The planned bound on E_u [J] (E_umax less the planner's margin).
         acceleration_limit: Per actuated velocity coordinate [m/s², rad/s²], or None.
@@ -50,21 +51,23 @@ class HeldAccelerationNode(Guarded, crocoddyl.ActionModelAbstract):  # type: ign
         weight: w of the cost.
     """
 
-    def __init__(self, system: UnderactuatedSystem, state: crocoddyl.StateMultibody, node_dt: float,
+    def __init__(self, members: Members, state: crocoddyl.StateMultibody, node_dt: float,
                  energy_bound: float, acceleration_limit: np.ndarray | None,
                  velocity_limit: np.ndarray | None, scale: np.ndarray, weight: float) -> None:  # fmt: skip
-        n_a, nv = system.n_a, system.nv
+        system, K = members.systems[0], members.rows
+        n_a, nv = system.n_a, members.model.nv
         rows_a = 0 if acceleration_limit is None else n_a
         rows_v = 0 if velocity_limit is None else n_a
-        ng = 1 + rows_a + rows_v
+        ng = K + rows_a + rows_v
         crocoddyl.ActionModelAbstract.__init__(self, state, n_a, 1, ng, 0)
-        self.system = system
+        self.system, self.members = system, members
         self.error: BaseException | None = None
         self.node_dt = float(node_dt)
         # the dynamics: forward dynamics on the armature, RK4, in C++
-        self.armature = actuated_armature(system.model, ARMATURE_SCALE)
+        self.armature = [actuated_armature(m.model, ARMATURE_SCALE) for m in members.systems]
         arm = np.zeros(nv)
-        arm[system.idx_a] = self.armature
+        for idx, J in zip(members.actuated, self.armature, strict=True):
+            arm[idx] = J
         actuation = crocoddyl.ActuationModelFull(state)
         dam = crocoddyl.DifferentialActionModelFreeFwdDynamics(
             state, actuation, crocoddyl.CostModelSum(state, nv)
@@ -74,7 +77,7 @@ class HeldAccelerationNode(Guarded, crocoddyl.ActionModelAbstract):  # type: ign
         self._tau = np.zeros(nv)
         # the rows, each in units of its own bound (which is 1 there)
         self._energy_unit = 1.0 / float(energy_bound)
-        lb, ub = [np.array([-np.inf])], [np.ones(1)]
+        lb, ub = [np.full(K, -np.inf)], [np.ones(K)]
         for limit in (acceleration_limit, velocity_limit):
             if limit is not None:
                 lb.append(-np.ones(n_a))
@@ -88,11 +91,11 @@ class HeldAccelerationNode(Guarded, crocoddyl.ActionModelAbstract):  # type: ign
         self._Gx = np.zeros((ng, 2 * nv))
         self._Gu = np.zeros((ng, n_a))
         if self._inv_acc is not None:
-            self._Gu[1 : 1 + n_a] = np.diag(self._inv_acc)
-        if self._inv_vel is not None:
-            for i, j in enumerate(system.idx_a):  # v_a sits at nv + idx_a in x's tangent
-                self._Gx[1 + rows_a + i, nv + j] = self._inv_vel[i]
-        self._v_tilde = np.zeros(nv)
+            self._Gu[K : K + n_a] = np.diag(self._inv_acc)
+        if self._inv_vel is not None:  # member 0's v_a (the members' are equal)
+            for i, j in enumerate(system.idx_a):
+                self._Gx[K + rows_a + i, nv + j] = self._inv_vel[i]
+        self._v_tilde = np.zeros(members.nv)
 
     def createData(self) -> HeldNodeData:  # noqa: N802  (crocoddyl's name)
         return HeldNodeData(self)
@@ -101,32 +104,43 @@ class HeldAccelerationNode(Guarded, crocoddyl.ActionModelAbstract):  # type: ign
         data.xnext = np.full(self.state.nx, np.nan)
 
     def _calc(self, data: HeldNodeData, x: np.ndarray, u: np.ndarray | None) -> None:
-        s = self.system
+        s, K, energies = self.system, self.members.rows, self.members.energies
         u = np.zeros(s.n_a) if u is None else u
-        self._tau[s.sa] = u * self.armature
+        for idx, J in zip(self.members.actuated, self.armature, strict=True):
+            self._tau[idx] = u * J
         self.integrator.calc(data.inner, x, self._tau)
         data.xnext = data.inner.xnext
         data.cost = 0.5 * float(self._cost_w.dot(u * u))
-        q, v = x[: s.nq], x[s.nq :]
         g = data.g
-        g[0] = s.energy(q, v) * self._energy_unit  # eq. (3) generalised
+        for j, (_, q, v) in enumerate(self.members.split(x)):
+            for i, energy in enumerate(energies):
+                g[j * len(energies) + i] = energy(q, v) * self._energy_unit  # eq. (3)
         if self._inv_acc is not None:
-            g[1 : 1 + s.n_a] = u * self._inv_acc
+            g[K : K + s.n_a] = u * self._inv_acc
         if self._inv_vel is not None:
-            g[1 + self._rows_a :] = v[s.sa] * self._inv_vel
+            g[K + self._rows_a :] = x[self.members.count * s.nq :][s.sa] * self._inv_vel
         data.g = g
 
     def _calc_diff(self, data: HeldNodeData, x: np.ndarray, u: np.ndarray | None) -> None:
-        s = self.system
+        s, members = self.system, self.members
         u = np.zeros(s.n_a) if u is None else u
-        self._tau[s.sa] = u * self.armature
+        for idx, J in zip(members.actuated, self.armature, strict=True):
+            self._tau[idx] = u * J
         inner = data.inner
         self.integrator.calcDiff(inner, x, self._tau)
         data.Fx = inner.Fx
-        data.Fu = np.asarray(inner.Fu)[:, s.idx_a] * self.armature
+        Fu = np.asarray(inner.Fu)
+        data.Fu = sum(
+            Fu[:, idx] * J for idx, J in zip(members.actuated, self.armature, strict=True)
+        )
         data.Lu = self._cost_w * u
         data.Luu = self._Luu
         Gx = self._Gx
-        Gx[0] = energy_gradient(s, x[: s.nq], x[s.nq :], self._v_tilde) * self._energy_unit
+        V = len(members.judges)
+        for j, (_, q, v) in enumerate(members.split(x)):
+            dq, dv = members.tangent(j)
+            for i, judge in enumerate(members.judges):
+                grad = energy_gradient(judge, q, v, self._v_tilde) * self._energy_unit
+                Gx[j * V + i, dq], Gx[j * V + i, dv] = grad[: members.nv], grad[members.nv :]
         data.Gx = Gx
         data.Gu = self._Gu

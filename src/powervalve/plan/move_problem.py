@@ -26,11 +26,13 @@ from ..exceptions import ConfigurationError, PlanError, check_positive
 from ..model.integrate import checked_substeps
 from ..model.joint_values import set_actuated
 from ..model.system import UnderactuatedSystem
-from .action_models import TargetAtRestModel
+from ..model.uncertainty import ParameterBox
+from .action_models import RobustTargetModel, TargetAtRestModel
 from .backend import crocoddyl, mim_solvers
 from .goal import rest_posture
 from .held_node import HeldAccelerationNode
 from .inputs import Limit, check_within_limits, checked_limit, fastest_period
+from .members import Members
 from .planner_tuning import (
     CHUNK,
     CONTROL_WEIGHT,
@@ -42,6 +44,8 @@ from .planner_tuning import (
     QP_ITERATIONS,
     QP_TOLERANCE,
     RESIDUAL_FRACTION,
+    ROBUST_RESIDUAL,
+    ROBUST_WEIGHT,
     STALL,
     TERMINAL_SLACK,
     TERMINATION_TOLERANCE,
@@ -58,8 +62,12 @@ class MoveProblem:
     def __init__(self, system: UnderactuatedSystem, q0: np.ndarray, v0: np.ndarray | None,
                  target: Mapping[str, float | Sequence[float]] | np.ndarray, *, energy_limit: float,
                  acceleration_limit: Limit | None, velocity_limit: Limit | None, sample_dt: float,
-                 node_dt: float | None, substeps: int, margin: float) -> None:  # fmt: skip
+                 node_dt: float | None, substeps: int, margin: float,
+                 uncertainty: ParameterBox | None = None) -> None:  # fmt: skip
         self.system = system
+        self.members = Members.of(system, uncertainty)
+        """The models the plan holds the bound on: the system, and with ``uncertainty`` the
+        box's vertex models (a robust plan)."""
         q0, v0 = system.check_state(q0, np.zeros(system.nv) if v0 is None else v0)
         self.q0, self.v0 = q0.copy(), v0.copy()
         self.energy_limit = check_positive("energy_limit", energy_limit, "J")
@@ -83,15 +91,8 @@ class MoveProblem:
         self.goal_energy = system.energy(self.goal, np.zeros(system.nv))
         self.travel = np.abs(pin.difference(system.model, q0, self.goal)[system.sa])
         self.node_dt = self._node_spacing(node_dt)
-        self.state = crocoddyl.StateMultibody(system.model)
-        self.terminal = TargetAtRestModel(
-            system,
-            self.state,
-            self.goal,
-            held,
-            self.goal_energy,
-            TERMINAL_SLACK * self.energy_limit,
-        )
+        self.state = crocoddyl.StateMultibody(self.members.model)
+        self.terminal = self._terminal_node(q_target, held)
         self._terminal_rk = crocoddyl.IntegratedActionModelRK(
             self.terminal, crocoddyl.RKType.four, 0.0
         )
@@ -100,13 +101,29 @@ class MoveProblem:
         )
         self._scale = scale
         self._running: dict[float, HeldAccelerationNode] = {}
-        self.x0 = np.concatenate([self.q0, self.v0])
+        self.x0 = self.members.stack(self.q0, self.v0)
         self.seed: Plan | Seed | None = None
         """A previous plan to start from (``plan_move(..., initial_guess=...)``)."""
         self.verbose = False
         """Print the solver's iterations (mim-solvers' callbacks)."""
 
     # ------------------------------------------------------------------ building
+    def _terminal_node(
+        self, q_target: np.ndarray, held: np.ndarray
+    ) -> TargetAtRestModel | RobustTargetModel:
+        """The terminal node; sets each member's rest energy and the residual it may end with."""
+        members = self.members
+        goals = [self.goal] + [rest_posture(m, q_target)[0] for m in members.systems[1:]]
+        self.goal_energies = [m.energy(g, np.zeros(m.nv))
+                              for m, g in zip(members.systems, goals, strict=True)]  # fmt: skip
+        #: how far above its rest posture's E_u each member may end (a fraction of E_umax)
+        self.residual = ROBUST_RESIDUAL if members.robust else RESIDUAL_FRACTION
+        slack = TERMINAL_SLACK * self.residual * self.energy_limit
+        if members.robust:
+            return RobustTargetModel(members, self.state, goals, self.goal_energies, slack,
+                                     self.energy_limit, ROBUST_WEIGHT)  # fmt: skip
+        return TargetAtRestModel(self.system, self.state, self.goal, held, self.goal_energy, slack)
+
     def _node_spacing(self, node_dt: float | None) -> float:
         dt = self.sample_dt
         if node_dt is not None:
@@ -116,7 +133,7 @@ class MoveProblem:
 
     def running_model(self, bound: float) -> HeldAccelerationNode:
         if bound not in self._running:
-            self._running[bound] = HeldAccelerationNode(self.system, self.state, self.node_dt, bound,
+            self._running[bound] = HeldAccelerationNode(self.members, self.state, self.node_dt, bound,
                                                         self.acceleration_limit, self.velocity_limit,
                                                         self._scale, CONTROL_WEIGHT)  # fmt: skip
         return self._running[bound]
@@ -209,7 +226,7 @@ class MoveProblem:
                 return attempt
             tr = attempt.trajectory
             if tr is not None:  # nodes and target fine, the fine grid over the bound
-                bound -= 2.0 * (tr.peak_energy - self.energy_limit * (1.0 - 0.5 * self.margin))
+                bound -= 2.0 * (attempt.worst_peak - self.energy_limit * (1.0 - 0.5 * self.margin))
                 if bound < floor:
                     return attempt
                 solver, problem = self._solver(nodes, bound)
@@ -237,23 +254,31 @@ class MoveProblem:
 
     def check(self, attempt: Attempt, problem: crocoddyl.ShootingProblem, bound: float) -> Attempt:
         """Converged when the plan ends at the target at rest and keeps E_u within E_umax
-        (less half the margin): first on the nodes (cheap: their E_u within ``bound``),
-        then re-simulated on the fine grid, which decides. ``attempt.trajectory`` is set
-        only where the nodes pass."""
-        s = self.system
+        (less half the margin), on every member: first on the nodes (cheap: their E_u
+        within ``bound``), then re-simulated on the fine grid, which decides.
+        ``attempt.trajectory`` is set only where the nodes pass."""
         xs = problem.rollout(attempt.us)
-        if not self._at_target(xs[-1][: s.nq], xs[-1][s.nq :], attempt.nodes * self.node_dt):
+        duration = attempt.nodes * self.node_dt
+        if not all(self._at_target(k, q, v, duration)
+                   for k, (_, q, v) in enumerate(self.members.split(xs[-1]))):  # fmt: skip
             return attempt
         tolerance = bound + RESIDUAL_FRACTION * self.energy_limit
-        if any(s.energy(x[: s.nq], x[s.nq :]) > tolerance for x in xs):
+        judged = self.members.judged
+        if any(judged(q, v) > tolerance for x in xs for _, q, v in self.members.split(x)):
             return attempt
-        tr = self.resimulate(attempt.us)
-        if tr is None:
+        runs = [self.resimulate(attempt.us, m) for m in self.members.systems]
+        if any(tr is None for tr in runs):
             return attempt
-        attempt.trajectory = tr
-        attempt.residual = float(tr.energy[-1]) - self.goal_energy
-        within = tr.peak_energy <= self.energy_limit * (1.0 - 0.5 * self.margin)
-        if not self._at_target(tr.q[-1], tr.v[-1], tr.t[-1]):
+        attempt.runs = [tr for tr in runs if tr is not None]
+        attempt.trajectory = attempt.runs[0]
+        if self.members.robust:  # the judges' worst at the samples, as the valve measures it
+            attempt.judged_peak = max(judged(q, v) for tr in attempt.runs
+                                      for q, v in zip(tr.q, tr.v, strict=True))  # fmt: skip
+        attempt.residual = max(float(tr.energy[-1]) - e
+                               for tr, e in zip(attempt.runs, self.goal_energies, strict=True))  # fmt: skip
+        within = attempt.worst_peak <= self.energy_limit * (1.0 - 0.5 * self.margin)
+        if not all(self._at_target(k, tr.q[-1], tr.v[-1], tr.t[-1])
+                   for k, tr in enumerate(attempt.runs)):  # fmt: skip
             attempt.trajectory = None  # the nodes' model and the fine grid disagree
         elif within:
             attempt.status = PlanStatus.CONVERGED
@@ -269,22 +294,27 @@ class MoveProblem:
         per actuated coordinate [m/s or rad/s]."""
         return self.position_tolerance() / max(duration, self.sample_dt)
 
-    def _at_target(self, q: np.ndarray, v: np.ndarray, duration: float) -> bool:
-        """At the goal at rest: actuated joints within POSITION_TOLERANCE of the travel
-        (speeds likewise, per duration), E_u within RESIDUAL_FRACTION of E_umax above the
-        rest posture's."""
+    def _at_target(self, k: int, q: np.ndarray, v: np.ndarray, duration: float) -> bool:
+        """Member k at the goal at rest: actuated joints within POSITION_TOLERANCE of the
+        travel (speeds likewise, per duration), E_u within :attr:`residual` of E_umax
+        above its rest posture's."""
         s = self.system
         scale = self.position_tolerance()
         err = np.abs(pin.difference(s.model, self.goal, q)[s.sa])
         if not (np.all(err <= scale) and np.all(np.abs(v[s.sa]) <= self.speed_tolerance(duration))):
             return False
-        return s.energy(q, v) - self.goal_energy <= RESIDUAL_FRACTION * self.energy_limit
+        energy = self.members.systems[k].energy(q, v)
+        return energy - self.goal_energies[k] <= self.residual * self.energy_limit
 
-    def resimulate(self, us: list[np.ndarray]) -> FineGridRun | None:
-        """The plan on the fine grid, a_a held per sample (None where it diverges)."""
+    def resimulate(
+        self, us: list[np.ndarray], member: UnderactuatedSystem | None = None
+    ) -> FineGridRun | None:
+        """The plan on the fine grid of ``member`` (default: the system), a_a held per
+        sample (None where it diverges)."""
         per = int(round(self.node_dt / self.sample_dt))
-        return resimulate(self.system, self.q0, self.v0, np.repeat(np.array(us), per, axis=0),
-                          self.sample_dt, self.substeps, self.energy_limit)  # fmt: skip
+        return resimulate(member or self.system, self.q0, self.v0,
+                          np.repeat(np.array(us), per, axis=0), self.sample_dt, self.substeps,
+                          self.energy_limit)  # fmt: skip
 
     # ------------------------------------------------------------------ result
     def to_plan(self, attempt: Attempt, elapsed: float) -> Plan:
@@ -295,15 +325,16 @@ class MoveProblem:
             xs = np.array(problem.rollout(attempt.us))
         else:
             xs = self.x0[None, :]
-        q, v = xs[:, : s.nq], xs[:, s.nq :]
+        q, v = xs[:, : s.nq], xs[:, self.members.count * s.nq :][:, : s.nv]
         energy = np.array([s.energy(qk, vk) for qk, vk in zip(q, v, strict=True)])
         tr = attempt.trajectory
         return Plan(
             t=np.arange(N + 1) * self.node_dt, q=q, v=v, a=np.array(attempt.us).reshape(N, s.n_a),
             energy=energy, duration=N * self.node_dt, status=attempt.status,
             iterations=attempt.iterations, solve_time=elapsed, energy_limit=self.energy_limit,
-            energy_peak=tr.peak_energy if tr is not None else math.nan,
+            energy_peak=attempt.worst_peak if tr is not None else math.nan,
             residual_energy=attempt.residual, goal=self.goal.copy(), sample_dt=self.sample_dt,
             resimulated=tr, system=s, problem=attempt.problem, solver=attempt.solver,  # type: ignore[arg-type]
             lower_bound=attempt.lower_bound, longest_failed=attempt.longest_failed,
+            member_runs=tuple(attempt.runs) if self.members.robust else (),
         )  # fmt: skip

@@ -12,10 +12,12 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from ..model.system import UnderactuatedSystem
+from ..model.uncertainty import ParameterBox
 from .move_problem import Limit, MoveProblem
 from .objectives import Objective, objective_for
 from .planner_tuning import ENERGY_MARGIN
@@ -40,6 +42,7 @@ def plan_move(
     objective: Objective | None = None,
     initial_guess: Plan | Seed | None = None,
     max_iterations: int | None = None,
+    uncertainty: Mapping[str, Any] | ParameterBox | None = None,
     verbose: bool = False,
 ) -> Plan:
     """Plan a move from (q0, v0) to ``target`` at rest, with E_u ≤ energy_limit throughout.
@@ -70,6 +73,10 @@ def plan_move(
             the horizon tried), instead of a quintic.
         max_iterations: SQP iterations at most per solve (default: 100 for a fixed
             horizon, 30 for each horizon the minimum-time search tries).
+        uncertainty: An uncertainty box (as for :class:`powervalve.PowerValve`): plan one
+            motion that keeps E_u ≤ energy_limit on the system and on each of the box's
+            vertex models, and ends each of them within ROBUST_RESIDUAL · E_umax of rest (a
+            robust plan, :mod:`powervalve.plan.members`). None (default): the system alone.
         verbose: Print the solver's iterations (mim-solvers' callbacks).
 
     Returns:
@@ -87,7 +94,8 @@ def plan_move(
     )
     problem = MoveProblem(system, q0, v0, target, energy_limit=energy_limit,
                           acceleration_limit=acceleration_limit, velocity_limit=velocity_limit,
-                          sample_dt=sample_dt, node_dt=node_dt, substeps=substeps, margin=margin)  # fmt: skip
+                          sample_dt=sample_dt, node_dt=node_dt, substeps=substeps, margin=margin,
+                          uncertainty=None if uncertainty is None else ParameterBox.from_mapping(uncertainty))  # fmt: skip
     goal.check(problem.acceleration_limit, goal.horizon)
     problem.seed, problem.verbose = initial_guess, bool(verbose)
     result = goal.solve(problem)

@@ -10,7 +10,16 @@ ENERGY_MARGIN = 5e-3
 #: travel (and at rest to the same fraction of travel / duration).
 RESIDUAL_FRACTION = 2e-5
 POSITION_TOLERANCE = 1e-5
-TERMINAL_SLACK = 0.5 * RESIDUAL_FRACTION
+#: A robust plan (over an uncertainty box's models) ends with E_u on every model at most
+#: this fraction of E_umax above its rest posture's: one motion brings several swings
+#: near rest, not exactly.
+ROBUST_RESIDUAL = 1e-3
+#: Weight of a robust plan's terminal cost, w Σ E_u / E_umax over its models (against the
+#: control's cost, CONTROL_WEIGHT, of order 1e-2 per second of move).
+ROBUST_WEIGHT = 1e2
+#: The terminal node's energy rows allow this fraction of the residual (the fine grid
+#: then has the rest).
+TERMINAL_SLACK = 0.5
 #: Node spacing: the largest whole number of valve samples not above this fraction of
 #: the fastest swing period of the unactuated joints (and not above MAX_NODE_DT).
 NODES_PER_PERIOD = 25

@@ -90,6 +90,10 @@ class Plan:
     """Minimum time: the longest horizon [s] the search tried without finding a feasible plan
     (0 if it tried none below ``duration``). The shortest feasible move lies between it and
     ``duration`` as far as the solver can tell: a failed solve is not a proof."""
+    member_runs: tuple[FineGridRun, ...] = field(default=(), repr=False)
+    """A robust plan (``plan_move(..., uncertainty=box)``): the plan on each member's fine
+    grid, the planner's model first, then the box's vertex models (empty otherwise);
+    ``energy_peak`` and ``residual_energy`` are the worst over them."""
 
     @property
     def feasible(self) -> bool:
@@ -139,3 +143,12 @@ class Attempt:
     """Minimum time: the limits' own lower bound on the duration [s] (see :class:`Plan`)."""
     longest_failed: float = 0.0
     """Minimum time: the longest horizon tried without a feasible plan [s]."""
+    runs: list[FineGridRun] = field(default_factory=list)
+    """The fine-grid run on each member (:attr:`trajectory` is the first's)."""
+    judged_peak: float = -math.inf
+    """A robust plan: the judges' largest E_u at the members' samples [J]."""
+
+    @property
+    def worst_peak(self) -> float:
+        """The largest E_u on the members' fine grids, or as the judges measure it [J]."""
+        return max(self.judged_peak, max(tr.peak_energy for tr in self.runs))

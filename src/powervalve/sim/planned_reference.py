@@ -63,6 +63,11 @@ class PlannedReference(BaseReference):
             of measured motion (:mod:`powervalve.model.identification`; what the motion
             does not observe, such as a payload's mass, takes its worst case).
             :attr:`identified` holds each plan's parameters. None (default): the model.
+        uncertainty: An uncertainty box: plan robust over it (``plan_move(...,
+            uncertainty=box)``: one motion that keeps the bound on the model and on each of
+            the box's vertex models and ends each near rest) wherever no identified model
+            is used: every plan without ``identify``; with it, the plans made before any
+            motion has been measured. None (default): plans on one model.
         **options: Passed on to :func:`powervalve.plan_move` (``node_dt``, ``margin``, …).
 
     Raises (from :meth:`observe`):
@@ -86,16 +91,22 @@ class PlannedReference(BaseReference):
         iterations: int | None = None,
         extension: float | None = None,
         identify: Mapping[str, Any] | ParameterBox | None = None,
+        uncertainty: Mapping[str, Any] | ParameterBox | None = None,
         **options: Any,
     ) -> None:
         self.system = system
+        self.uncertainty = None if uncertainty is None else ParameterBox.from_mapping(uncertainty)
+        """The box robust plans hold the bound over (``uncertainty``)."""
+        if self.uncertainty is not None:
+            perturbed_system(system, self.uncertainty.center())  # an unknown link: raise here
         self.box = None if identify is None else ParameterBox.from_mapping(identify)
         """With ``identify``: the box the plans' models are identified in."""
         if self.box is not None:
             perturbed_system(system, self.box.center())  # an unknown link: raise here
         self._record = MotionRecord(dt, round(IDENTIFY_SECONDS / dt))
-        self.identified: list[Parameters] = []
-        """With ``identify``: the box point each plan in :attr:`plans` was made on."""
+        self.identified: list[Parameters | None] = []
+        """With ``identify``: the box point each plan in :attr:`plans` was made on (None: a
+        robust plan over ``uncertainty``)."""
         self.replan = None if replan is None else check_positive("replan", replan, "s")
         self.iterations = check_count("iterations", iterations)
         if self.iterations is not None and replan is None:
@@ -159,9 +170,9 @@ class PlannedReference(BaseReference):
             self._end = t + self._extension(current.plan)
         # the solver's iterations carry on from the last replan's, converged or not
         base, start = self._iterate or (current.plan, current.start_time)
-        system, parameters = self._model()
+        system, parameters, box = self._model()
         plan = replan_move(base, t - start, q, v, goal, horizon=self._end - t,
-                           iterations=iterations, system=system, **options)  # fmt: skip
+                           iterations=iterations, system=system, uncertainty=box, **options)  # fmt: skip
         self._last_plan = t
         self._iterate = (plan, t)
         if not plan.feasible:
@@ -170,20 +181,19 @@ class PlannedReference(BaseReference):
             return
         self._follow(plan, t, parameters)
 
-    def _model(self) -> tuple[UnderactuatedSystem, Parameters | None]:
-        """The system to plan on, and its box point (with ``identify``)."""
-        if self.box is None:
-            return self.system, None
-        prior = self.identified[-1] if self.identified else self.box.center()
-        if len(self._record.states) < 2:
-            parameters = prior
-        else:
-            parameters = identify(self.system, self.box, self._record, prior)
-        return perturbed_system(self.system, parameters), parameters
+    def _model(self) -> tuple[UnderactuatedSystem, Parameters | None, ParameterBox | None]:
+        """The system to plan on, its box point (with ``identify``), and the box to plan
+        robust over (None: on that system alone)."""
+        measured = len(self._record.states) >= 2
+        if self.box is None or (self.uncertainty is not None and not measured):
+            return self.system, None, self.uncertainty
+        prior = next((p for p in reversed(self.identified) if p is not None), self.box.center())
+        parameters = identify(self.system, self.box, self._record, prior) if measured else prior
+        return perturbed_system(self.system, parameters), parameters, None
 
     def _follow(self, plan: Plan, t: float, parameters: Parameters | None) -> None:
         self.plans.append(plan)
-        if parameters is not None:
+        if self.box is not None:
             self.identified.append(parameters)
         self._current = plan.reference(t, self.kp, self.kd)
 
@@ -191,8 +201,8 @@ class PlannedReference(BaseReference):
         self, t: float, q: np.ndarray, v: np.ndarray, k: int, replanning: bool = False
     ) -> None:
         time, goal = self._moves[k]
-        system, parameters = self._model()
-        plan = plan_move(system, q, v, goal, **self._options)
+        system, parameters, box = self._model()
+        plan = plan_move(system, q, v, goal, uncertainty=box, **self._options)
         self._last_plan = t
         if not plan.feasible and replanning:
             self.failed_replans.append(plan)

@@ -59,7 +59,8 @@ class Scenario:
     replan: float | None = None
     """Planned: replan from the measured state at most this often [s] (see
     :class:`powervalve.PlannedReference`); with ``[uncertainty]``, each plan is made on the
-    box's model that best explains the measured motion (``identify``)."""
+    box's model that best explains the measured motion (``identify``), and those made before
+    any motion has been measured robust over the box."""
     iterations: int | None = None
     """Planned, with ``replan``: SQP iterations per model-predictive replan."""
     acceleration_limit: float | dict[str, float] | None = None
@@ -121,6 +122,7 @@ class Scenario:
                 start=q0, kp=self.kp, kd=self.kd, node_dt=self.node_dt, substeps=self.substeps,
                 replan=self.replan, iterations=self.iterations,
                 identify=self.uncertainty if self.replan is not None else None,
+                uncertainty=self.uncertainty,
             ))  # fmt: skip
         return self._wrap(lambda: PDReference(system, self.targets, self.kp, self.kd, start=q0))
 

@@ -1,0 +1,136 @@
+"""The models a plan holds the bound on: the planner's model alone, or, for a robust plan,
+that model and every vertex model of an uncertainty box (:class:`Members`).
+
+A robust plan is one actuated motion for all of them at once. Its state stacks each
+member's state: x = (q⁰, …, q^{K−1}, v⁰, …, v^{K−1}), the state of one Pinocchio model
+made of the K members side by side (:func:`stacked_model`, joints renamed ``m<k>/…``), so
+that crocoddyl's multibody state and its C++ dynamics carry the members as one tree with
+K independent branches. Every member starts from the measured state and is driven by the
+same control a_a; their actuated parts stay equal (each holds a_a), their unactuated parts
+each follow their own member's eq. (7).
+
+The bound is judged as the valve over the box judges it (:mod:`powervalve.valve.robust_kernel`):
+E_u at a state is the largest over the box's vertex models (the *judges*), so a robust
+plan keeps that worst case within the bound along every member's motion, and the robust
+valve passes it through on any of them. A plan on one model is judged by that model.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+import pinocchio as pin
+
+from ..model.held_dynamics import HeldDynamics
+from ..model.system import UnderactuatedSystem
+from ..model.uncertainty import ParameterBox, perturbed_system
+
+
+def stacked_model(models: list[pin.Model]) -> pin.Model:
+    """One model of ``models`` side by side under the world, member k's joints and frames
+    renamed ``m<k>/<name>``; its q and v are the members' in order. One model: itself."""
+    if len(models) == 1:
+        return models[0]
+    out: pin.Model | None = None
+    for k, model in enumerate(models):
+        named = pin.Model(model)
+        for j in range(1, named.njoints):
+            named.names[j] = f"m{k}/{named.names[j]}"
+        for i in range(len(named.frames)):
+            frame = named.frames[i]
+            frame.name = f"m{k}/{frame.name}"
+            named.frames[i] = frame
+        out = named if out is None else pin.appendModel(out, named, 0, pin.SE3.Identity())
+    assert out is not None
+    out.gravity = models[0].gravity
+    return out
+
+
+class Members:
+    """The members of a plan and the layout of their stacked state.
+
+    Args:
+        systems: The members, the planner's model first; all of one kinematics.
+        judges: The models whose largest E_u at a state is the bound's measure
+            (default: the members).
+    """
+
+    def __init__(
+        self, systems: list[UnderactuatedSystem], judges: list[UnderactuatedSystem] | None = None
+    ) -> None:
+        self.systems = list(systems)
+        self.judges = self.systems if judges is None else list(judges)
+        #: E_u(q, v) of each judge, by the fast kernel (eq. 3 without M)
+        self.energies = [HeldDynamics(j).energy for j in self.judges]
+        self.count = len(self.systems)
+        first = self.systems[0]
+        self.nq, self.nv = first.nq, first.nv
+        self.model = stacked_model([s.model for s in self.systems])
+        K = self.count
+        #: per member: its actuated velocity coordinates in the stacked v
+        self.actuated = [np.asarray(first.idx_a) + k * self.nv for k in range(K)]
+
+    @classmethod
+    def of(cls, system: UnderactuatedSystem, box: ParameterBox | None = None) -> Members:
+        """``system`` alone, or ``system`` and the box's vertex models, judged by the
+        vertex models; a vertex that moves as an earlier member does (a point payload's
+        mass: :func:`same_motion`) is judged but not simulated twice."""
+        if box is None:
+            return cls([system])
+        vertices = [perturbed_system(system, p) for p in box.vertices()]
+        motions = [system]
+        for vertex in vertices:
+            if not any(same_motion(vertex, m) for m in motions):
+                motions.append(vertex)
+        return cls(motions, vertices)
+
+    @property
+    def robust(self) -> bool:
+        return self.count > 1
+
+    @property
+    def rows(self) -> int:
+        """Energy rows per node: one per member and judge."""
+        return self.count * len(self.judges)
+
+    def judged(self, q: np.ndarray, v: np.ndarray) -> float:
+        """The bound's measure of E_u at (q, v) [J]: the judges' largest."""
+        return max(energy(q, v) for energy in self.energies)
+
+    def stack(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The stacked state with every member at (q, v)."""
+        return np.concatenate([np.tile(q, self.count), np.tile(v, self.count)])
+
+    def split(self, x: np.ndarray) -> Iterator[tuple[UnderactuatedSystem, np.ndarray, np.ndarray]]:
+        """(member, its q, its v) for each member, from a stacked state (views)."""
+        nq, nv, Q = self.nq, self.nv, self.count * self.nq
+        for k, system in enumerate(self.systems):
+            yield system, x[k * nq : (k + 1) * nq], x[Q + k * nv : Q + (k + 1) * nv]
+
+    def tangent(self, k: int) -> tuple[slice, slice]:
+        """Member k's position and velocity directions in the stacked tangent space."""
+        nv, V = self.nv, self.count * self.nv
+        return slice(k * nv, (k + 1) * nv), slice(V + k * nv, V + (k + 1) * nv)
+
+
+#: Two models move alike when eq. (7) agrees to this, relative, at SAME_MOTION_STATES
+#: random states and actuated accelerations: far below what the planner's energy margin
+#: (ENERGY_MARGIN) absorbs, and above the crane's massless helpers (a 1e-6 kg gimbal, 1e-12
+#: kg m² inertias), which leave point payloads of other masses 3e-11 apart.
+SAME_MOTION_TOLERANCE = 1e-9
+SAME_MOTION_STATES = 4
+
+
+def same_motion(a: UnderactuatedSystem, b: UnderactuatedSystem) -> bool:
+    """Whether ``a`` and ``b`` (one kinematics) move alike under any held a_a: their a_u of
+    eq. (7) agrees at random states (seeded: the answer is the same every time)."""
+    rng = np.random.default_rng(0)
+    for _ in range(SAME_MOTION_STATES):
+        q = pin.randomConfiguration(a.model, -np.ones(a.nq), np.ones(a.nq))
+        v, acc = rng.standard_normal(a.nv), np.zeros(a.nv)
+        acc[a.idx_a] = rng.standard_normal(a.n_a)
+        ua, ub = a.unactuated_response(q, v, acc)[0], b.unactuated_response(q, v, acc)[0]
+        if np.max(np.abs(ua - ub)) > SAME_MOTION_TOLERANCE * max(np.max(np.abs(ua)), 1.0):
+            return False
+    return True

@@ -1,0 +1,124 @@
+"""Robust plans: one actuated motion for the model and every vertex of an uncertainty box.
+The stacked state against each member alone, the rows against finite differences, and the
+plan run on plants of the box (not members) under the robust valve."""
+
+from __future__ import annotations
+
+import crocoddyl
+import numpy as np
+import pytest
+
+import powervalve as pv
+from powervalve.model.uncertainty import ParameterBox, perturbed_system
+from powervalve.plan.action_models import RobustTargetModel
+from powervalve.plan.held_node import HeldAccelerationNode
+from powervalve.plan.members import Members, same_motion
+from powervalve.sim.plants import ModelPlant
+
+from .conftest import random_state
+from .test_planner import LIMITS, MOVE_1, _analytic, _finite_differences
+
+BOX = ParameterBox.from_mapping({"payload": {"mass": (0.5, 1.5), "com_scale": (0.8, 1.2)}})
+E_MAX = 0.025
+
+
+def test_a_payloads_mass_does_not_change_its_motion_its_rope_does(crane):
+    light = perturbed_system(crane, {"payload": {"mass": 0.5}})
+    longer = perturbed_system(crane, {"payload": {"com_scale": 1.2}})
+    assert same_motion(crane, light)
+    assert not same_motion(crane, longer)
+    members = Members.of(crane, BOX)
+    assert members.count == 3 and len(members.judges) == 4  # ropes 1, 0.8, 1.2; 4 vertices
+
+
+def test_the_stacked_members_move_each_as_alone(crane):
+    """One node on the stacked state: each member's slice of xnext is that member's own
+    node's xnext (the stacked model's branches do not interact)."""
+    members = Members.of(crane, BOX)
+    ones = np.ones(crane.n_a)
+    node = HeldAccelerationNode(members, crocoddyl.StateMultibody(members.model), 0.05, E_MAX,
+                                ones, None, ones, 1e-2)  # fmt: skip
+    rng = np.random.default_rng(2)
+    q, v = random_state(crane, rng, 0.5)
+    u = rng.uniform(-1, 1, crane.n_a)
+    d = node.createData()
+    node.calc(d, members.stack(q, v), u)
+    for k, (member, qk, vk) in enumerate(members.split(np.array(d.xnext))):
+        alone = HeldAccelerationNode(Members([member]), crocoddyl.StateMultibody(member.model),
+                                     0.05, E_MAX, ones, None, ones, 1e-2)  # fmt: skip
+        da = alone.createData()
+        alone.calc(da, np.concatenate([q, v]), u)
+        np.testing.assert_allclose(np.concatenate([qk, vk]), da.xnext, rtol=0, atol=1e-11)
+        if k:
+            assert (
+                np.abs(vk - np.array(d.xnext)[members.count * crane.nq :][: crane.nv]).max() > 1e-4
+            )
+    # its energy rows: every judge at every member's state, in units of the bound
+    expected = [m.energy(qk, vk) / E_MAX for _, qk, vk in members.split(members.stack(q, v))
+                for m in members.judges]  # fmt: skip
+    np.testing.assert_allclose(np.array(d.g)[: members.rows], expected, rtol=1e-10)
+
+
+def test_robust_rows_match_finite_differences(crane):
+    members = Members.of(crane, BOX)
+    state = crocoddyl.StateMultibody(members.model)
+    ones = np.ones(crane.n_a)
+    node = HeldAccelerationNode(members, state, 0.05, E_MAX, ones, ones, ones, 1e-2)
+    goal = crane.neutral()
+    terminal = RobustTargetModel(members, state, [goal] * members.count, [0.0] * members.count,
+                                 1e-5, E_MAX, 1.0)  # fmt: skip
+    rng = np.random.default_rng(5)
+    states = [random_state(crane, rng, 0.5) for _ in range(members.count)]  # one per member
+    x = np.concatenate(
+        [np.concatenate([q for q, _ in states]), np.concatenate([v for _, v in states])]
+    )
+    u = rng.uniform(-1, 1, crane.n_a)
+    for model, uu in ((node, u), (terminal, np.zeros(crane.n_a))):
+        for a, n in zip(_analytic(model, x, uu), _finite_differences(model, x, uu), strict=True):
+            assert np.allclose(a, n, atol=1e-6 * (1 + np.abs(n).max())), np.abs(a - n).max()
+
+
+@pytest.fixture(scope="module")
+def robust_move(crane):
+    q0 = crane.configuration({"trolley": 0.1})
+    plans = {  # the nominal plan in minimum time (it rides the bound), the robust one in 2.6 s
+        box: pv.plan_move(crane, q0, None, MOVE_1, energy_limit=E_MAX, acceleration_limit=LIMITS,
+                          horizon=2.6 if box else None, uncertainty=BOX if box else None)
+        for box in (False, True)
+    }  # fmt: skip
+    return q0, plans
+
+
+@pytest.mark.parametrize(
+    "plant",
+    [
+        {"payload": {"com_scale": 1.2}},
+        {"payload": {"mass": 1.5}},
+        {"payload": {"mass": 0.7, "com_scale": 0.9}},
+    ],  # fmt: skip
+    ids=["rope+20%", "payload+50%", "inside"],
+)
+def test_a_robust_plan_holds_the_bound_and_ends_near_rest_on_plants_of_the_box(
+    crane, robust_move, plant
+):
+    """Planned on the nominal crane over BOX, run on a plant of the box that is not one of
+    its members, under the robust valve: the bound holds, the valve has nothing to do, and
+    the swing left is within 5e-3 E_umax. The plan made on the nominal model alone either
+    leaves ten times more there or needs the valve (whose worst case over the box it
+    exceeds)."""
+    q0, plans = robust_move
+    robust, nominal = plans[True], plans[False]
+    assert robust.feasible and nominal.feasible
+    assert len(robust.member_runs) == 3 and robust.energy_peak <= E_MAX
+    truth = perturbed_system(crane, plant)
+    left, active = {}, {}
+    for name, plan in (("robust", robust), ("nominal", nominal)):
+        valve = pv.PowerValve(crane, E_MAX, 0.005, uncertainty=BOX)
+        tr = pv.rollout(valve, plan.reference(), q0, duration=plan.duration + 0.5,
+                        plant=ModelPlant(truth))  # fmt: skip
+        left[name], active[name] = tr.energy[-1] / E_MAX, bool(np.any(tr.active))
+        if name == "robust":
+            assert tr.peak_ratio <= 1.0
+            assert left[name] <= 5e-3
+            assert not np.any(tr.active)  # the valve passed the plan through
+    assert active["nominal"] or left["robust"] < 0.1 * left["nominal"], (left, active)
