@@ -103,6 +103,13 @@ class HeldAccelerationNode(Guarded, crocoddyl.ActionModelAbstract):  # type: ign
     def _poison(self, data: HeldNodeData) -> None:
         data.xnext = np.full(self.state.nx, np.nan)
 
+    def torque(self, u: np.ndarray) -> np.ndarray:
+        """The integrator's control for a_a = u: [J u; 0] on every member (a new array)."""
+        tau = np.zeros(self.members.model.nv)
+        for idx, J in zip(self.members.actuated, self.armature, strict=True):
+            tau[idx] = u * J
+        return tau
+
     def _calc(self, data: HeldNodeData, x: np.ndarray, u: np.ndarray | None) -> None:
         s, K, energies = self.system, self.members.rows, self.members.energies
         u = np.zeros(s.n_a) if u is None else u

@@ -31,6 +31,7 @@ from .action_models import RobustTargetModel, TargetAtRestModel
 from .backend import crocoddyl, mim_solvers
 from .goal import rest_posture
 from .held_node import HeldAccelerationNode
+from .initial_guess import quintic, stretched
 from .inputs import Limit, check_within_limits, checked_limit, fastest_period
 from .members import Members
 from .planner_tuning import (
@@ -101,6 +102,7 @@ class MoveProblem:
         )
         self._scale = scale
         self._running: dict[float, HeldAccelerationNode] = {}
+        self._dynamics: dict[int, crocoddyl.ShootingProblem] = {}
         self.x0 = self.members.stack(self.q0, self.v0)
         self.seed: Plan | Seed | None = None
         """A previous plan to start from (``plan_move(..., initial_guess=...)``)."""
@@ -138,6 +140,16 @@ class MoveProblem:
                                                         self._scale, CONTROL_WEIGHT)  # fmt: skip
         return self._running[bound]
 
+    def rollout(self, us: list[np.ndarray]) -> list[np.ndarray]:
+        """The node states under the accelerations ``us``, from x0: the nodes' dynamics
+        alone, in C++ (a shooting problem's rollout would evaluate every row too)."""
+        node = self.running_model(self.energy_limit)
+        key = len(us)
+        if key not in self._dynamics:
+            integrator = node.integrator
+            self._dynamics[key] = crocoddyl.ShootingProblem(self.x0, [integrator] * key, integrator)
+        return list(self._dynamics[key].rollout([node.torque(u) for u in us]))
+
     def build_problem(self, nodes: int, bound: float) -> crocoddyl.ShootingProblem:
         run = self.running_model(bound)
         return crocoddyl.ShootingProblem(self.x0, [run] * nodes, self._terminal_rk)
@@ -145,43 +157,18 @@ class MoveProblem:
     def initial_guess(self, nodes: int) -> list[np.ndarray]:
         """The seed plan's accelerations stretched to ``nodes`` nodes, where one was given
         (``plan_move(..., initial_guess=plan)``); else a quintic from (q0, v0) to the goal at
-        rest in the actuated joints, its accelerations at the nodes (clipped to the limits)."""
+        rest in the actuated joints (:mod:`powervalve.plan.initial_guess`)."""
         if self.seed is not None and len(self.seed.a):
-            return self._stretched(self.seed.a, self.seed.duration / (nodes * self.node_dt), nodes)
-        T = nodes * self.node_dt
-        s = self.system
-        delta = pin.difference(s.model, self.q0, self.goal)[s.sa]
-        v0 = self.v0[s.sa] * T
-        # q(τ) = v0 τ + c3 τ³ + c4 τ⁴ + c5 τ⁵ with q(1) = Δ, q'(1) = q''(1) = 0, q''(0) = 0
-        A = np.array([[1.0, 1.0, 1.0], [3.0, 4.0, 5.0], [6.0, 12.0, 20.0]])
-        c = np.linalg.solve(A, np.vstack([delta - v0, -v0, np.zeros_like(v0)]))
-        tau = (np.arange(nodes) + 0.5) / nodes
-        acc = (
-            6.0 * np.outer(tau, c[0])
-            + 12.0 * np.outer(tau**2, c[1])
-            + 20.0 * np.outer(tau**3, c[2])
-        ) / T**2
-        if self.acceleration_limit is not None:
-            acc = np.clip(acc, -self.acceleration_limit, self.acceleration_limit)
-        return [a.copy() for a in acc]
+            ratio = self.seed.duration / (nodes * self.node_dt)
+            return stretched(self.seed.a, ratio, nodes, self.acceleration_limit)
+        delta = pin.difference(self.system.model, self.q0, self.goal)[self.system.sa]
+        return quintic(delta, self.v0[self.system.sa], nodes, self.node_dt, self.acceleration_limit)
 
     def rescaled(self, attempt: Attempt, nodes: int) -> list[np.ndarray]:
         """An attempt's accelerations stretched in time to ``nodes`` nodes."""
-        return self._stretched(np.array(attempt.us), attempt.nodes / nodes, nodes)
-
-    def _stretched(self, old: np.ndarray, ratio: float, nodes: int) -> list[np.ndarray]:
-        """Accelerations held over len(old) equal intervals, stretched in time to ``nodes``
-        nodes: ``ratio`` is the old duration over the new one (the accelerations scale by its
-        square, so that the same path is travelled)."""
-        n_old = old.shape[0]
-        src = (np.arange(nodes) + 0.5) * (n_old / nodes) - 0.5
-        out = np.stack(
-            [np.interp(src, np.arange(n_old), old[:, j]) for j in range(old.shape[1])], axis=1
+        return stretched(
+            np.array(attempt.us), attempt.nodes / nodes, nodes, self.acceleration_limit
         )
-        out *= ratio**2
-        if self.acceleration_limit is not None:
-            out = np.clip(out, -self.acceleration_limit, self.acceleration_limit)
-        return [a.copy() for a in out]
 
     # ------------------------------------------------------------------ solving
     def solve(self, nodes: int, guess: list[np.ndarray], iterations: int) -> Attempt:
@@ -194,7 +181,7 @@ class MoveProblem:
         floor = self.energy_limit * MIN_BOUND_FRACTION
         attempt = Attempt(nodes, guess, PlanStatus.ITERATION_LIMIT, 0)
         solver, problem = self._solver(nodes, bound)
-        xs, us = list(problem.rollout(guess)), list(guess)
+        xs, us = self.rollout(guess), list(guess)
         total, last = 0, math.inf
         while total < iterations:
             t0 = time.perf_counter()
@@ -230,7 +217,7 @@ class MoveProblem:
                 if bound < floor:
                     return attempt
                 solver, problem = self._solver(nodes, bound)
-                xs, last = list(problem.rollout(us)), math.inf
+                xs, last = self.rollout(us), math.inf
                 continue
             if done == 0 or violation > STALL * last:
                 break
@@ -257,7 +244,7 @@ class MoveProblem:
         (less half the margin), on every member: first on the nodes (cheap: their E_u
         within ``bound``), then re-simulated on the fine grid, which decides.
         ``attempt.trajectory`` is set only where the nodes pass."""
-        xs = problem.rollout(attempt.us)
+        xs = self.rollout(attempt.us)
         duration = attempt.nodes * self.node_dt
         if not all(self._at_target(k, q, v, duration)
                    for k, (_, q, v) in enumerate(self.members.split(xs[-1]))):  # fmt: skip
@@ -321,8 +308,7 @@ class MoveProblem:
         s = self.system
         N = len(attempt.us)
         if N:
-            problem = self.build_problem(N, self.energy_limit)
-            xs = np.array(problem.rollout(attempt.us))
+            xs = np.array(self.rollout(attempt.us))
         else:
             xs = self.x0[None, :]
         q, v = xs[:, : s.nq], xs[:, self.members.count * s.nq :][:, : s.nv]

@@ -42,6 +42,8 @@ class PlanReference:
         tr = plan.resimulated
         self._a = plan.sampled_acceleration()
         self._q, self._v = tr.q, tr.v  # at the samples, as the valve will see them
+        # a robust plan certifies any plant of its box that follows its actuated motion
+        self._robust = bool(plan.member_runs)
         self._dt = plan.sample_dt
         self._full = plan.goal.copy()
 
@@ -67,14 +69,24 @@ class PlanReference:
         """The E_umax the rest of the plan keeps to [J], while (q, v) at t is still the
         plan's state at t (within CERTIFY_TOLERANCE): the planner re-simulated it on the
         fine grid from there to rest. None once the motion has left the plan (the valve
-        changed the reference, or the plant is not the planner's model), and after it."""
+        changed the reference, or the plant is not the planner's model), and after it.
+
+        A robust plan (made over an uncertainty box) compares the actuated part only: it was
+        planned for every motion of the box's models at once, so it certifies any plant of
+        the box while the actuated joints follow it. The valve then waives the braking
+        lookahead, not the bound: its one-sample check still holds E_u at every step
+        (docs/planner.md, "Robust plans", measures plants between the box's models)."""
         k = int(round((t - self.start_time) / self._dt))
         if not 0 <= k < self._a.shape[0]:
             return None
-        dq = pin.difference(self.system.model, self._q[k], q)
+        s = self.system
+        dq = pin.difference(s.model, self._q[k], q)
+        dv = v - self._v[k]
+        if self._robust:
+            dq, dv = dq[s.sa], dv[s.sa]
         if (
             float(np.max(np.abs(dq))) > CERTIFY_TOLERANCE
-            or float(np.max(np.abs(v - self._v[k]))) > CERTIFY_TOLERANCE
+            or float(np.max(np.abs(dv))) > CERTIFY_TOLERANCE
         ):
             return None
         return self.plan.energy_limit
