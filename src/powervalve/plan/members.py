@@ -61,8 +61,13 @@ class Members:
     ) -> None:
         self.systems = list(systems)
         self.judges = self.systems if judges is None else list(judges)
-        #: E_u(q, v) of each judge, by the fast kernel (eq. 3 without M)
-        self.energies = [HeldDynamics(j).energy for j in self.judges]
+        #: E_u(q, v) of each judge: the system's own where it judges itself, the fast
+        #: kernel's (eq. 3 without M, to 1e-10) for a box's many rows
+        self.energies = (
+            [j.energy for j in self.judges]
+            if judges is None
+            else [HeldDynamics(j).energy for j in self.judges]
+        )
         self.count = len(self.systems)
         first = self.systems[0]
         self.nq, self.nv = first.nq, first.nv
