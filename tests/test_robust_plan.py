@@ -4,6 +4,8 @@ plan run on plants of the box (not members) under the robust valve."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import crocoddyl
 import numpy as np
 import pytest
@@ -15,7 +17,7 @@ from powervalve.plan.held_node import HeldAccelerationNode
 from powervalve.plan.members import Members, same_motion
 from powervalve.sim.plants import ModelPlant
 
-from .conftest import random_state
+from .conftest import ROOT, random_state
 from .test_planner import LIMITS, MOVE_1, _analytic, _finite_differences
 
 BOX = ParameterBox.from_mapping({"payload": {"mass": (0.5, 1.5), "com_scale": (0.8, 1.2)}})
@@ -122,3 +124,21 @@ def test_a_robust_plan_holds_the_bound_and_ends_near_rest_on_plants_of_the_box(
             assert left[name] <= 5e-3
             assert not np.any(tr.active)  # the valve passed the plan through
     assert active["nominal"] or left["robust"] < 0.1 * left["nominal"], (left, active)
+
+
+def test_a_robust_scenario_with_limits_holds_between_the_box_s_models():
+    """``[uncertainty]`` on a planned scenario with ``[limits]`` (the valve honours both):
+    the plan is robust, and on a plant between the box's models (rope × 0.9, mass 0.7 kg)
+    it certifies the motion while the actuated joints follow it, so that the valve's
+    braking guard does not fight it; the move ends near rest."""
+    sc = pv.load_scenario(ROOT / "examples" / "tower_crane_robust_plan.toml")
+    sc = dataclasses.replace(sc, targets=sc.targets[:1], duration=3.5)
+    system = sc.system()
+    q0 = sc.initial_configuration(system)
+    ref = sc.reference(system)
+    plant = ModelPlant(perturbed_system(system, {"payload": {"mass": 0.7, "com_scale": 0.9}}))
+    tr = pv.rollout(sc.valve(system), ref, q0, duration=sc.duration, plant=plant)
+    assert len(ref.plans) == 1 and len(ref.plans[0].member_runs) == 3
+    assert tr.peak_ratio <= 1.0 and tr.cannot_hold_steps == 0
+    assert tr.energy[-1] <= 5e-3 * sc.energy_limit
+    assert np.count_nonzero(tr.active) < 0.05 * tr.active.size
