@@ -5,13 +5,17 @@ time, planned on the design model, under the default valve on the plant); ZV and
 the targets (designed for the pendulum's natural frequency); PD with an acceleration limit
 tuned by bisection until it just meets the energy limit; a CBF-QP solved by a QP solver
 (qpsolvers + DAQP) with the paper's power constraint, as the cost reference for a projection.
+Where the plant is not the design model, also: a robust plan over the box BOX, and that plan
+followed by model-predictive replanning on the identified model, both under the valve over
+BOX (the valve, the planner and the shapers know only the design model and the box).
 
 Columns: peak E_u on the fine grid over E_umax; the settle time of each move (within 2 % of
 the move, and staying there); the residual E_u at the end; the median per-step cost of the
 filter (for the shapers and the limited PD: of the reference itself).
 
 Variants: the paper's crane ("nominal"); the rope 20 % longer than the shapers' design
-("rope +20 %"); the double-pendulum crane of the battery ("double pendulum").
+("rope +20 %"); the payload 50 % heavier ("payload +50 %"); the double-pendulum crane of the
+battery ("double pendulum").
 
     pip install -e '.[bench]'
     python benchmarks/peers.py [--json benchmarks/results/peers.json] [--plot benchmarks/peers.png]
@@ -31,6 +35,7 @@ import pinocchio as pin
 
 import powervalve as pv
 from powervalve.sim import metrics
+from powervalve.sim.plants import ModelPlant
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -156,6 +161,11 @@ def note_row(label: str, note: str) -> dict:
     }
 
 
+#: The box the plant is known to lie in, for the variants whose plant is not the design
+#: model: the robust plan and the identified MPC rows plan over it, under the valve over it.
+BOX = {"payload": {"mass": (0.5, 1.5), "com_scale": (0.8, 1.2)}}
+
+
 def run_variant(name: str, scenario: pv.Scenario, urdf: Path | None, design_system=None):
     system = pv.UnderactuatedSystem.from_urdf(
         urdf or scenario.urdf, scenario.unactuated, gravity=scenario.gravity
@@ -213,6 +223,23 @@ def run_variant(name: str, scenario: pv.Scenario, urdf: Path | None, design_syst
                                       dt=dt, start=q0, kp=scenario.kp, kd=scenario.kd, replan=replan)  # fmt: skip
         valve = TimedValve(system, L, dt)
         tr = pv.rollout(valve, planner, q0, duration=T)
+        trajectories[key] = record(label, tr, valve.times)
+        rows[-1]["plan_s"] = tr.plan_time
+        rows[-1]["plan_status"] = tr.plan_status
+    # a plant that is not the design model but lies in BOX: a robust plan over the box, and
+    # model-predictive replanning on the model the motion identifies, under the valve over BOX
+    for key, label, extra in (
+        () if design_system is None else (
+            ("robust plan", "robust plan over the box, + valve over the box", {}),
+            ("MPC identified", "robust plan, then MPC 5 Hz identified, + valve over the box",
+             {"replan": 0.2, "iterations": 3, "identify": BOX}),
+        )
+    ):  # fmt: skip
+        planner = pv.PlannedReference(design, scenario.targets, energy_limit=L, acceleration_limit=limits,
+                                      dt=dt, start=q0, kp=scenario.kp, kd=scenario.kd,
+                                      uncertainty=BOX, **extra)  # fmt: skip
+        valve = TimedValve(design, L, dt, uncertainty=BOX)
+        tr = pv.rollout(valve, planner, q0, duration=T, plant=ModelPlant(system, scenario.substeps))
         trajectories[key] = record(label, tr, valve.times)
         rows[-1]["plan_s"] = tr.plan_time
         rows[-1]["plan_status"] = tr.plan_status
@@ -321,6 +348,14 @@ def main() -> None:
         r, trajs = run_variant(
             "rope +20 % (0.6 m; shapers designed for 0.5 m)", paper, longer, design_system=design
         )
+        results.append(r)
+        heavier = Path(tmp) / "tower_crane_m15.urdf"
+        heavier.write_text(
+            head
+            + '<link name="payload">'
+            + tail.replace('<mass value="1"/>', '<mass value="1.5"/>', 1)
+        )
+        r, trajs = run_variant("payload +50 % (1.5 kg)", paper, heavier, design_system=design)
         results.append(r)
     dp = pv.load_scenario(ROOT / "examples" / "battery" / "double_pendulum_crane.toml")
     r, trajs = run_variant("double pendulum (shapers designed for the first mode)", dp, None)
