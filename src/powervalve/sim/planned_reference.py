@@ -65,9 +65,13 @@ class PlannedReference(BaseReference):
             :attr:`identified` holds each plan's parameters. None (default): the model.
         uncertainty: An uncertainty box: plan robust over it (``plan_move(...,
             uncertainty=box)``: one motion that keeps the bound on the model and on each of
-            the box's vertex models and ends each near rest) wherever no identified model
-            is used: every plan without ``identify``; with it, the plans made before any
-            motion has been measured. None (default): plans on one model.
+            the box's vertex models and ends each near rest): every plan without
+            ``identify``; with it, each move's first plan, and the replans that follow on
+            the identified model. (A move's first plan made on the identified model is
+            exact only for it, so it certifies nothing on the plant, and the valve's guard,
+            with limits, fights it: on the crane, 30 and 169 CANNOT_HOLD samples on a
+            payload 50 % heavier and on a plant between the box's models.) None
+            (default): plans on one model.
         **options: Passed on to :func:`powervalve.plan_move` (``node_dt``, ``margin``, …).
 
     Raises (from :meth:`observe`):
@@ -170,7 +174,7 @@ class PlannedReference(BaseReference):
             self._end = t + self._extension(current.plan)
         # the solver's iterations carry on from the last replan's, converged or not
         base, start = self._iterate or (current.plan, current.start_time)
-        system, parameters, box = self._model()
+        system, parameters, box = self._model(first=False)
         plan = replan_move(base, t - start, q, v, goal, horizon=self._end - t,
                            iterations=iterations, system=system, uncertainty=box, **options)  # fmt: skip
         self._last_plan = t
@@ -181,13 +185,16 @@ class PlannedReference(BaseReference):
             return
         self._follow(plan, t, parameters)
 
-    def _model(self) -> tuple[UnderactuatedSystem, Parameters | None, ParameterBox | None]:
+    def _model(
+        self, first: bool
+    ) -> tuple[UnderactuatedSystem, Parameters | None, ParameterBox | None]:
         """The system to plan on, its box point (with ``identify``), and the box to plan
-        robust over (None: on that system alone)."""
-        measured = len(self._record.states) >= 2
-        if self.box is None or (self.uncertainty is not None and not measured):
+        robust over (None: on that system alone). ``first``: a move's first plan, which is
+        robust with ``uncertainty``."""
+        if self.box is None or (self.uncertainty is not None and first):
             return self.system, None, self.uncertainty
         prior = next((p for p in reversed(self.identified) if p is not None), self.box.center())
+        measured = len(self._record.states) >= 2
         parameters = identify(self.system, self.box, self._record, prior) if measured else prior
         return perturbed_system(self.system, parameters), parameters, None
 
@@ -201,7 +208,7 @@ class PlannedReference(BaseReference):
         self, t: float, q: np.ndarray, v: np.ndarray, k: int, replanning: bool = False
     ) -> None:
         time, goal = self._moves[k]
-        system, parameters, box = self._model()
+        system, parameters, box = self._model(first=not replanning)
         plan = plan_move(system, q, v, goal, uncertainty=box, **self._options)
         self._last_plan = t
         if not plan.feasible and replanning:

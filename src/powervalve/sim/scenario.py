@@ -59,8 +59,8 @@ class Scenario:
     replan: float | None = None
     """Planned: replan from the measured state at most this often [s] (see
     :class:`powervalve.PlannedReference`); with ``[uncertainty]``, each plan is made on the
-    box's model that best explains the measured motion (``identify``), and those made before
-    any motion has been measured robust over the box."""
+    box's model that best explains the measured motion (``identify``), each move's first
+    plan robust over the box."""
     iterations: int | None = None
     """Planned, with ``replan``: SQP iterations per model-predictive replan."""
     acceleration_limit: float | dict[str, float] | None = None
