@@ -64,7 +64,7 @@ def run(plant_name: str, run_name: str) -> dict:  # type: ignore[type-arg]
     t0 = time.perf_counter()
     tr = pv.rollout(valve, ref, q0, duration=DURATION, plant=plant)
     wall = time.perf_counter() - t0
-    firsts = {id(p) for p in ref.plans[: len(sc.targets)]}  # each move's first plan
+    firsts = {id(p) for p in ref.move_plans}
     replans = [p.solve_time for p in ref.plans + ref.failed_replans if id(p) not in firsts]
     start = {
         j: float(q0[model.model.joints[model.model.getJointId(j)].idx_q]) for j in model.actuated

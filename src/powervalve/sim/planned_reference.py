@@ -127,6 +127,8 @@ class PlannedReference(BaseReference):
         """The plans followed so far: one per move, and each replan."""
         self.failed_replans: list[Plan] = []
         """Replans that were not feasible (the last plan was kept)."""
+        self.move_plans: list[Plan] = []
+        """Each move's first plan (made when its target's time came)."""
         self._current: PlanReference | None = None
         self._hold = _Hold(system, self._start, kp, kd)
         self._dt = float(dt)
@@ -221,6 +223,8 @@ class PlannedReference(BaseReference):
                 plan.status,
             )
         self._follow(plan, t, parameters)
+        if not replanning:
+            self.move_plans.append(plan)
         self._iterate = None
         self._end = t + plan.duration
 
