@@ -86,3 +86,14 @@ def test_cli_without_a_box_is_one_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 1 and err.count("\n") == 1 and "uncertainty" in err
     assert not (tmp_path / "x.csv").exists()
+
+
+def test_a_draw_where_no_plant_ran_to_its_end_is_summarised_not_a_crash():
+    """Every sample failed (a plan that cannot be made, say): the summary says so, and the
+    failures are listed, instead of an internal error from an empty table."""
+    from powervalve.apps.montecarlo import MonteCarloResult
+
+    columns = ["sample", "peak_ratio", "cannot_hold", "unresolved", "recovering", "seconds"]
+    result = MonteCarloResult(columns, [], 1.0, 2, failures=["sample 0: PlanError: move 1"])
+    text = result.summary()
+    assert "no sample ran to its end" in text and "held" in text

@@ -294,4 +294,4 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
     for path in (args.out, args.plot):
         if path:
             print(f"wrote {path}")
-    return 0
+    return 0 if result.rows else 1  # no plant ran to its end

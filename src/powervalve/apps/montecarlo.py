@@ -86,7 +86,9 @@ class MonteCarloResult:
         lines = [
             f"samples: {n} (box x{self.beyond:g}), held (peak E_u ≤ {HOLD_RATIO:g} E_umax): "
             f"{self.held} ({100.0 * self.held / max(n, 1):.1f} %)",
-            f"peak E_u / E_umax: median {np.median(peak):.4f}, max {np.max(peak):.4f}",
+            f"peak E_u / E_umax: median {np.median(peak):.4f}, max {np.max(peak):.4f}"
+            if n
+            else "peak E_u / E_umax: no sample ran to its end",
         ]
         broke = peak > HOLD_RATIO
         for name in _COUNTED:
@@ -192,9 +194,14 @@ def _local_client(workers: int) -> tuple[Any, Any]:
     require("montecarlo")
     from dask.distributed import Client, LocalCluster
 
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           host="127.0.0.1", dashboard_address="127.0.0.1:0",
-                           silence_logs=logging.ERROR)  # fmt: skip
+    cluster = LocalCluster(
+        n_workers=workers,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address="127.0.0.1:0",
+        silence_logs=logging.CRITICAL,
+    )  # fmt: skip (failures are reported as rows)
     return Client(cluster), cluster
 
 

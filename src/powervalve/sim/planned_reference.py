@@ -66,12 +66,14 @@ class PlannedReference(BaseReference):
         uncertainty: An uncertainty box: plan robust over it (``plan_move(...,
             uncertainty=box)``: one motion that keeps the bound on the model and on each of
             the box's vertex models and ends each near rest): every plan without
-            ``identify``; with it, each move's first plan, and the replans that follow on
-            the identified model. (A move's first plan made on the identified model is
-            exact only for it, so it certifies nothing on the plant, and the valve's guard,
-            with limits, fights it: on the crane, 30 and 169 CANNOT_HOLD samples on a
-            payload 50 % heavier and on a plant between the box's models.) None
-            (default): plans on one model.
+            ``identify``. With it, the replans are made on the identified model, and so
+            are the moves' first plans once a model has been identified, except where the
+            actuators have limits (``acceleration_limit``): a plan on the identified model
+            is exact only for it and certifies nothing on the plant, and a valve with
+            limits then runs its braking guard against it (on the crane: 30 and 169
+            CANNOT_HOLD samples on a payload 50 % heavier and on a plant between the box's
+            models), so each move's first plan stays robust. None (default): plans on one
+            model.
         **options: Passed on to :func:`powervalve.plan_move` (``node_dt``, ``margin``, …).
 
     Raises (from :meth:`observe`):
@@ -191,11 +193,14 @@ class PlannedReference(BaseReference):
         self, first: bool
     ) -> tuple[UnderactuatedSystem, Parameters | None, ParameterBox | None]:
         """The system to plan on, its box point (with ``identify``), and the box to plan
-        robust over (None: on that system alone). ``first``: a move's first plan, which is
-        robust with ``uncertainty``."""
-        if self.box is None or (self.uncertainty is not None and first):
+        robust over (None: on that system alone). ``first``: a move's first plan, robust
+        with ``uncertainty`` before a model has been identified, and always where the
+        actuators have limits (see ``uncertainty``)."""
+        last = next((p for p in reversed(self.identified) if p is not None), None)
+        robust_first = last is None or self._options["acceleration_limit"] is not None
+        if self.box is None or (self.uncertainty is not None and first and robust_first):
             return self.system, None, self.uncertainty
-        prior = next((p for p in reversed(self.identified) if p is not None), self.box.center())
+        prior = self.box.center() if last is None else last
         measured = len(self._record.states) >= 2
         parameters = identify(self.system, self.box, self._record, prior) if measured else prior
         return perturbed_system(self.system, parameters), parameters, None
