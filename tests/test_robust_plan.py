@@ -142,3 +142,16 @@ def test_a_robust_scenario_with_limits_holds_between_the_box_s_models():
     assert tr.peak_ratio <= 1.0 and tr.cannot_hold_steps == 0
     assert tr.energy[-1] <= 5e-3 * sc.energy_limit
     assert np.count_nonzero(tr.active) < 0.05 * tr.active.size
+
+
+def test_the_bundled_mpc_example_plans_its_first_move_robust():
+    """examples/tower_crane_mpc.toml: its first move, at its fixed horizon, planned robust
+    over its box (its moves' horizon must leave the box's models room to end near rest)."""
+    sc = pv.load_scenario(ROOT / "examples" / "tower_crane_mpc.toml")
+    system = sc.system()
+    ref = sc.reference(system)
+    q0 = sc.initial_configuration(system)
+    ref.observe(0.0, q0, np.zeros(system.nv))
+    (plan,) = ref.plans
+    assert plan.feasible and len(plan.member_runs) == 3
+    assert plan.duration == pytest.approx(sc.horizon)
