@@ -127,12 +127,14 @@ def test_a_robust_plan_holds_the_bound_and_ends_near_rest_on_plants_of_the_box(
 
 
 def test_a_robust_scenario_with_limits_holds_between_the_box_s_models():
-    """``[uncertainty]`` on a planned scenario with ``[limits]`` (the valve honours both):
-    the plan is robust, and on a plant between the box's models (rope × 0.9, mass 0.7 kg)
+    """``[uncertainty]`` on a planned scenario with ``[limits]`` (the valve honours both),
+    its first move over a fixed 2.6 s: the plan is robust, and on a plant between the box's models (rope × 0.9, mass 0.7 kg)
     it certifies the motion while the actuated joints follow it, so that the valve's
     braking guard does not fight it; the move ends near rest."""
     sc = pv.load_scenario(ROOT / "examples" / "tower_crane_robust_plan.toml")
-    sc = dataclasses.replace(sc, targets=sc.targets[:1], duration=3.5)
+    sc = dataclasses.replace(
+        sc, targets=sc.targets[:1], duration=3.5, objective="fixed_horizon", horizon=2.6
+    )
     system = sc.system()
     q0 = sc.initial_configuration(system)
     ref = sc.reference(system)
