@@ -194,14 +194,10 @@ def _local_client(workers: int) -> tuple[Any, Any]:
     require("montecarlo")
     from dask.distributed import Client, LocalCluster
 
-    cluster = LocalCluster(
-        n_workers=workers,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address="127.0.0.1:0",
-        silence_logs=logging.CRITICAL,
-    )  # fmt: skip (failures are reported as rows)
+    # the workers' own logs stay quiet: montecarlo() reports each sample that failed
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                           host="127.0.0.1", dashboard_address="127.0.0.1:0",
+                           silence_logs=logging.CRITICAL)  # fmt: skip
     return Client(cluster), cluster
 
 

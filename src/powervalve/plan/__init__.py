@@ -13,7 +13,8 @@ fixed horizon), :mod:`~powervalve.plan.move_problem` (one move's problem, solved
 count), :mod:`~powervalve.plan.members` (the models a plan holds the bound on: one, or a
 robust plan's box), :mod:`~powervalve.plan.held_node` (a running node: its dynamics in
 crocoddyl's C++, its rows), :mod:`~powervalve.plan.action_models` (the terminal nodes, the
-energy's gradient), :mod:`~powervalve.plan.initial_guess` (where a solve starts), :mod:`~powervalve.plan.goal` (the rest posture a move ends in),
+energy's gradient), :mod:`~powervalve.plan.initial_guess` (where a solve starts),
+:mod:`~powervalve.plan.goal` (the rest posture a move ends in),
 :mod:`~powervalve.plan.resimulation` (the fine-grid run that decides feasibility),
 :mod:`~powervalve.plan.result` (:class:`Plan`), :mod:`~powervalve.plan.tracking` (a plan
 as a reference), :mod:`~powervalve.plan.replanning` (the rest of a move planned again from

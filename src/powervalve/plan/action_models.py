@@ -158,7 +158,7 @@ class RobustTargetModel(Guarded, crocoddyl.DifferentialActionModelAbstract):  # 
         self._Gx = np.zeros((rows, 2 * nv))
         self._Gx[np.arange(n_a, 2 * n_a), nv + np.asarray(system.idx_a)] = 1.0
         self._v_tilde = np.zeros(members.nv)
-        self._w = float(weight) * self._unit
+        self._weight = float(weight)
         self._Lx = np.zeros(2 * nv)
         self._Lxx = np.zeros((2 * nv, 2 * nv))
         for k, member in enumerate(members.systems):
@@ -168,7 +168,7 @@ class RobustTargetModel(Guarded, crocoddyl.DifferentialActionModelAbstract):  # 
             self._Lxx[dv, dv][np.ix_(u, u)] = pin.crba(member.model, member.data, goals[k])[
                 member.ix_uu
             ]
-        self._Lxx *= self._w
+        self._Lxx *= self._weight * self._unit
 
     def _calc(
         self, data: crocoddyl.DifferentialActionDataAbstract, x: np.ndarray, u: np.ndarray | None
@@ -181,9 +181,7 @@ class RobustTargetModel(Guarded, crocoddyl.DifferentialActionModelAbstract):  # 
                 g[n_a : 2 * n_a] = v[s.sa]
             g[2 * n_a + k] = member.energy(q, v) * self._unit
         data.g = g
-        data.cost = (
-            self._w / self._unit * float(np.sum(g[2 * n_a :] - self._goal_energy * self._unit))
-        )
+        data.cost = self._weight * float(np.sum(g[2 * n_a :] - self._goal_energy * self._unit))
         data.xout = np.zeros(self.members.model.nv)
 
     def _calc_diff(
@@ -199,7 +197,7 @@ class RobustTargetModel(Guarded, crocoddyl.DifferentialActionModelAbstract):  # 
             Gx[2 * n_a + k, dq], Gx[2 * n_a + k, dv] = grad[: members.nv], grad[members.nv :]
             Lx[dq], Lx[dv] = grad[: members.nv], grad[members.nv :]
         data.Gx = Gx
-        data.Lx = Lx * (self._w / self._unit)
+        data.Lx = Lx * self._weight
         data.Lxx = self._Lxx
 
     def _poison(self, data: Any) -> None:

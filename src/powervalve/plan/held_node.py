@@ -41,7 +41,8 @@ class HeldAccelerationNode(Guarded, crocoddyl.ActionModelAbstract):  # type: ign
 
     Args:
         members: The mechanism, or it and the models of an uncertainty box
-            (:class:`~powervalve.plan.members.Members`): one energy row per member.
+            (:class:`~powervalve.plan.members.Members`): one energy row per member and
+            judge (one in all for a plan on one model).
         state: The members' stacked ``crocoddyl.StateMultibody``.
         node_dt: The node's duration [s].
         energy_bound: The planned bound on E_u [J] (E_umax less the planner's margin).

@@ -93,7 +93,14 @@ class MoveProblem:
         self.travel = np.abs(pin.difference(system.model, q0, self.goal)[system.sa])
         self.node_dt = self._node_spacing(node_dt)
         self.state = crocoddyl.StateMultibody(self.members.model)
-        self.terminal = self._terminal_node(q_target, held)
+        members = self.members.systems
+        rests = [self.goal] + [rest_posture(m, q_target)[0] for m in members[1:]]
+        self.goal_energies = [
+            m.energy(g, np.zeros(m.nv)) for m, g in zip(members, rests, strict=True)
+        ]
+        #: how far above its rest posture's E_u each member may end (a fraction of E_umax)
+        self.residual = ROBUST_RESIDUAL if self.members.robust else RESIDUAL_FRACTION
+        self.terminal = self._terminal_node(rests, held)
         self._terminal_rk = crocoddyl.IntegratedActionModelRK(
             self.terminal, crocoddyl.RKType.four, 0.0
         )
@@ -111,18 +118,13 @@ class MoveProblem:
 
     # ------------------------------------------------------------------ building
     def _terminal_node(
-        self, q_target: np.ndarray, held: np.ndarray
+        self, rests: list[np.ndarray], held: np.ndarray
     ) -> TargetAtRestModel | RobustTargetModel:
-        """The terminal node; sets each member's rest energy and the residual it may end with."""
-        members = self.members
-        goals = [self.goal] + [rest_posture(m, q_target)[0] for m in members.systems[1:]]
-        self.goal_energies = [m.energy(g, np.zeros(m.nv))
-                              for m, g in zip(members.systems, goals, strict=True)]  # fmt: skip
-        #: how far above its rest posture's E_u each member may end (a fraction of E_umax)
-        self.residual = ROBUST_RESIDUAL if members.robust else RESIDUAL_FRACTION
+        """The terminal node: the target at rest, to :attr:`residual` on every member
+        (``rests``: each member's rest posture at the target)."""
         slack = TERMINAL_SLACK * self.residual * self.energy_limit
-        if members.robust:
-            return RobustTargetModel(members, self.state, goals, self.goal_energies, slack,
+        if self.members.robust:
+            return RobustTargetModel(self.members, self.state, rests, self.goal_energies, slack,
                                      self.energy_limit, ROBUST_WEIGHT)  # fmt: skip
         return TargetAtRestModel(self.system, self.state, self.goal, held, self.goal_energy, slack)
 
@@ -204,7 +206,6 @@ class MoveProblem:
                 Attempt(
                     nodes, us, PlanStatus.ITERATION_LIMIT, total, problem=problem, solver=solver
                 ),
-                problem,
                 bound,
             )
             _log.debug("N=%d bound=%.6g: %d iterations in %.3f s, violation %.3g, %s", nodes, bound, done,
@@ -239,7 +240,7 @@ class MoveProblem:
             solver.setCallbacks([mim_solvers.CallbackVerbose()])
         return solver, problem
 
-    def check(self, attempt: Attempt, problem: crocoddyl.ShootingProblem, bound: float) -> Attempt:
+    def check(self, attempt: Attempt, bound: float) -> Attempt:
         """Converged when the plan ends at the target at rest and keeps E_u within E_umax
         (less half the margin), on every member: first on the nodes (cheap: their E_u
         within ``bound``), then re-simulated on the fine grid, which decides.
