@@ -20,6 +20,7 @@ from powervalve.sim.plants import ModelPlant
 from .conftest import ROOT, random_state
 from .test_planner import LIMITS, MOVE_1, _analytic, _finite_differences
 
+pytestmark = pytest.mark.xdist_group("robust_plan")  # one worker plans the shared moves
 BOX = ParameterBox.from_mapping({"payload": {"mass": (0.5, 1.5), "com_scale": (0.8, 1.2)}})
 E_MAX = 0.025
 
