@@ -105,18 +105,16 @@ class HeldAccelerationNode(Guarded, crocoddyl.ActionModelAbstract):  # type: ign
         data.xnext = np.full(self.state.nx, np.nan)
 
     def torque(self, u: np.ndarray) -> np.ndarray:
-        """The integrator's control for a_a = u: [J u; 0] on every member (a new array)."""
-        tau = np.zeros(self.members.model.nv)
+        """The integrator's control for a_a = u: [J u; 0] on every member (the node's
+        buffer; copy it to keep it)."""
         for idx, J in zip(self.members.actuated, self.armature, strict=True):
-            tau[idx] = u * J
-        return tau
+            self._tau[idx] = u * J
+        return self._tau
 
     def _calc(self, data: HeldNodeData, x: np.ndarray, u: np.ndarray | None) -> None:
         s, K, energies = self.system, self.members.rows, self.members.energies
         u = np.zeros(s.n_a) if u is None else u
-        for idx, J in zip(self.members.actuated, self.armature, strict=True):
-            self._tau[idx] = u * J
-        self.integrator.calc(data.inner, x, self._tau)
+        self.integrator.calc(data.inner, x, self.torque(u))
         data.xnext = data.inner.xnext
         data.cost = 0.5 * float(self._cost_w.dot(u * u))
         g = data.g
@@ -132,10 +130,8 @@ class HeldAccelerationNode(Guarded, crocoddyl.ActionModelAbstract):  # type: ign
     def _calc_diff(self, data: HeldNodeData, x: np.ndarray, u: np.ndarray | None) -> None:
         s, members = self.system, self.members
         u = np.zeros(s.n_a) if u is None else u
-        for idx, J in zip(members.actuated, self.armature, strict=True):
-            self._tau[idx] = u * J
         inner = data.inner
-        self.integrator.calcDiff(inner, x, self._tau)
+        self.integrator.calcDiff(inner, x, self.torque(u))
         data.Fx = inner.Fx
         Fu = np.asarray(inner.Fu)
         data.Fu = sum(

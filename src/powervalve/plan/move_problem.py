@@ -150,7 +150,7 @@ class MoveProblem:
         if key not in self._dynamics:
             integrator = node.integrator
             self._dynamics[key] = crocoddyl.ShootingProblem(self.x0, [integrator] * key, integrator)
-        return list(self._dynamics[key].rollout([node.torque(u) for u in us]))
+        return list(self._dynamics[key].rollout([node.torque(u).copy() for u in us]))
 
     def build_problem(self, nodes: int, bound: float) -> crocoddyl.ShootingProblem:
         run = self.running_model(bound)

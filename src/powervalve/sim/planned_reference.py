@@ -103,12 +103,11 @@ class PlannedReference(BaseReference):
         self.system = system
         self.uncertainty = None if uncertainty is None else ParameterBox.from_mapping(uncertainty)
         """The box robust plans hold the bound over (``uncertainty``)."""
-        if self.uncertainty is not None:
-            perturbed_system(system, self.uncertainty.center())  # an unknown link: raise here
         self.box = None if identify is None else ParameterBox.from_mapping(identify)
         """With ``identify``: the box the plans' models are identified in."""
-        if self.box is not None:
-            perturbed_system(system, self.box.center())  # an unknown link: raise here
+        for box in (self.uncertainty, self.box):
+            if box is not None:
+                perturbed_system(system, box.center())  # an unknown link: raise here
         self._record = MotionRecord(dt, round(IDENTIFY_SECONDS / dt))
         self.identified: list[Parameters | None] = []
         """With ``identify``: the box point each plan in :attr:`plans` was made on (None: a
