@@ -71,3 +71,18 @@ def test_the_budget_bounds_most_steps_and_keeps_the_bound():
     # beyond the budget only where no certificate covers the step (a few transitions)
     assert np.mean(checked > 2) < 0.1
     assert np.mean(full[full > 0] > 2) > np.mean(checked > 2)
+
+
+@pytest.mark.slow
+def test_round_off_alone_does_not_send_a_step_to_the_full_search():
+    """tiago_dual's bench run holds E_u at the target, where every rollout peaks within E_u's
+    round-off (1e-12 of E_umax) above it: those checks hold (ROUNDOFF_RISE), so no step
+    spends more than the budget's two rollouts (before, 11 steps ran the full search: 4 or 5
+    rollouts), and the run stays under the bound."""
+    from powervalve.apps.bench_runs import run_steps
+    from powervalve.model import robots
+
+    tiago = robots.load("tiago_dual", ["root_joint"], free_flyer=True)
+    row = run_steps("tiago_dual", tiago, duration=1.0)
+    assert max(row.rollouts) <= 2, row.rollouts
+    assert row.peak_ratio <= 1.0

@@ -32,6 +32,7 @@ from .tuning import (
     BRAKE_SLACK,
     ENGAGED_FRACTION,
     PREDICTION_TOLERANCE,
+    ROUNDOFF_RISE,
     STATIC_SAFETY,
     TARGET_MARGIN,
     WHOLE_BALL_GAIN,
@@ -58,6 +59,7 @@ class BrakingGuard:
         )
         self._brake_radius: float | None = None
         self._gate = LookaheadGate()
+        self._floor = energy_limit * (1.0 - TARGET_MARGIN + ROUNDOFF_RISE)
 
     @property
     def engaged_radius(self) -> float | None:
@@ -116,7 +118,7 @@ class BrakingGuard:
                 return bounded
         if G is None:
             G, _ = self._peak(q, v, out.acceleration, radius)
-        if G <= target:
+        if self._holds(G, target):
             # engaged once the rollout comes near the target: within a fraction of E_umax,
             # or of the rise of the rollout (a brake that lifts E_u by several limits is
             # that much more sensitive to its radius)
@@ -130,6 +132,12 @@ class BrakingGuard:
             st, out, R, radius, G, target, T, box, carried
         )
         return result
+
+    def _holds(self, G: float, target: float) -> bool:
+        """A rollout's peak G keeps to ``target``, or lies within E_u's round-off above the
+        valve's own target T (ROUNDOFF_RISE), whatever the step's target: measured from T,
+        not from E_u at the step, the allowance cannot ratchet."""
+        return G <= target or G <= self._floor
 
     def _peak(
         self, q: np.ndarray, v: np.ndarray, a: np.ndarray, radius: float
@@ -170,7 +178,7 @@ class BrakingGuard:
                 G_choice = G
             # the brake itself may stay above the target where the full search's least bad
             # choice left it (held within the prediction's tolerance), never rising
-            if G <= target or (s == 0.0 and G <= cert.G):
+            if self._holds(G, target) or (s == 0.0 and G <= cert.G):
                 engaged = s < 1.0 or target - G < ENGAGED_FRACTION * max(T, G - out.energy)
                 self._brake_radius = radius if engaged else None
                 self._certificate = Certificate(
@@ -230,14 +238,14 @@ class BrakingGuard:
         step certified)."""
         q, v = st.q, st.v
         backup = self._braking(st, radius)
-        if backup.G > target:
+        if not self._holds(backup.G, target):
             harder = self._harder(st, out, R, backup, target, box, carried)
             if harder is None:  # the choice holds with the hardest brake after it
                 return out, math.inf, Certificate(math.inf, 1.0, target, 1.0)
             backup, G_choice = harder
             if G_choice is not None:
                 G = G_choice
-        if backup.G > target:
+        if not self._holds(backup.G, target):
             result = self._least_bad(st, out, backup, G, target, T)
             held = result.beta == BRAKE_BETA and result.status != ValveStatus.CANNOT_HOLD
             cert = Certificate(backup.radius, 0.0, backup.G, 0.0, G - backup.G) if held else None
@@ -253,25 +261,17 @@ class BrakingGuard:
             G_s, first_s = self._peak(q, v, a_b + s * d, radius)
             return G_s, (G_s, first_s)
 
-        s_lo, found = regula_falsi(rolled, G_b, G, aim=aim, accept=target, done=lambda g: g >= aim,
-                                   iterations=BRAKE_ITERATIONS)  # fmt: skip
+        s_lo, found = regula_falsi(rolled, G_b, G, aim=aim, accept=max(target, self._floor),
+                                   done=lambda g: g >= aim, iterations=BRAKE_ITERATIONS)  # fmt: skip
         G_lo, first = (G_b, backup.first) if found is None else found
         a = a_b + s_lo * d
         P = float(st.w @ a) + st.b
         beta = BRAKE_BETA + s_lo * (out.beta - BRAKE_BETA)
         slope = G - G_b  # the secant over the whole blend, at this state
         cert = Certificate(radius, s_lo, G_lo, next_blend(s_lo, G_lo, slope, aim, True), slope)
-        return (
-            out._replace(
-                acceleration=a,
-                beta=beta,
-                power=P,
-                active=True,
-                predicted_peak=max(out.energy, first),
-            ),
-            radius,
-            cert,
-        )
+        result = out._replace(acceleration=a, beta=beta, power=P, active=True,
+                              predicted_peak=max(out.energy, first))  # fmt: skip
+        return result, radius, cert
 
     def _harder(self, st: State, out: ValveOutput, R: float, backup: Backup, target: float,
                 box: Box | None, carried: float | None) -> tuple[Backup, float | None] | None:  # fmt: skip
@@ -290,19 +290,19 @@ class BrakingGuard:
         )
         if R_ball > backup.radius * WHOLE_BALL_GAIN:
             backup = self._lower(st, backup, R_ball)
-        if limit is None or backup.G <= target:
+        if limit is None or self._holds(backup.G, target):
             return backup, None
         if carried is not None and carried > backup.radius:
             # the brake the last check engaged, where the reference has since shrunk below
             # it: from a state that check certified, it is the tail of that check's rollout
             backup = self._lower(st, backup, carried)
-            if backup.G <= target:
+            if self._holds(backup.G, target):
                 return backup, None
         # with limits any admissible first sample may precede the hardest brake: the
         # one-sample choice itself, or the box's vertex with the lowest P_u (it extracts the
         # most over the sample), may hold where braking from now on does not
         G_h, _ = self._peak(q, v, out.acceleration, math.inf)
-        if G_h <= target:
+        if self._holds(G_h, target):
             return None
         if box is not None:
             a_ext = box.lowest(st.w)

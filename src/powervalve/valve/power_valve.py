@@ -205,9 +205,13 @@ class PowerValve:
 
     def reset(self) -> None:
         """Forget what the mode carries between samples (the braking radius of
-        :mod:`powervalve.valve.guard`). :func:`powervalve.rollout` calls it at the start of
-        every run."""
+        :mod:`powervalve.valve.guard`), and follow a moving equilibrium afresh
+        (:meth:`UnderactuatedSystem.restart_equilibrium`, the vertex models' too).
+        :func:`powervalve.rollout` calls it at the start of every run."""
         self._mode.reset()
+        ev = self._ev
+        for system in [self.system, *(ev.systems if isinstance(ev, RobustEvaluator) else [])]:
+            system.restart_equilibrium()
 
 
 _DIVERGED_SQUARED = DIVERGED_MAGNITUDE**2

@@ -10,6 +10,12 @@ DIVERGED_MAGNITUDE = 1e100
 #: Relative tolerance of the valve's one-sample energy prediction: a best effort predicted
 #: within it of E_umax is reported as holding the bound (the test bound is 1e-3 too).
 PREDICTION_TOLERANCE = 1e-3
+#: The braking guard accepts a rollout whose peak lies this fraction of E_umax above its
+#: target. E_u is a difference of two potential energies of the whole robot, so its
+#: round-off scales with U, not with E_umax: on tiago_dual's bench run, every rollout from
+#: a state held at the target peaked 1e-12 to 2.4e-12 E_umax above it, and 51 of 369 active
+#: steps ran the full search (4 or 5 rollouts) on that alone.
+ROUNDOFF_RISE = 1e-9
 #: Mode "predictive" aims at E_umax (1 − TARGET_MARGIN), so that what the prediction misses
 #: over a run of samples spent at the limit stays inside the bound.
 TARGET_MARGIN = 5e-4
