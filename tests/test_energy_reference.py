@@ -264,3 +264,23 @@ def test_tracking_through_a_neutral_posture_stays_finite():
     ref = pv.PDReference(system, [(0.0, {"tilt": -1.2})], kp=4.0, kd=4.0)
     tr = pv.rollout(valve, ref, system.neutral(), duration=3.0)
     assert np.all(np.isfinite(tr.energy)) and tr.energy.min() > -1e-9 * 0.01
+
+
+def test_a_run_does_not_depend_on_the_runs_before_it_on_the_system():
+    """A random chain of four passive joints (benchmarks/random_chains.py, generator b, seed
+    33) whose equilibrium leaves its well within the first second of an unfiltered move (the
+    tracker descends to another well). A second run on the same system starts at rest, as
+    the first did, and repeats it bit for bit: each run follows the equilibrium afresh
+    (before, it started 3.05 J above it, in the well the first run had left it in)."""
+    model = pv.urdf.build_model((ROOT / "tests" / "data" / "folding_chain_33.urdf").read_text())
+    system = pv.UnderactuatedSystem(model, ["j0", "j2", "j3", "j4"])
+    assert system.equilibrium_moves
+    q0 = system.neutral()
+    targets = [(0.0, {"j1": -0.1728, "j5": -0.1410})]
+    runs = [
+        pv.rollout(pv.PowerValve(system, 1.0, 0.004, mode="none"),
+                   pv.PDReference(system, targets, 7.43, 2.87, start=q0), q0, duration=1.0)
+        for _ in range(2)
+    ]  # fmt: skip
+    assert runs[0].energy[0] == 0.0 and runs[0].energy.max() > 1.0
+    np.testing.assert_array_equal(runs[1].energy, runs[0].energy)

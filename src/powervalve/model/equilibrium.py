@@ -152,7 +152,8 @@ class EquilibriumTracker:
         self._q = np.array(q_equilibrium, dtype=float)  # the last equilibrium posture
         self._qa_list = self._q[system.sqa].tolist()
         self._G = self._sensitivity(pin.computeGeneralizedGravityDerivatives(m, self.data, self._q))
-        self._start = self._q.copy()  # for a cold start, where tracking fails
+        self._start = self._q.copy()  # for a cold start, where tracking fails, and restart()
+        self._G_start, self._start_list = self._G, self._qa_list
         self._leader: EquilibriumTracker | None = None
         self._floor = STIFFNESS_TOLERANCE * gravity_scale(system, self._q)
 
@@ -165,6 +166,15 @@ class EquilibriumTracker:
         except (ZeroDivisionError, np.linalg.LinAlgError):
             return np.zeros((s.n_u, s.n_a))
 
+    def restart(self) -> None:
+        """Follow q_u*(q_a) afresh: from the equilibrium this tracker was built at or, for a
+        follower, from its leader's last one (whose arrays are never changed in place)."""
+        lead = self._leader
+        if lead is None:
+            self._q, self._G, self._qa_list = self._start.copy(), self._G_start, self._start_list
+        else:
+            self._q, self._G, self._qa_list = lead._q, lead._G, lead._qa_list
+
     def follower(self) -> EquilibriumTracker:
         """A tracker for rollouts from the state this one tracks, on its own ``pin.Data``,
         to FOLLOW_TOLERANCE: :meth:`restart` starts it from this tracker's last equilibrium,
@@ -172,13 +182,6 @@ class EquilibriumTracker:
         follower = EquilibriumTracker(self.system, self._start, FOLLOW_TOLERANCE)
         follower._leader = self
         return follower
-
-    def restart(self) -> None:
-        """A follower: continue from its leader's last equilibrium (whose arrays are never
-        changed in place)."""
-        lead = self._leader
-        if lead is not None:
-            self._q, self._G, self._qa_list = lead._q, lead._G, lead._qa_list
 
     def posture(self, q: np.ndarray) -> np.ndarray:
         """(q_a, q_u*(q_a)) for q's actuated posture: valid until the next call."""

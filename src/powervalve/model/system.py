@@ -25,10 +25,7 @@ from typing import Literal
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import (
-    ShapeError,
-    UnknownJointError,
-)
+from ..exceptions import ShapeError, UnknownJointError
 from .analysis import Analysis, FloatArray
 from .energy import Energy
 from .equilibrium import DEFAULT_REFERENCE, EquilibriumTracker, choose_reference
@@ -312,10 +309,15 @@ class UnderactuatedSystem(Energy, Analysis):
         """True where E_u is measured from an equilibrium that moves with q_a (tracked)."""
         return self._tracker is not None
 
+    def restart_equilibrium(self) -> None:
+        """Follow a moving equilibrium afresh from the one found at construction: its well
+        depends on the path q_a took, so each run starts here (``PowerValve.reset``)."""
+        if self._tracker is not None:
+            self._tracker.restart()
+
     def equilibrium_follower(self) -> EquilibriumTracker | None:
         """Where E_u is measured from a moving equilibrium: a tracker of q_u*(q_a) for
-        rollouts from the state the system tracks (:meth:`EquilibriumTracker.follower`);
-        else None."""
+        rollouts from the state the system tracks (``EquilibriumTracker.follower``)."""
         return None if self._tracker is None else self._tracker.follower()
 
     @property
@@ -343,7 +345,5 @@ class UnderactuatedSystem(Energy, Analysis):
         return self._neg_solve(M[self.ix_uu], rhs), M
 
     def __repr__(self) -> str:
-        return (
-            f"UnderactuatedSystem(nq={self.nq}, nv={self.nv}, actuated={list(self.actuated)}, "
-            f"unactuated={list(self.unactuated)})"
-        )
+        joints = f"actuated={list(self.actuated)}, unactuated={list(self.unactuated)}"
+        return f"UnderactuatedSystem(nq={self.nq}, nv={self.nv}, {joints})"

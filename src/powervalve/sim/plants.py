@@ -118,6 +118,7 @@ class ModelPlant:
         self._energy = 0.0
 
     def reset(self, q: np.ndarray, v: np.ndarray) -> None:
+        self.system.restart_equilibrium()  # E_u from the equilibrium this run follows
         self.q, self.v = self.system.check_state(q, v)
         self.q, self.v = self.q.copy(), self.v.copy()
         self._actual = np.zeros(self.system.n_a)
