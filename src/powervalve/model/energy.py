@@ -40,7 +40,9 @@ class _System(Protocol):
 
     def reference_potential(self, q: np.ndarray) -> float: ...
 
-    def gravity_difference(self, q: FloatArray, g: FloatArray | None = None) -> np.ndarray: ...
+    def gravity_difference(
+        self, q: FloatArray, g: FloatArray | None = None, rest: np.ndarray | None = None
+    ) -> np.ndarray: ...
 
 
 class Energy:
@@ -91,13 +93,17 @@ class Energy:
         qf[self.squ] = q[self.squ]
         return kinetic + pin.computePotentialEnergy(m, d, qf) - U_rest
 
-    def gravity_difference(self: _System, q: FloatArray, g: FloatArray | None = None) -> np.ndarray:
-        """Δg_a = g_a(q) − g_a(q_a, q_u⁰) (zero when U separates), from g = g(q) if given."""
+    def gravity_difference(self: _System, q: FloatArray, g: FloatArray | None = None,
+                           rest: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+        """Δg_a = g_a(q) − g_a(q_a, q_u⁰) (zero when U separates), from g = g(q) if given;
+        ``rest``: (q_a, q_u⁰) where a follower of the moving equilibrium gives it."""
         m, d = self.model, self.data
         if g is None:
             g = pin.computeGeneralizedGravity(m, d, q)  # a new array (not a view of data)
         ga = np.array(g[self.sa], dtype=float)
-        ga -= pin.computeGeneralizedGravity(m, d, self._rest_scratch(q))[self.sa]
+        ga -= pin.computeGeneralizedGravity(m, d, self._rest_scratch(q) if rest is None else rest)[
+            self.sa
+        ]
         return ga
 
     def gravity_power(

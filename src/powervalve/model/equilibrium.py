@@ -175,34 +175,26 @@ class EquilibriumTracker:
         else:
             self._q, self._G, self._qa_list = lead._q, lead._G, lead._qa_list
 
-    def follower(self) -> EquilibriumTracker:
+    def follower(self, tolerance: float = FOLLOW_TOLERANCE) -> EquilibriumTracker:
         """A tracker for rollouts from the state this one tracks, on its own ``pin.Data``,
-        to FOLLOW_TOLERANCE: :meth:`restart` starts it from this tracker's last equilibrium,
+        to ``tolerance``: :meth:`restart` starts it from this tracker's last equilibrium,
         so that a rollout neither moves this one nor depends on the rollouts before it."""
-        follower = EquilibriumTracker(self.system, self._start, FOLLOW_TOLERANCE)
+        follower = EquilibriumTracker(self.system, self._start, tolerance)
         follower._leader = self
         return follower
 
     def posture(self, q: np.ndarray) -> np.ndarray:
         """(q_a, q_u*(q_a)) for q's actuated posture: valid until the next call."""
         s = self.system
-        qa = q[s.sqa]
-        key = qa.tolist()
+        key = q[s.sqa].tolist()
         if key == self._qa_list:  # the same actuated posture as the last call
             return self._q
-        last = self._q
-        x = last.copy()
-        x[s.sqa] = qa
-        step = self._step
-        # the first-order prediction δq_u = (∂q_u*/∂q_a) δq_a
-        dqa = qa - last[s.sqa] if self._flat else pin.difference(s.model, last, x)[s.sa]
-        step[s.su] = self._G @ dqa
-        found = self._newton(x + step if self._flat else pin.integrate(s.model, x, step))
+        found, x = self._continued(q)
         if found is None:  # the branch turned unstable, or tracking failed: descend
             found = lowest_equilibrium(s, x, self.data)
             if found is None:  # cold: from the first equilibrium's unactuated posture
                 cold = self._start.copy()
-                cold[s.sqa] = qa
+                cold[s.sqa] = q[s.sqa]
                 found = lowest_equilibrium(s, cold, self.data)
             if found is not None:
                 self._G = self._sensitivity(
@@ -212,6 +204,25 @@ class EquilibriumTracker:
                 found = x
         self._q, self._qa_list = found, key
         return found
+
+    def leaves_well(self, q: np.ndarray) -> bool:
+        """True where the stable branch followed so far does not reach q's actuated
+        posture (past a fold, where :meth:`posture` descends to another well): Newton from
+        the first-order prediction fails there. Its posture stays where it was."""
+        return q[self.system.sqa].tolist() != self._qa_list and self._continued(q)[0] is None
+
+    def _continued(self, q: np.ndarray) -> tuple[np.ndarray | None, np.ndarray]:
+        """(the branch's posture at q's actuated posture, or None where Newton from the
+        first-order prediction δq_u = (∂q_u*/∂q_a) δq_a fails; the last q_u at q_a)."""
+        s = self.system
+        qa = q[s.sqa]
+        last = self._q
+        x = last.copy()
+        x[s.sqa] = qa
+        step = self._step
+        dqa = qa - last[s.sqa] if self._flat else pin.difference(s.model, last, x)[s.sa]
+        step[s.su] = self._G @ dqa
+        return self._newton(x + step if self._flat else pin.integrate(s.model, x, step)), x
 
     def _newton(self, x: np.ndarray) -> np.ndarray | None:
         """Newton on g_u = 0 from x; None where it does not converge in TRACKING_STEPS, where

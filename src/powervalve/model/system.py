@@ -28,7 +28,7 @@ import pinocchio as pin
 from ..exceptions import ShapeError, UnknownJointError
 from .analysis import Analysis, FloatArray
 from .energy import Energy
-from .equilibrium import DEFAULT_REFERENCE, EquilibriumTracker, choose_reference
+from .equilibrium import DEFAULT_REFERENCE, FOLLOW_TOLERANCE, EquilibriumTracker, choose_reference
 from .joint_values import finite_vector, non_finite, q_shape_error, set_joint
 from .linalg import negated_solver
 from .partition import (
@@ -315,10 +315,10 @@ class UnderactuatedSystem(Energy, Analysis):
         if self._tracker is not None:
             self._tracker.restart()
 
-    def equilibrium_follower(self) -> EquilibriumTracker | None:
-        """Where E_u is measured from a moving equilibrium: a tracker of q_u*(q_a) for
-        rollouts from the state the system tracks (``EquilibriumTracker.follower``)."""
-        return None if self._tracker is None else self._tracker.follower()
+    def equilibrium_follower(self, tolerance: float = FOLLOW_TOLERANCE) -> EquilibriumTracker | None:  # fmt: skip
+        """Where E_u is measured from a moving equilibrium: a tracker of q_u*(q_a), to
+        ``tolerance``, for rollouts from the state the system tracks (else None)."""
+        return None if self._tracker is None else self._tracker.follower(tolerance)
 
     @property
     def gravity_separates(self) -> bool:

@@ -9,6 +9,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from ..model.equilibrium import STEP_TOLERANCE
 from ..model.held_dynamics import HeldDynamics
 from ..model.isolation import coupling_scale, isolating_solution
 from ..model.linalg import norm, solve
@@ -131,6 +132,9 @@ class Evaluator:
         # ... in one potential-energy pass where U separates (modes "paper" and "none")
         self._energy_alone = s.energy_from_separated if s.gravity_separates else s.energy_from
         self._gravity_difference = s.gravity_difference  # Δg_a(q); used only where U couples
+        # at predicted states, a moving equilibrium from a follower: the system's tracker
+        # follows the measured states alone (a prediction past a fold would move it)
+        self._follower = s.equilibrium_follower(STEP_TOLERANCE) if s.equilibrium_moves else None
         self.gravity_separates = s.gravity_separates
         self._response = s.unactuated_response  # eq. (7)
         # with armature, E_u without M from the kernel that adds it itself (Pinocchio 4.1's
@@ -153,6 +157,14 @@ class Evaluator:
         gravity passes)."""
         dga = self._gravity_difference(q)
         return float(v[self.sa].dot(dga)), dga
+
+    def _predicted_gravity_difference(self, q1: np.ndarray) -> np.ndarray:
+        """Δg_a at a predicted state, the moving equilibrium followed from the measured one."""
+        follower = self._follower
+        if follower is None:
+            return self._gravity_difference(q1)
+        follower.restart()
+        return self._gravity_difference(q1, None, follower.posture(q1))
 
     def evaluate(self, q: np.ndarray, v: np.ndarray, a_ref: np.ndarray | None = None) -> State:
         """E_u at (q, v), P_u of the reference a_ref (zeros when None), and the blocks.
@@ -291,7 +303,7 @@ class Evaluator:
         reserve = 0.0
         Pg1 = 0.0
         if st.dga is not None:
-            Pg1 = float(v1[sa].dot(self._gravity_difference(q1)))
+            Pg1 = float(v1[sa].dot(self._predicted_gravity_difference(q1)))
             if Pg1 > 0.0 and brake > 0.0:
                 t_brake = min(norm(v1[sa]) / brake, HORIZON)
                 reserve = BRAKING_RESERVE * Pg1 * t_brake

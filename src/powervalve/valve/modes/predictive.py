@@ -11,6 +11,7 @@ import numpy as np
 from ...model.linalg import norm
 from ..admissible import Ball, Box, Region
 from ..candidates import EXTRACTING, ISOLATING, REFERENCE, Candidate, Predict, first, search
+from ..fold import FoldCheck
 from ..guard import BrakingGuard
 from ..kernel import HEUN, TAYLOR, Evaluator, Prediction, Response, State
 from ..output import ValveOutput, ValveStatus
@@ -65,6 +66,13 @@ class PredictiveValve(ValveMode):
             else None
         )
 
+        # where E_u is measured from a moving equilibrium: no sample past a fold of it
+        self.fold = (
+            FoldCheck(system, ev, self.energy_limit, self.dt, self.acceleration_limit)
+            if system.equilibrium_moves
+            else None
+        )
+
     @property
     def braking_lookahead(self) -> bool:
         return self.guard is not None
@@ -90,12 +98,16 @@ class PredictiveValve(ValveMode):
                 self.guard.release()
             return self.one_sample(st, a_ref, box, braking_reserve=False, shedding=False)[0]
         out, flow = self.one_sample(st, a_ref, box)
-        if self.guard is None:
-            return out
-        # where the valve sheds by itself nearly every step is active: a reference it only
-        # shaped (shed, or pulled into the box) and accepted is no busier than the reference
-        shed_only = self.sheds_swing and out.active and out.beta == 1.0
-        return self.guard.check(st, a_ref, out, flow, box, shed_only)
+        if self.guard is not None:
+            # where the valve sheds by itself nearly every step is active: a reference it
+            # only shaped (shed, or pulled into the box) and accepted is no busier than it
+            shed_only = self.sheds_swing and out.active and out.beta == 1.0
+            out = self.guard.check(st, a_ref, out, flow, box, shed_only)
+        if self.fold is not None:
+            out, stopped = self.fold.check(st, out)
+            if stopped and self.guard is not None:  # not the step the guard certified
+                self.guard.release()
+        return out
 
     def _box(self, st: State) -> Box | None:
         """The admissible box of the step, with the actuators' limits (None without)."""
