@@ -284,3 +284,26 @@ def test_a_run_does_not_depend_on_the_runs_before_it_on_the_system():
     ]  # fmt: skip
     assert runs[0].energy[0] == 0.0 and runs[0].energy.max() > 1.0
     np.testing.assert_array_equal(runs[1].energy, runs[0].energy)
+
+
+def test_the_valve_stops_short_of_a_fold_of_the_equilibrium():
+    """The same chain: its first move takes the equilibrium past a fold at t ≈ 0.2 s, where
+    E_u, measured from the next well, jumps to 1.9 E_umax within one sample (the unfiltered
+    run; before the fold check the default valve, which integrates P_u, crossed it without a
+    report). The valve stops the actuated joints short of it, with and without limits."""
+    model = pv.urdf.build_model((ROOT / "tests" / "data" / "folding_chain_33.urdf").read_text())
+    system = pv.UnderactuatedSystem(model, ["j0", "j2", "j3", "j4"])
+    q0 = system.neutral()
+
+    def reference() -> pv.PDReference:
+        return pv.PDReference(system, [(0.0, {"j1": -0.1728, "j5": -0.1410})], 7.43, 2.87, start=q0)
+
+    limit = 1.6161  # J: as benchmarks/random_chains.py sets it for this chain
+    free = pv.rollout(
+        pv.PowerValve(system, limit, 0.004, mode="none"), reference(), q0, duration=1.0
+    )
+    assert free.peak_ratio > 2.0
+    for accel in (3.0 * np.max(np.abs(free.a_ref), axis=0), None):
+        valve = pv.PowerValve(system, limit, 0.004, acceleration_limit=accel)
+        tr = pv.rollout(valve, reference(), q0, duration=1.0)
+        assert tr.peak_ratio <= 1.0
