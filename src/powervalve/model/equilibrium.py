@@ -205,11 +205,18 @@ class EquilibriumTracker:
         self._q, self._qa_list = found, key
         return found
 
-    def leaves_well(self, q: np.ndarray) -> bool:
-        """True where the stable branch followed so far does not reach q's actuated
-        posture (past a fold, where :meth:`posture` descends to another well): Newton from
-        the first-order prediction fails there. Its posture stays where it was."""
-        return q[self.system.sqa].tolist() != self._qa_list and self._continued(q)[0] is None
+    def follows(self, q: np.ndarray) -> bool:
+        """Follow the branch to q's actuated posture, as :meth:`posture` does; False where it
+        does not reach there (past a fold, where :meth:`posture` would descend to another
+        well), and the tracker then stays where it was."""
+        key = q[self.system.sqa].tolist()
+        if key == self._qa_list:
+            return True
+        found, _ = self._continued(q)
+        if found is None:
+            return False
+        self._q, self._qa_list = found, key
+        return True
 
     def _continued(self, q: np.ndarray) -> tuple[np.ndarray | None, np.ndarray]:
         """(the branch's posture at q's actuated posture, or None where Newton from the

@@ -80,9 +80,8 @@ class FoldCheck:
             dq = self._dq
             dq[s.sa] = dq_a
             q = pin.integrate(s.model, q, dq)  # q_u kept
-            if follower.leaves_well(q):
+            if not follower.follows(q):
                 return self._energy_past(st, q) > self.target
-            follower.posture(q)
         return False
 
     def _energy_past(self, st: State, q: np.ndarray) -> float:
