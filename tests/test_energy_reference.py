@@ -13,6 +13,7 @@ import pytest
 
 import powervalve as pv
 from powervalve.model.equilibrium import solve_equilibrium
+from powervalve.sim.checks import trajectory_warnings
 from powervalve.sim.metrics import move_settle_times
 
 from .conftest import CRANE_UNACTUATED, CRANE_URDF, ROOT
@@ -290,7 +291,8 @@ def test_the_valve_stops_short_of_a_fold_of_the_equilibrium():
     """The same chain: its first move takes the equilibrium past a fold at t ≈ 0.2 s, where
     E_u, measured from the next well, jumps to 1.9 E_umax within one sample (the unfiltered
     run; before the fold check the default valve, which integrates P_u, crossed it without a
-    report). The valve stops the actuated joints short of it, with and without limits."""
+    report). The valve stops the actuated joints short of it, with and without limits, and
+    says so (AT_FOLD, and the run's warning)."""
     model = pv.urdf.build_model((ROOT / "tests" / "data" / "folding_chain_33.urdf").read_text())
     system = pv.UnderactuatedSystem(model, ["j0", "j2", "j3", "j4"])
     q0 = system.neutral()
@@ -307,3 +309,5 @@ def test_the_valve_stops_short_of_a_fold_of_the_equilibrium():
         valve = pv.PowerValve(system, limit, 0.004, acceleration_limit=accel)
         tr = pv.rollout(valve, reference(), q0, duration=1.0)
         assert tr.peak_ratio <= 1.0
+        assert np.count_nonzero(tr.status == int(pv.ValveStatus.AT_FOLD)) > 100
+        assert any("short of a fold" in w for w in trajectory_warnings(system, tr))

@@ -20,6 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..model.system import UnderactuatedSystem
+from ..valve.output import ValveStatus
 from .trajectory import Trajectory
 
 log = logging.getLogger("powervalve")
@@ -83,6 +84,11 @@ def trajectory_warnings(system: UnderactuatedSystem, tr: Trajectory) -> list[str
                    "dt is coarse for this motion")  # fmt: skip
     out += _effort(system, tr)
     out += _held_back(tr)
+    at_fold = np.nonzero(tr.status == int(ValveStatus.AT_FOLD))[0]
+    if at_fold.size:
+        out.append(f"the valve stopped the actuated joints short of a fold of the moving equilibrium on "
+                   f"{at_fold.size} samples (first at t = {tr.t[at_fold[0]]:.2f} s): past it E_u, measured "
+                   "from the next well, would exceed E_umax, so the move stalls there")  # fmt: skip
     return out
 
 

@@ -56,7 +56,7 @@ class FoldCheck:
         ev = self._ev
         P = float(st.w @ a) + st.b
         peak = ev.predict(st, a, P, self.dt, ev.unactuated(st, a)).peak
-        status = out.status if peak <= self.tolerated else ValveStatus.CANNOT_HOLD
+        status = ValveStatus.AT_FOLD if peak <= self.tolerated else ValveStatus.CANNOT_HOLD
         stop = out._replace(acceleration=a, beta=BRAKE_BETA, power=P, active=True,
                             status=status, predicted_peak=peak)  # fmt: skip
         return stop, True

@@ -31,6 +31,11 @@ class ValveStatus(enum.IntEnum):
     """Mode "predictive": the motion is too fast for the sampling period (the Taylor and Heun
     predictions of the sample disagree by more than 1 % of E_umax), so the one-sample
     prediction cannot be trusted and the bound may not hold."""
+    AT_FOLD = 6
+    """Mode "predictive", E_u about a moving equilibrium: the valve stopped the actuated
+    joints short of a fold of that equilibrium, past which E_u, measured from the next
+    well, would exceed E_umax (:mod:`powervalve.valve.fold`). The bound holds; the
+    reference is held back."""
 
     @property
     def reason(self) -> str:
@@ -44,6 +49,7 @@ _REASONS = {
     ValveStatus.SINGULAR_COUPLING: "M_ua is singular; eq. (10) used its least-squares inverse",
     ValveStatus.UNBOUNDED_BETA: "eq. (10)'s beta left [0, 1] (clipped to +-1e6 where P_u -> 0)",
     ValveStatus.UNRESOLVED: "the motion is too fast for the sampling period; the one-sample prediction is unreliable",
+    ValveStatus.AT_FOLD: "stopped short of a fold of the moving equilibrium, past which E_u would exceed E_umax",
 }
 
 
