@@ -311,3 +311,22 @@ def test_the_valve_stops_short_of_a_fold_of_the_equilibrium():
         assert tr.peak_ratio <= 1.0
         assert np.count_nonzero(tr.status == int(pv.ValveStatus.AT_FOLD)) > 100
         assert any("short of a fold" in w for w in trajectory_warnings(system, tr))
+
+
+def test_evaluations_inside_equilibrium_kept_leave_the_tracker_where_it_was():
+    """What plan_move does with its iterates: on the folding chain, E_u evaluated at a
+    posture past the fold moves the system's tracker into the next well (E_u at rest is
+    then 3 J); inside ``equilibrium_kept`` it does not."""
+    model = pv.urdf.build_model((ROOT / "tests" / "data" / "folding_chain_33.urdf").read_text())
+    system = pv.UnderactuatedSystem(model, ["j0", "j2", "j3", "j4"])
+    q0, v0 = system.neutral(), np.zeros(system.nv)
+    free = pv.rollout(pv.PowerValve(system, 1.0, 0.004, mode="none"),
+                      pv.PDReference(system, [(0.0, {"j1": -0.1728, "j5": -0.1410})], 7.43,
+                                     2.87, start=q0), q0, duration=0.4)  # fmt: skip
+    past = free.q[-1]  # beyond the fold (the unfiltered run passes it at t ≈ 0.2 s)
+    system.restart_equilibrium()
+    with system.equilibrium_kept():
+        system.energy(past, v0)
+    assert system.energy(q0, v0) == 0.0
+    system.energy(past, v0)
+    assert system.energy(q0, v0) > 1.0

@@ -10,12 +10,14 @@ equilibrium too). The one place E_u's potential part is computed.
 
 from __future__ import annotations
 
+from contextlib import AbstractContextManager, nullcontext
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 import pinocchio as pin
 
 if TYPE_CHECKING:
+    from .equilibrium import EquilibriumTracker
     from .partition import Index
 
 FloatArray = np.ndarray
@@ -31,6 +33,7 @@ class _System(Protocol):
     squ: Index
     ix_uu: Index
     _fixed: tuple[np.ndarray, float] | None
+    _tracker: EquilibriumTracker | None
 
     def rest_configuration(self, q: FloatArray) -> np.ndarray: ...
 
@@ -105,6 +108,11 @@ class Energy:
             self.sa
         ]
         return ga
+
+    def equilibrium_kept(self: _System) -> AbstractContextManager[None]:
+        """A block whose evaluations at other states (a plan's iterates) leave the moving
+        equilibrium the system follows where it was: the measured states alone move it."""
+        return nullcontext() if self._tracker is None else self._tracker.kept()
 
     def gravity_power(
         self: _System, q: FloatArray, v: FloatArray, g: FloatArray | None = None

@@ -12,6 +12,8 @@ first-order prediction from the last equilibrium (the implicit function theorem:
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -174,6 +176,16 @@ class EquilibriumTracker:
             self._q, self._G, self._qa_list = self._start.copy(), self._G_start, self._start_list
         else:
             self._q, self._G, self._qa_list = lead._q, lead._G, lead._qa_list
+
+    @contextmanager
+    def kept(self) -> Iterator[None]:
+        """A block after which the tracker is where it was before it, whatever the block
+        evaluated (the arrays it holds are never changed in place)."""
+        saved = self._q, self._G, self._qa_list
+        try:
+            yield
+        finally:
+            self._q, self._G, self._qa_list = saved
 
     def follower(self, tolerance: float = FOLLOW_TOLERANCE) -> EquilibriumTracker:
         """A tracker for rollouts from the state this one tracks, on its own ``pin.Data``,

@@ -92,11 +92,12 @@ def plan_move(
     goal = (
         objective if objective is not None else objective_for(horizon, max_horizon, max_iterations)
     )
-    problem = MoveProblem(system, q0, v0, target, energy_limit=energy_limit,
-                          acceleration_limit=acceleration_limit, velocity_limit=velocity_limit,
-                          sample_dt=sample_dt, node_dt=node_dt, substeps=substeps, margin=margin,
-                          uncertainty=None if uncertainty is None else ParameterBox.from_mapping(uncertainty))  # fmt: skip
-    goal.check(problem.acceleration_limit, goal.horizon)
-    problem.seed, problem.verbose = initial_guess, bool(verbose)
-    result = goal.solve(problem)
-    return problem.to_plan(result, time.perf_counter() - t_start)
+    with system.equilibrium_kept():  # the iterates' E_u must not move the system's tracker
+        problem = MoveProblem(system, q0, v0, target, energy_limit=energy_limit,
+                              acceleration_limit=acceleration_limit, velocity_limit=velocity_limit,
+                              sample_dt=sample_dt, node_dt=node_dt, substeps=substeps, margin=margin,
+                              uncertainty=None if uncertainty is None else ParameterBox.from_mapping(uncertainty))  # fmt: skip
+        goal.check(problem.acceleration_limit, goal.horizon)
+        problem.seed, problem.verbose = initial_guess, bool(verbose)
+        result = goal.solve(problem)
+        return problem.to_plan(result, time.perf_counter() - t_start)
