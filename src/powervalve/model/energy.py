@@ -104,9 +104,8 @@ class Energy:
         if g is None:
             g = pin.computeGeneralizedGravity(m, d, q)  # a new array (not a view of data)
         ga = np.array(g[self.sa], dtype=float)
-        ga -= pin.computeGeneralizedGravity(m, d, self._rest_scratch(q) if rest is None else rest)[
-            self.sa
-        ]
+        posture = self._rest_scratch(q) if rest is None else rest
+        ga -= pin.computeGeneralizedGravity(m, d, posture)[self.sa]
         return ga
 
     def equilibrium_kept(self: _System) -> AbstractContextManager[None]:

@@ -1,15 +1,16 @@
 """The fold check of the default valve, where E_u is measured from a moving equilibrium
-(docs/design.md §5).
+(docs/design.md §2).
 
 Where gravity couples q_a and q_u, E_u's potential is measured from the stable equilibrium
 q_u*(q_a) that the system follows. An equilibrium branch can end at a fold: past it, the
 well the unactuated joints hang in no longer exists, they fall into another, and E_u,
 measured from that lower well, jumps by the difference of the two wells' potentials within
 one sample. That jump is not a power: the one-sample prediction, which integrates P_u,
-cannot see it. So the valve checks where the chosen acceleration takes q_a by the end of
-the sample (exactly: a_a is held over it): if the branch does not reach there and E_u
-measured from the next well would exceed the target, it stops the actuated joints as hard
-as the actuators allow; where even that stop crosses the fold, it reports CANNOT_HOLD.
+cannot see it. So the valve follows the branch to where the chosen acceleration takes q_a
+by the end of the sample (exactly: a_a is held over it), and on to where the hardest stop
+within the limits would leave it. Where the branch ends before and E_u measured from the
+next well would exceed the target, it stops the actuated joints as hard as the actuators
+allow (ValveStatus.AT_FOLD); where even that stop passes the fold, it reports CANNOT_HOLD.
 The braking lookahead, where its rollouts run, sees folds within the brake's reach
 earlier (its rollouts follow the equilibrium too).
 """
@@ -22,9 +23,10 @@ import numpy as np
 import pinocchio as pin
 
 from ..model.equilibrium import STEP_TOLERANCE
+from ..model.linalg import norm
 from ..model.system import UnderactuatedSystem
 from .kernel import Evaluator, State
-from .lookahead import brake, fitting_radius
+from .lookahead import brake, brake_samples, fitting_radius
 from .output import ValveOutput, ValveStatus
 from .tuning import BRAKE_BETA, PREDICTION_TOLERANCE, TARGET_MARGIN
 
@@ -72,8 +74,8 @@ class FoldCheck:
         s, dt, follower = self.system, self.dt, self._follower
         v_a = st.v[s.sa]
         v1 = v_a + a_a * dt
-        stop = self._stop(v1)
-        n = round(float(np.max(np.abs(v1))) / max(float(np.max(np.abs(stop))), 1e-300) / dt)
+        speed, radius = norm(v1), fitting_radius(v1, self.limit, math.inf)
+        n = brake_samples(speed, radius, dt) if speed > 0.0 and radius > 0.0 else 0
         follower.restart()
         q = st.q
         for dq_a in ((v_a + 0.5 * dt * a_a) * dt, v1 * (0.5 * n * dt)):  # the sample, the stop
