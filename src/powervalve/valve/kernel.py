@@ -134,7 +134,7 @@ class Evaluator:
         self._gravity_difference = s.gravity_difference  # Δg_a(q); used only where U couples
         # at predicted states, a moving equilibrium from a follower: the system's tracker
         # follows the measured states alone (a prediction past a fold would move it)
-        self._follower = s.equilibrium_follower(STEP_TOLERANCE) if s.equilibrium_moves else None
+        self._follower = s.equilibrium_follower(STEP_TOLERANCE)  # None: a fixed reference
         self.gravity_separates = s.gravity_separates
         self._response = s.unactuated_response  # eq. (7)
         # with armature, E_u without M from the kernel that adds it itself (Pinocchio 4.1's
