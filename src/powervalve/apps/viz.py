@@ -85,18 +85,23 @@ class _Scene:
                 vis[name].set_object(g.Sphere(0.03), mat)
                 self.nodes.append((name, -j))
 
-    def poses(self, q: np.ndarray) -> list[tuple[str, np.ndarray]]:
+    def placements(self, q: np.ndarray) -> list[tuple[str, pin.SE3, np.ndarray | None]]:
+        """(node, placement in the world, mesh scale or None) of every node at q."""
         pin.forwardKinematics(self.model, self.data, q)
+        if self.geom is None:
+            return [(name, self.data.oMi[-j], None) for name, j in self.nodes]
+        pin.updateGeometryPlacements(self.model, self.data, self.geom, self.geom_data)
+        return [(name, self.geom_data.oMg[gid], s)
+                for (name, gid), s in zip(self.nodes, self.scale, strict=True)]  # fmt: skip
+
+    def poses(self, q: np.ndarray) -> list[tuple[str, np.ndarray]]:
+        """(node, 4 x 4 transform with the mesh's scale) of every node at q."""
         out = []
-        if self.geom is not None:
-            pin.updateGeometryPlacements(self.model, self.data, self.geom, self.geom_data)
-            for (name, gid), s in zip(self.nodes, self.scale, strict=True):
-                T = self.geom_data.oMg[gid].homogeneous.copy()
-                T[:3, :3] = T[:3, :3] @ np.diag(s)
-                out.append((name, T))
-        else:
-            for name, j in self.nodes:
-                out.append((name, self.data.oMi[-j].homogeneous))
+        for name, M, scale in self.placements(q):
+            T = M.homogeneous.copy()
+            if scale is not None:
+                T[:3, :3] = T[:3, :3] @ np.diag(scale)
+            out.append((name, T))
         return out
 
 
@@ -122,24 +127,42 @@ def _translation(p: np.ndarray, scale: float = 1.0) -> np.ndarray:
     return T
 
 
+def _place(vis: Any, scene: _Scene, q: np.ndarray, frame: bool) -> None:
+    """Place the scene's nodes at q: on the live scene their transforms, mesh scales
+    included; on an animation frame only the position and quaternion tracks, which are
+    all that an animation keeps (from Pinocchio's placements, without meshcat's
+    eigen-decomposition of each matrix)."""
+    if not frame:
+        for name, T in scene.poses(q):
+            vis[name].set_transform(T)
+        return
+    for name, M, _ in scene.placements(q):
+        node = vis[name]
+        node.set_property("position", "vector3", M.translation.tolist())
+        node.set_property("quaternion", "quaternion", pin.Quaternion(M.rotation).coeffs().tolist())
+
+
 def _pose_scene(vis: Any, system: UnderactuatedSystem, main: _Scene, ghost: _Scene | None,
-                planned: Trajectory, original: Trajectory | None, k: int) -> list[np.ndarray]:  # fmt: skip
-    """Place every node at sample k (on ``vis``, or on an animation frame); returns the
-    payload positions, for framing the camera."""
-    for name, T in main.poses(planned.q[k]):
-        vis[name].set_transform(T)
+                planned: Trajectory, original: Trajectory | None, k: int,
+                frame: bool = False) -> list[np.ndarray]:  # fmt: skip
+    """Place every node at sample k (on ``vis``, or with ``frame`` on an animation frame);
+    returns the payload positions, for framing the camera."""
+    _place(vis, main, planned.q[k], frame)
     p = _payload_position(system, main.data, planned.q[k])
     ratio = planned.energy[k] / planned.energy_limit
     bucket = energy_bucket(ratio)
     # one sphere per colour; the others wait far below: an animation keeps positions (not
     # scales), so the colour changes in the animation too
     for i in range(len(ENERGY_COLORS)):
-        vis[f"energy/{i}"].set_transform(_translation(p if i == bucket else p + PARKED))
+        at = p if i == bucket else p + PARKED
+        if frame:  # a sphere's quaternion stays the identity: its position track alone
+            vis[f"energy/{i}"].set_property("position", "vector3", at.tolist())
+        else:
+            vis[f"energy/{i}"].set_transform(_translation(at))
     out = [p]
     if ghost is not None and original is not None:
         ko = min(k, original.q.shape[0] - 1)
-        for name, T in ghost.poses(original.q[ko]):
-            vis[name].set_transform(T)
+        _place(vis, ghost, original.q[ko], frame)
         out.append(_payload_position(system, ghost.data, original.q[ko]))
     return out
 
@@ -202,7 +225,7 @@ def build_animation(
         if f == 0:
             _pose_scene(vis, system, main, ghost, planned, original, 0)
         with anim.at_frame(vis, f) as fv:
-            points.extend(_pose_scene(fv, system, main, ghost, planned, original, k))
+            points.extend(_pose_scene(fv, system, main, ghost, planned, original, k, True))
         # frame the whole motion: every body origin over the run, plus the payload paths
         points.extend(np.array(main.data.oMi[j].translation) for j in range(1, main.model.njoints))
     pts = np.array(points)
