@@ -11,6 +11,7 @@ import pinocchio as pin
 
 from ..model.equilibrium import STEP_TOLERANCE
 from ..model.held_dynamics import HeldDynamics
+from ..model.integrate import integrator
 from ..model.isolation import coupling_scale, isolating_solution
 from ..model.linalg import norm, solve
 from ..model.system import UnderactuatedSystem
@@ -118,6 +119,7 @@ class Evaluator:
     def __init__(self, system: UnderactuatedSystem) -> None:
         s = system
         self.model, self.data = s.model, s.data
+        self._integrate = integrator(s.model)  # q + dq where nq = nv (the same bits)
         self.sa, self.su = s.sa, s.su
         self.ix_ua, self.ix_uu, self.ix_aa = s.ix_ua, s.ix_uu, s.ix_aa
         nv = s.nv
@@ -287,7 +289,8 @@ class Evaluator:
         acc[sa] = a_a
         acc[su] = -(a_u.K @ a_a + a_u.k) if isinstance(a_u, Response) else a_u
         v = st.v
-        q1 = pin.integrate(m, st.q, (v + acc * (0.5 * dt)) * dt)
+        integrate = self._integrate
+        q1 = integrate(m, st.q, (v + acc * (0.5 * dt)) * dt)
         v1 = v + acc * dt
         acc_a = self._acc_a
         acc_a[sa] = a_a
@@ -295,7 +298,7 @@ class Evaluator:
             # Heun: a_u again at the Taylor end state, then the end state under a constant jerk
             acc1 = acc.copy()
             acc1[su] = self._response(q1, v1, acc_a)[0]
-            q1 = pin.integrate(m, st.q, (v + acc * (dt / 3.0) + acc1 * (dt / 6.0)) * dt)
+            q1 = integrate(m, st.q, (v + acc * (dt / 3.0) + acc1 * (dt / 6.0)) * dt)
             v1 = v + (acc + acc1) * (0.5 * dt)
         half_z, r = self._coupling(q1, v1, acc_a)
         # eq. (9) at x1: P_u = −v_uᵀ (M_ua a_a + C_ua v_a) + P_g
