@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -72,11 +73,38 @@ def crane() -> pv.UnderactuatedSystem:
     return pv.UnderactuatedSystem.from_urdf(CRANE_URDF, unactuated=CRANE_UNACTUATED)
 
 
+#: Session fixtures too expensive to compute on both xdist workers: the tests that use one
+#: share an xdist group (pyproject's --dist loadgroup), so that one worker computes it.
+SHARED_FIXTURE_GROUPS = {"paper_runs": "paper_runs"}
+
+
+@pytest.hookimpl(tryfirst=True)  # before xdist reads the groups
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Group the users of a shared fixture; and put the slow tests first, so that xdist
+    hands them out (after the groups) while the quick ones can still fill the other
+    worker: the suite ends when its last long test does."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)  # stable
+    for item in items:
+        for fixture, group in SHARED_FIXTURE_GROUPS.items():
+            if fixture in getattr(item, "fixturenames", ()) and not item.get_closest_marker(
+                "xdist_group"
+            ):
+                item.add_marker(pytest.mark.xdist_group(group))
+
+
 @pytest.fixture(scope="session")
 def paper_runs() -> dict[str, pv.Trajectory]:
     """The paper's scenario, unfiltered and with each valve (simulated once per session)."""
     scenario = pv.load_scenario(PAPER_TOML)
     return {mode: pv.simulate(scenario, mode=mode) for mode in ("none", "paper", "predictive")}
+
+
+@functools.cache
+def default_run(path: Path) -> tuple[pv.Scenario, pv.Trajectory]:
+    """The scenario at ``path`` and its run under its own valve, simulated once per worker:
+    tests of several modules that share one also share an xdist group (the battery's)."""
+    scenario = pv.load_scenario(path)
+    return scenario, pv.simulate(scenario)
 
 
 def random_state(system: pv.UnderactuatedSystem, rng: np.random.Generator, scale: float = 1.0):

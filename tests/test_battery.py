@@ -10,7 +10,7 @@ import pytest
 
 import powervalve as pv
 
-from .conftest import ROOT
+from .conftest import ROOT, default_run
 
 #: The module's fixtures are expensive: its tests share one xdist worker (pyproject's
 #: --dist loadgroup), so that they are computed once.
@@ -40,10 +40,10 @@ UNFILTERED_DEFAULT_SECONDS = 2.0
 def runs():
     out = {}
     for name in CHAINS:
-        sc = pv.load_scenario(BATTERY / f"{name}.toml")
+        sc, default = default_run(BATTERY / f"{name}.toml")
         seconds = UNFILTERED_SECONDS.get(name, UNFILTERED_DEFAULT_SECONDS)
         baseline = dataclasses.replace(sc, duration=min(sc.duration, seconds))
-        out[name] = (sc, pv.simulate(baseline, mode="none"), pv.simulate(sc))
+        out[name] = (sc, pv.simulate(baseline, mode="none"), default)
     return out
 
 

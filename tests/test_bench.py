@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 import powervalve as pv
 from powervalve.apps.bench import bench_system, run_bench
 
@@ -22,6 +24,7 @@ def test_bench_rows_on_the_crane():
             assert r.active == (r.step == "active"), r
 
 
+@pytest.mark.slow
 def test_bench_cli_writes_json(tmp_path, monkeypatch, capsys):
     import powervalve.apps.bench as bench
 

@@ -15,7 +15,7 @@ from powervalve.model.integrate import rk4_step
 from powervalve.valve import lookahead as braking
 from powervalve.valve.lookahead import BrakingLookahead, brake, brake_samples
 
-from .conftest import ROOT
+from .conftest import ROOT, default_run
 
 DATA = Path(__file__).parent / "data"
 PENDUBOT = ROOT / "examples" / "battery" / "pendubot.toml"
@@ -129,6 +129,7 @@ def test_merged_steps_of_the_brake_keep_its_accuracy(scenario, monkeypatch):
 ONE_SAMPLE_SECONDS = 4.0
 
 
+@pytest.mark.xdist_group("battery")  # the default run is the battery's (default_run)
 @pytest.mark.parametrize("elbow", ["revolute", "continuous"])
 def test_pendubot_holds_with_the_lookahead_and_not_without(elbow):
     """Also with the passive elbow on a continuous joint (nq = 3, nv = 2)."""
@@ -154,7 +155,8 @@ def test_pendubot_holds_with_the_lookahead_and_not_without(elbow):
         )
 
     # the one-sample valve's excess comes in the first move (1.5 E_umax passed by 1.1 s)
-    held, one_sample = run(), run(ONE_SAMPLE_SECONDS, braking_lookahead=False)
+    held = default_run(PENDUBOT)[1] if elbow == "revolute" else run()
+    one_sample = run(ONE_SAMPLE_SECONDS, braking_lookahead=False)
     assert system.energy_reference == "equilibrium"  # the default where gravity couples
     assert held.energy_peak.max() <= limit * (1 + 1e-3)
     # the one-sample valve notices too late: 1.84 E_umax (on the rest energy, 5 and more)
@@ -187,13 +189,13 @@ def test_random_coupled_chains_that_ran_away_now_hold(seed):
     assert run(rest, braking_lookahead=False).energy_peak.max() > 100 * sc.energy_limit
 
 
+@pytest.mark.xdist_group("battery")  # the default run is the battery's (default_run)
 def test_the_braking_radius_carries_over_and_reset_forgets_it():
     """Engaged, the lookahead keeps the radius its last check assumed (so the next brake is
     the tail of that check's rollout): a valve's next output depends on its history, and
     reset() (which rollout() calls) makes it that of a fresh valve again."""
-    sc = pv.load_scenario(PENDUBOT)
+    sc, tr = default_run(PENDUBOT)
     system = sc.system()
-    tr = pv.simulate(sc)
     valve = pv.PowerValve(system, sc.energy_limit, sc.dt)
     for k in range(len(tr.beta)):  # replay the run's states through the valve
         state = tr.q[k], tr.v[k], tr.a_ref[k]

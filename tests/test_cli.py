@@ -95,9 +95,12 @@ def test_bad_joint_in_scenario_is_one_line(tmp_path):
     assert r.stderr.count("\n") == 1 and "did you mean 'swing_tangential'" in r.stderr
 
 
-def test_demo_writes_its_files(tmp_path):
-    r = run_cli("demo", "--out", tmp_path / "demo")
-    assert r.returncode == 0, r.stderr
+@pytest.mark.slow
+def test_demo_writes_its_files(tmp_path, capsys):
+    """In this process (the other tests run the CLI's own process)."""
+    code = main(["demo", "--out", str(tmp_path / "demo")])
+    out = capsys.readouterr().out
+    assert code == 0
     for name in (
         "original.npz",
         "valve.npz",
@@ -106,10 +109,8 @@ def test_demo_writes_its_files(tmp_path):
         "animation_planned.html",
     ):
         assert (tmp_path / "demo" / name).stat().st_size > 0
-    assert (
-        "unfiltered" in r.stdout and "valve (paper)" in r.stdout and "planned + valve" in r.stdout
-    )
-    assert "2 move(s) planned (converged, converged)" in r.stdout
+    assert "unfiltered" in out and "valve (paper)" in out and "planned + valve" in out
+    assert "2 move(s) planned (converged, converged)" in out
     with np.load(tmp_path / "demo" / "planned.npz", allow_pickle=False) as z:
         assert z["energy_peak"].max() <= 0.025
         assert z["energy"][-1] <= 1e-6  # no swing left

@@ -68,6 +68,7 @@ def test_scenario_limits_reach_the_default_valve_and_no_mode_drops_them(caplog):
     assert "[limits] do not apply to the unfiltered run (mode 'none')" in caplog.text
 
 
+@pytest.mark.slow
 def test_recovery_from_16_times_the_limit_does_not_stall():
     """The 3-D overhead crane started at 16× E_umax with the reference at rest: within the
     limits the valve moves the bridge and the trolley to take the energy out, then the
@@ -130,6 +131,7 @@ RUNAWAY = (
 )
 
 
+@pytest.mark.slow
 def test_a_valve_with_limits_never_runs_the_chain_away():
     system = pv.UnderactuatedSystem(pv.urdf.build_model(RUNAWAY), ["j1"], gravity=[0, 0, 0])
     assert system.gravity_separates  # no gravity: the lookahead is on because of the limits

@@ -60,7 +60,8 @@ def test_montecarlo_on_two_processes_gives_one_row_per_plant(tmp_path, client):
 
 
 def test_beyond_draws_outside_the_box_and_can_break_the_bound(tmp_path, client):
-    result = montecarlo(_short(tmp_path, 8.0), 8, seed=0, beyond=3.0, client=client)
+    # 4 s take in the first move (the second starts at 7 s), where sample 2 (2.04 kg) peaks
+    result = montecarlo(_short(tmp_path, 4.0), 4, seed=0, beyond=3.0, client=client)
     mass = result.column("payload.mass")
     assert np.any((mass < 0.5) | (mass > 1.5))
     assert result.column("peak_ratio").max() > 1.0  # the promise ends outside the box

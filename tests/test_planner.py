@@ -227,6 +227,7 @@ def test_paper_scenario_planned(crane):
     )
 
 
+@pytest.mark.slow
 def test_planned_reference_under_the_valve_on_a_longer_rope(tmp_path):
     """Planned on the nominal crane, run on a crane whose rope is 20 % longer: the plan
     alone would break the bound; the valve on top holds it."""
@@ -374,6 +375,7 @@ def test_plan_certificate_holds_only_on_the_plan(crane_move):
     assert ref.certified_limit(plan.duration + 1.0, plan.goal, np.zeros(4)) is None  # after it
 
 
+@pytest.mark.slow
 def test_certified_plan_on_a_coupled_chain():
     """The pendubot (U couples q_a and q_u): the default valve's braking lookahead assumes
     a brake follows each step, and braking a plan that rides the bound mid-move would break

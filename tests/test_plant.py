@@ -116,6 +116,7 @@ def test_mujoco_measures_the_swing_about_its_own_moving_equilibrium():
         assert plant.energy() == pytest.approx(system.energy(q, v), rel=1e-9, abs=1e-12)
 
 
+@pytest.mark.slow
 def test_mujoco_plant_matches_the_pinocchio_plant_under_the_default_valve():
     """The issue's target: the nominal crane's peak E_u to 1e-3 relative."""
     from powervalve.sim.mujoco_plant import MujocoPlant

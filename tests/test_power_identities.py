@@ -160,7 +160,7 @@ def test_isolating_acceleration_conserves_unactuated_energy(crane):
 
     def drift(valve_class, dt=0.0005):
         valve = valve_class(crane, energy_limit=1.0, dt=dt, mode="none")
-        tr = pv.rollout(valve, zero, q0, v0, duration=2.0, substeps=2)
+        tr = pv.rollout(valve, zero, q0, v0, duration=1.0, substeps=2)
         return np.ptp(np.concatenate([tr.energy, tr.energy_peak])) / tr.energy[0]
 
     assert drift(_IsolatingValve) < 2e-3

@@ -13,6 +13,7 @@ import json
 import os
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 
@@ -67,6 +68,7 @@ def chains(draw):
     return urdf, [f"j{i}" for i in sorted(unact)], targets, kp, kd, limit, dt
 
 
+@pytest.mark.slow
 @settings(
     max_examples=EXAMPLES,
     deadline=None,
