@@ -127,6 +127,8 @@ def test_merged_steps_of_the_brake_keep_its_accuracy(scenario, monkeypatch):
 
 #: The one-sample valve's pendubot run is judged on its first seconds (its first move).
 ONE_SAMPLE_SECONDS = 4.0
+#: The lookahead's run with a continuous elbow: both moves' starts, where E_u rises.
+CONTINUOUS_SECONDS = 10.0
 
 
 @pytest.mark.xdist_group("battery")  # the default run is the battery's (default_run)
@@ -155,7 +157,9 @@ def test_pendubot_holds_with_the_lookahead_and_not_without(elbow):
         )
 
     # the one-sample valve's excess comes in the first move (1.5 E_umax passed by 1.1 s)
-    held = default_run(PENDUBOT)[1] if elbow == "revolute" else run()
+    # the continuous elbow over both moves' starts (the second at 8 s): the battery runs
+    # the revolute one whole
+    held = default_run(PENDUBOT)[1] if elbow == "revolute" else run(CONTINUOUS_SECONDS)
     one_sample = run(ONE_SAMPLE_SECONDS, braking_lookahead=False)
     assert system.energy_reference == "equilibrium"  # the default where gravity couples
     assert held.energy_peak.max() <= limit * (1 + 1e-3)

@@ -150,20 +150,21 @@ def browser_shots(tmp_path_factory, short_runs):
         pytest.skip(msg)
     tmp = tmp_path_factory.mktemp("browser")
     system, runs = short_runs
-    viz.animation_html(system, runs["valve"], tmp / "crane.html", original=runs["none"])
-    empty = viz.serve()  # an empty Meshcat scene, the same way: the baseline
+    served = viz.serve()  # one server for every page; the empty scene first: the baseline
     try:
-        (tmp / "empty.html").write_text(empty.vis.static_html())
+        (tmp / "empty.html").write_text(served.vis.static_html())
+        viz.animation_html(system, runs["valve"], tmp / "crane.html", runs["none"], served=served)
+        viz.animation_html(system, runs["valve"], tmp / "alone.html", served=served)
+        tr = runs["valve"]
+        k = int(np.argmax(tr.energy))
+        # the indicator's pages start on the state they show: the screenshot is taken about
+        # when the page has loaded, so the animation's first frame is what it sees
+        low = _window(tr, 0, 3)
+        high = _window(tr, k, k + 1, energy_limit=0.9 * float(tr.energy[k]))
+        viz.animation_html(system, low, tmp / "low.html", served=served)
+        viz.animation_html(system, high, tmp / "high.html", served=served)
     finally:
-        viz.close(empty)
-    viz.animation_html(system, runs["valve"], tmp / "alone.html")
-    tr = runs["valve"]
-    k = int(np.argmax(tr.energy))
-    # the indicator's pages start on the state they show: the screenshot is taken about when
-    # the page has loaded, so the animation's first frame is what it sees
-    low, high = _window(tr, 0, 3), _window(tr, k, k + 1, energy_limit=0.9 * float(tr.energy[k]))
-    viz.animation_html(system, low, tmp / "low.html")
-    viz.animation_html(system, high, tmp / "high.html")
+        viz.close(served)
     names = ("crane", "empty", "alone", "low", "high")
     shots = _screenshots(chromium, {n: tmp / f"{n}.html" for n in names}, tmp)
     return shots, (low, high)

@@ -135,11 +135,15 @@ def cmd_demo(args: argparse.Namespace) -> int:
     planned.save(out / "valve.npz")
     move_run.save(out / "planned.npz")
     figure2(original, planned, out / "figure2.png", planner=move_run)
-    from .viz import animation_html
+    from .viz import animation_html, close, serve
 
     system = scenario.system()
-    animation_html(system, planned, out / "animation.html", original=original)
-    animation_html(system, move_run, out / "animation_planned.html", original=original)
+    served = serve()  # one Meshcat server for both animations
+    try:
+        animation_html(system, planned, out / "animation.html", original, served=served)
+        animation_html(system, move_run, out / "animation_planned.html", original, served=served)
+    finally:
+        close(served)
     written = [out / "original.npz", out / "valve.npz", out / "planned.npz", out / "figure2.png",
                out / "animation.html", out / "animation_planned.html"]  # fmt: skip
     print(

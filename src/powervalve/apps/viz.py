@@ -251,14 +251,23 @@ def animation_html(
     path: str | os.PathLike[str],
     original: Trajectory | None = None,
     package_dirs: Sequence[str] | None = None,
+    served: Served | None = None,
 ) -> None:
-    """Write a self-contained HTML animation of ``planned`` (and a ghost of ``original``)."""
-    served = serve()
+    """Write a self-contained HTML animation of ``planned`` (and a ghost of ``original``).
+
+    Args:
+        served: A server of :func:`serve` to build the scene on (its scene is replaced;
+            the caller closes it): several animations then share one server. None: one is
+            started for this animation and stopped.
+    """
+    own = served is None
+    server = serve() if served is None else served
     try:
-        build_animation(served.vis, system, planned, original, package_dirs)
-        html = served.vis.static_html()
+        build_animation(server.vis, system, planned, original, package_dirs)
+        html = server.vis.static_html()
     finally:
-        close(served)
+        if own:
+            close(server)
     write_atomically(path, lambda fh: fh.write(html), mode="w")
 
 
