@@ -170,3 +170,14 @@ def test_where_every_brake_fails_a_first_sample_that_extracts_can_still_hold():
     # the step where the brakes fail is reported, and no later one
     cannot = np.nonzero(tr.status == int(pv.ValveStatus.CANNOT_HOLD))[0]
     assert cannot.size <= 1
+
+
+def test_the_brake_the_last_check_engaged_is_tried_where_the_reference_shrank_below_it():
+    """tests/data/carried_brake_chain_27.toml: at t = 1.28 s |a_ref| has shrunk below the
+    brake the last check engaged; the brake at |a_ref| fails, and so does the hardest one
+    (1.15 E_umax), but the engaged brake, the tail of that check's rollout, holds. It was
+    skipped where the hardest brake peaked lower than the one at |a_ref|: 1.147 E_umax."""
+    sc = pv.load_scenario(ROOT / "tests" / "data" / "carried_brake_chain_27.toml")
+    tr = pv.simulate(sc)
+    assert tr.energy_peak.max() <= sc.energy_limit * (1 + 1e-3)
+    assert not np.any(tr.status == int(pv.ValveStatus.CANNOT_HOLD))

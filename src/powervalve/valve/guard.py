@@ -288,11 +288,12 @@ class BrakingGuard:
             if limit is None
             else fitting_radius(v_a, limit, math.inf)
         )
+        checked = backup.radius
         if R_ball > backup.radius * WHOLE_BALL_GAIN:
             backup = self._lower(st, backup, R_ball)
         if limit is None or self._holds(backup.G, target):
             return backup, None
-        if carried is not None and carried > backup.radius:
+        if carried is not None and carried > checked and carried != backup.radius:
             # the brake the last check engaged, where the reference has since shrunk below
             # it: from a state that check certified, it is the tail of that check's rollout
             backup = self._lower(st, backup, carried)
