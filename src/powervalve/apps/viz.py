@@ -260,13 +260,12 @@ def animation_html(
             the caller closes it): several animations then share one server. None: one is
             started for this animation and stopped.
     """
-    own = served is None
     server = serve() if served is None else served
     try:
         build_animation(server.vis, system, planned, original, package_dirs)
         html = server.vis.static_html()
     finally:
-        if own:
+        if served is None:
             close(server)
     write_atomically(path, lambda fh: fh.write(html), mode="w")
 
