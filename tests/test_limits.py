@@ -172,12 +172,14 @@ def test_where_every_brake_fails_a_first_sample_that_extracts_can_still_hold():
     assert cannot.size <= 1
 
 
-def test_the_brake_the_last_check_engaged_is_tried_where_the_reference_shrank_below_it():
-    """tests/data/carried_brake_chain_27.toml: at t = 1.28 s |a_ref| has shrunk below the
-    brake the last check engaged; the brake at |a_ref| fails, and so does the hardest one
-    (1.15 E_umax), but the engaged brake, the tail of that check's rollout, holds. It was
-    skipped where the hardest brake peaked lower than the one at |a_ref|: 1.147 E_umax."""
-    sc = pv.load_scenario(ROOT / "tests" / "data" / "carried_brake_chain_27.toml")
+@pytest.mark.parametrize("chain", ["carried_brake_chain_27", "certified_brake_chain_121"])
+def test_the_brake_the_last_check_certified_is_tried_where_every_other_fails(chain):
+    """Where the brake at |a_ref| fails, and so does the hardest one, the brake of the last
+    accepted check, the tail of its rollout, holds. Seed 27: |a_ref| has shrunk below the
+    brake the last check engaged (1.147 E_umax where it was skipped because the hardest
+    brake peaked lower than the one at |a_ref|). Seed 121: the last check certified a much
+    softer brake without engaging it (1.020 E_umax where only an engaged one was tried)."""
+    sc = pv.load_scenario(ROOT / "tests" / "data" / f"{chain}.toml")
     tr = pv.simulate(sc)
     assert tr.energy_peak.max() <= sc.energy_limit * (1 + 1e-3)
     assert not np.any(tr.status == int(pv.ValveStatus.CANNOT_HOLD))

@@ -95,12 +95,13 @@ class BrakingGuard:
         if R == 0.0:
             R = norm(ev.isolating(st))
         radius = BRAKE_FRACTION * R
-        carried = self._brake_radius  # the radius the last check engaged, if any
+        carried = self._brake_radius  # the brake the last check engaged, if any, ...
+        if carried is None and self._certificate is not None:
+            carried = self._certificate.radius  # ... or certified without engaging it
         if self._brake_radius is not None:
-            # while engaged, keep braking at the radius the last check assumed: then the
-            # brake from here is the tail of that check's rollout (recursively safe); never
-            # above the reference's magnitude (a harder brake than the reference asks for is
-            # tried only where this one fails, see _toward_brake)
+            # while engaged, keep braking at the radius the last check assumed (the tail of
+            # its rollout: recursively safe), never above the reference's magnitude (a
+            # harder brake is tried only where this one fails, see _toward_brake)
             radius = min(self._brake_radius, R)
         busy = (out.active and not shed_only) or E0 > T
         self.rollouts = 0
@@ -275,10 +276,9 @@ class BrakingGuard:
 
     def _harder(self, st: State, out: ValveOutput, R: float, backup: Backup, target: float,
                 box: Box | None, carried: float | None) -> tuple[Backup, float | None] | None:  # fmt: skip
-        """The brake at the check's radius fails: try harder ones, the lowest kept (and
-        carried to the next step: its radius). Returns None where the one-sample choice
-        holds with the hardest brake after it, else (the best backup, the one-sample
-        choice's peak when that changed)."""
+        """The brake at the check's radius fails: try others, the lowest kept (its radius
+        carried to the next step). Returns None where the one-sample choice holds with the
+        hardest brake after it, else (the best backup, the choice's peak if that changed)."""
         ev = self._ev
         q, v, limit = st.q, st.v, self.limit
         v_a = v[self.system.sa]
@@ -293,9 +293,9 @@ class BrakingGuard:
             backup = self._lower(st, backup, R_ball)
         if limit is None or self._holds(backup.G, target):
             return backup, None
-        if carried is not None and carried > checked and carried != backup.radius:
-            # the brake the last check engaged, where the reference has since shrunk below
-            # it: from a state that check certified, it is the tail of that check's rollout
+        if carried is not None and carried not in (checked, backup.radius):
+            # the brake the last check engaged (the reference has since shrunk below it) or
+            # certified: from a state that check certified, the tail of its rollout
             backup = self._lower(st, backup, carried)
             if self._holds(backup.G, target):
                 return backup, None
