@@ -7,7 +7,7 @@ import logging
 import powervalve as pv
 
 from .conftest import ROOT
-from .test_cli import run_cli
+from .test_cli import cli
 
 CART = ROOT / "examples" / "battery" / "cart_pendulum.toml"
 
@@ -33,11 +33,19 @@ def test_initial_position_outside_the_urdf_limits_is_warned(tmp_path, caplog):
         "initial position: cart = 5 lies outside its URDF limits [-3, 3]" in r.getMessage()
         for r in caplog.records
     )
-    r = run_cli("run", path)
+    r = cli("run", path)
     assert (
         r.returncode == 0
         and "warning: run (predictive): initial position: cart = 5 lies outside" in r.stdout
     )
+
+
+def test_a_second_command_in_the_same_process_prints_only_its_own_warnings(tmp_path):
+    warned = _scenario(tmp_path, **{"cart = 0.0": "cart = 5.0"})
+    assert "lies outside its URDF limits" in cli("run", warned).stdout
+    (tmp_path / "clean").mkdir()
+    clean = _scenario(tmp_path / "clean")
+    assert "lies outside" not in cli("run", clean).stdout
 
 
 def test_target_outside_the_limits_and_a_coarse_dt_are_warned(tmp_path):
@@ -49,7 +57,7 @@ def test_target_outside_the_limits_and_a_coarse_dt_are_warned(tmp_path):
             "cart = 1.0": "cart = 3.5",
         },
     )
-    r = run_cli("run", path)
+    r = cli("run", path)
     assert r.returncode == 0, r.stderr
     # each warning names the run it came from
     assert (
@@ -67,7 +75,7 @@ def test_effort_beyond_the_urdf_limit_is_warned(tmp_path):
     path.write_text(
         path.read_text().replace(f'"{ROOT}/urdf/cart_pendulum.urdf"', f'"{tmp_path}/weak.urdf"')
     )
-    r = run_cli("run", path)
+    r = cli("run", path)
     assert "beyond its URDF effort limit 1" in r.stdout and "on cart" in r.stdout
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import subprocess
 import sys
 
@@ -14,10 +16,25 @@ from .conftest import CRANE_URDF, PAPER_TOML
 
 
 def run_cli(*args, cwd=None):
+    """The CLI in its own process, as a user runs it: the tests of what reaches stderr (one
+    line, no traceback, nothing logged besides) use this."""
     return subprocess.run(
         [sys.executable, "-m", "powervalve.apps.cli", *map(str, args)],
         capture_output=True, text=True, cwd=cwd, timeout=600,
     )  # fmt: skip
+
+
+def cli(*args):
+    """The CLI's ``main`` in this process (no interpreter start-up), with the same
+    ``returncode``, ``stdout`` and ``stderr`` as :func:`run_cli`: for the tests of what a
+    command prints or writes."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main([str(a) for a in args])
+        except SystemExit as exc:  # argparse's usage errors
+            code = exc.code if isinstance(exc.code, int) else 1
+    return subprocess.CompletedProcess(list(args), code, out.getvalue(), err.getvalue())
 
 
 def short_scenario(tmp_path, **overrides):
@@ -32,7 +49,7 @@ def short_scenario(tmp_path, **overrides):
 
 def test_run_writes_npz_csv_and_plot(tmp_path):
     sc = short_scenario(tmp_path)
-    r = run_cli(
+    r = cli(
         "run",
         sc,
         "--out",
@@ -60,22 +77,23 @@ def test_run_valve_flag_overrides_the_scenario(tmp_path):
 
 
 @pytest.mark.parametrize(
-    "args, status, text",
+    "args, status, text, run",
     [
-        (["run", "missing.toml"], 1, "scenario file not found"),
-        (["run"], 2, "the following arguments are required"),
-        (["frobnicate"], 2, "invalid choice"),
-        (["run", "{sc}", "--valve", "bogus"], 2, "invalid choice"),
+        (["run", "missing.toml"], 1, "scenario file not found", run_cli),
+        (["run"], 2, "the following arguments are required", cli),  # usage errors: argparse's,
+        (["frobnicate"], 2, "invalid choice", cli),  # before anything else runs
+        (["run", "{sc}", "--valve", "bogus"], 2, "invalid choice", cli),
         (
             ["run", "{sc}", "--out", "/nonexistent-dir/x.npz"],
             1,
             "cannot write '/nonexistent-dir/x.npz'",
+            run_cli,
         ),
     ],
 )
-def test_errors_are_one_line(tmp_path, args, status, text):
+def test_errors_are_one_line(tmp_path, args, status, text, run):
     sc = short_scenario(tmp_path)
-    r = run_cli(*[a.replace("{sc}", str(sc)) for a in args])
+    r = run(*[a.replace("{sc}", str(sc)) for a in args])
     assert r.returncode == status
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1, r.stderr
@@ -142,7 +160,7 @@ def test_version():
 
 
 def test_inspect_takes_a_robot_name_and_keeps_columns_apart():
-    r = run_cli("inspect", "talos")
+    r = cli("inspect", "talos")
     assert r.returncode == 0, r.stderr
     assert "robot 'talos'" in r.stdout
     rows = [

@@ -20,6 +20,7 @@ from powervalve.apps import viz
 from powervalve.model import robots
 
 from .conftest import CRANE_UNACTUATED, CRANE_URDF, PAPER_TOML, cart_pendulum_urdf, write
+from .test_cli import cli
 
 #: The module's fixtures are expensive: its tests share one xdist worker (pyproject's
 #: --dist loadgroup), so that they are computed once.
@@ -280,12 +281,7 @@ def test_live_viewer_returns_its_url(short_runs, capsys):
 
 
 def test_inspect_lists_joints_links_and_suggests(tmp_path):
-    r = subprocess.run(
-        [sys.executable, "-m", "powervalve.apps.cli", "inspect", str(CRANE_URDF)],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    r = cli("inspect", CRANE_URDF)
     assert r.returncode == 0, r.stderr
     assert "swing_radial" in r.stdout and "revolute" in r.stdout and "0 -1 0" in r.stdout
     assert (

@@ -41,8 +41,9 @@ def _progress_bar(
 
 
 class _Collect(logging.Handler):
-    """Keeps the warnings that a run logs, for the summary, each with the run it came
-    from (``label``)."""
+    """Keeps the warnings that a command's runs log, for its summary, each with the run it
+    came from (``label``); each command begins with :meth:`clear` (``main`` may be called
+    more than once in one process)."""
 
     def __init__(self) -> None:
         super().__init__(logging.WARNING)
@@ -53,6 +54,9 @@ class _Collect(logging.Handler):
         msg = f"{self.label}: {record.getMessage()}" if self.label else record.getMessage()
         if msg not in self.messages:
             self.messages.append(msg)
+
+    def clear(self) -> None:
+        self.messages.clear()
 
 
 _WARNINGS = _Collect()
@@ -81,6 +85,7 @@ def _print_warnings() -> None:
 def cmd_run(args: argparse.Namespace) -> int:
     from ..sim.scenario_file import load_scenario
 
+    _WARNINGS.clear()
     scenario = load_scenario(args.scenario)
     t0 = time.perf_counter()
     tr = _run_scenario(scenario, args.valve, f"run ({args.valve or scenario.mode or DEFAULT_MODE})")
@@ -123,6 +128,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise PowerValveError(f"cannot create output directory '{out}': {exc.strerror}") from None
+    _WARNINGS.clear()
     scenario = load_scenario(bundled_scenario())
     mode = args.valve or scenario.mode or DEFAULT_MODE
     t0 = time.perf_counter()
