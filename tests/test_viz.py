@@ -39,6 +39,15 @@ def short_runs():
     return system, out
 
 
+@pytest.fixture(scope="module")
+def served():
+    """One Meshcat server for the module's scenes (test_html_is_self_contained starts its
+    own, as animation_html does when given none)."""
+    server = viz.serve()
+    yield server
+    viz.close(server)
+
+
 def test_html_is_self_contained(tmp_path, short_runs):
     system, runs = short_runs
     path = tmp_path / "a.html"
@@ -52,22 +61,18 @@ def test_html_is_self_contained(tmp_path, short_runs):
     )
 
 
-def test_urdf_without_visuals_still_animates(tmp_path):
+def test_urdf_without_visuals_still_animates(tmp_path, served):
     system = pv.UnderactuatedSystem.from_urdf(write(tmp_path, cart_pendulum_urdf()), ["pendulum"])
     valve = pv.PowerValve(system, 0.01, 0.01)
     ref = pv.PDReference(system, [(0.0, {"cart": 0.5})])
     tr = pv.rollout(valve, ref, system.neutral(), duration=0.5)
-    viz.animation_html(system, tr, tmp_path / "m.html")
+    viz.animation_html(system, tr, tmp_path / "m.html", served=served)
     assert (tmp_path / "m.html").stat().st_size > 50_000
-    served = viz.serve()
-    try:
-        scene = viz._Scene(served.vis, system, "r", 1.0, None)
-        names = [n for n, _ in scene.nodes]
-        assert names == ["r/markers/cart", "r/markers/pendulum"]
-        poses = dict(scene.poses(tr.q[-1]))
-        assert poses["r/markers/cart"][0, 3] == pytest.approx(tr.q[-1][0])
-    finally:
-        viz.close(served)
+    scene = viz._Scene(served.vis, system, "r", 1.0, None)
+    names = [n for n, _ in scene.nodes]
+    assert names == ["r/markers/cart", "r/markers/pendulum"]
+    poses = dict(scene.poses(tr.q[-1]))
+    assert poses["r/markers/cart"][0, 3] == pytest.approx(tr.q[-1][0])
 
 
 def _chromium() -> str | None:
@@ -139,7 +144,7 @@ def _screenshots(chromium: str, pages: dict[str, Path], tmp: Path) -> dict[str, 
 
 
 @pytest.fixture(scope="module")
-def browser_shots(tmp_path_factory, short_runs):
+def browser_shots(tmp_path_factory, short_runs, served):
     """The pages both browser tests read, drawn in headless Chromium: the crane with its
     unfiltered ghost, an empty Meshcat scene, the crane alone, and the energy indicator at
     rest and at the limit."""
@@ -151,21 +156,18 @@ def browser_shots(tmp_path_factory, short_runs):
         pytest.skip(msg)
     tmp = tmp_path_factory.mktemp("browser")
     system, runs = short_runs
-    served = viz.serve()  # one server for every page; the empty scene first: the baseline
-    try:
-        (tmp / "empty.html").write_text(served.vis.static_html())
-        viz.animation_html(system, runs["valve"], tmp / "crane.html", runs["none"], served=served)
-        viz.animation_html(system, runs["valve"], tmp / "alone.html", served=served)
-        tr = runs["valve"]
-        k = int(np.argmax(tr.energy))
-        # the indicator's pages start on the state they show: the screenshot is taken about
-        # when the page has loaded, so the animation's first frame is what it sees
-        low = _window(tr, 0, 3)
-        high = _window(tr, k, k + 1, energy_limit=0.9 * float(tr.energy[k]))
-        viz.animation_html(system, low, tmp / "low.html", served=served)
-        viz.animation_html(system, high, tmp / "high.html", served=served)
-    finally:
-        viz.close(served)
+    served.vis.delete()  # the empty scene first: the baseline
+    (tmp / "empty.html").write_text(served.vis.static_html())
+    viz.animation_html(system, runs["valve"], tmp / "crane.html", runs["none"], served=served)
+    viz.animation_html(system, runs["valve"], tmp / "alone.html", served=served)
+    tr = runs["valve"]
+    k = int(np.argmax(tr.energy))
+    # the indicator's pages start on the state they show: the screenshot is taken about
+    # when the page has loaded, so the animation's first frame is what it sees
+    low = _window(tr, 0, 3)
+    high = _window(tr, k, k + 1, energy_limit=0.9 * float(tr.energy[k]))
+    viz.animation_html(system, low, tmp / "low.html", served=served)
+    viz.animation_html(system, high, tmp / "high.html", served=served)
     names = ("crane", "empty", "alone", "low", "high")
     shots = _screenshots(chromium, {n: tmp / f"{n}.html" for n in names}, tmp)
     return shots, (low, high)
@@ -343,18 +345,14 @@ class _Recorder:
         return Node()
 
 
-def test_energy_indicator_sits_on_the_payload_and_changes_colour(short_runs):
+def test_energy_indicator_sits_on_the_payload_and_changes_colour(short_runs, served):
     """The indicator is at the payload's centre of mass in the world (not in the joint's
     frame, which put it at the tower's foot), and its colour follows E_u / E_umax by
     position, which an animation keeps (it drops scales)."""
     system, runs = short_runs
     tr = runs["valve"]
     scene_vis = _Recorder()
-    served = viz.serve()
-    try:
-        main = viz._Scene(served.vis, system, "planned", 1.0, None)
-    finally:
-        viz.close(served)
+    main = viz._Scene(served.vis, system, "planned", 1.0, None)
     import pinocchio as pin
 
     m, d = system.model, system.model.createData()
