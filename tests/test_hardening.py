@@ -56,11 +56,12 @@ def test_failed_write_keeps_the_old_file(tmp_path, paper_runs, monkeypatch):
     assert [p.name for p in tmp_path.iterdir()] == ["r.npz"]  # no temporary left behind
 
 
-def test_same_scenario_gives_bit_identical_npz(tmp_path):
+def test_same_scenario_gives_bit_identical_npz(tmp_path, paper_runs):
+    """A fresh run of the paper's scenario (its own mode, "paper") and the session's."""
     sc = pv.load_scenario(PAPER_TOML)
+    assert sc.mode == "paper"
     digests = []
-    for i in range(2):
-        tr = pv.simulate(sc)
+    for i, tr in enumerate((pv.simulate(sc), paper_runs["paper"])):
         p = tmp_path / f"r{i}.npz"
         tr.save(p)
         digests.append(hashlib.sha256(p.read_bytes()).hexdigest())

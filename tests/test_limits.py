@@ -8,7 +8,7 @@ from scipy.optimize import brentq
 
 import powervalve as pv
 
-from .conftest import CRANE_UNACTUATED, CRANE_URDF, PAPER_TOML, ROOT
+from .conftest import CRANE_UNACTUATED, CRANE_URDF, ROOT
 
 LIMIT = {"slew": 0.5, "trolley": 0.4}
 
@@ -96,8 +96,8 @@ def test_recovery_from_16_times_the_limit_does_not_stall():
     assert still.energy[-1] > 15 * limit
 
 
-def test_default_valve_never_reports_recovering_below_the_limit():
-    tr = pv.simulate(pv.load_scenario(PAPER_TOML), mode="predictive")
+def test_default_valve_never_reports_recovering_below_the_limit(paper_runs):
+    tr = paper_runs["predictive"]
     assert tr.energy.max() <= tr.energy_limit
     assert not np.any(tr.status == int(pv.ValveStatus.RECOVERING))
 
