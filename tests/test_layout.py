@@ -167,6 +167,22 @@ def test_the_core_imports_no_extra():
     assert out.stdout.strip() == ""
 
 
+def test_the_planner_imports_none_of_pinocchios_other_visualizers():
+    """crocoddyl's import takes MeshcatVisualizer alone (plan/backend.py): no trimesh (viser's
+    visualizer); a later import of pinocchio.visualize is the whole package, with the class
+    crocoddyl holds."""
+    import subprocess
+
+    code = (
+        "import sys; from powervalve.plan.backend import crocoddyl; "
+        "print('trimesh' in sys.modules, 'pinocchio.visualize' in sys.modules); "
+        "import pinocchio.visualize as v; "
+        "print(v.MeshcatVisualizer is crocoddyl.MeshcatVisualizer, hasattr(v, 'GepettoVisualizer'))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "False", "True", "True"]
+
+
 def test_bundled_data_is_one_copy():
     """The package's data are the repository's files (symbolic links), not copies."""
     for packaged, source in (

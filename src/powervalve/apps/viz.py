@@ -25,7 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import PowerValveError
-from ..extras import require
+from ..extras import lean_import, require
 from ..model.system import UnderactuatedSystem
 from ..sim.files import write_atomically
 from ..sim.trajectory import Trajectory
@@ -65,9 +65,8 @@ class _Scene:
                     f"cannot load the visuals of '{path}': {str(exc).splitlines()[0]}"
                 ) from None
         if self.geom is not None and self.geom.ngeoms:
-            from pinocchio.visualize import MeshcatVisualizer
-
-            viz = MeshcatVisualizer(self.model, pin.GeometryModel(), self.geom)
+            visualizer = lean_import("pinocchio.visualize.meshcat_visualizer").MeshcatVisualizer
+            viz = visualizer(self.model, pin.GeometryModel(), self.geom)
             viz.initViewer(viewer=vis)
             viz.loadViewerModel(
                 rootNodeName=root, visual_color=None if opacity >= 1 else [0.6, 0.6, 0.65, opacity]
