@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.optimize import brentq
 
 import powervalve as pv
 
@@ -76,6 +75,8 @@ def test_recovery_from_16_times_the_limit_does_not_stall():
     system = pv.UnderactuatedSystem.from_urdf(
         ROOT / "urdf" / "overhead_crane_3d.urdf", ["swing_x", "swing_y"]
     )
+    from scipy.optimize import brentq  # here: its import (0.45 s) is this test's alone
+
     limit = 0.015
     start = lambda th: system.configuration({"swing_x": th, "swing_y": 0.6 * th})  # noqa: E731
     th = brentq(lambda t: system.energy(start(t), np.zeros(system.nv)) - 16 * limit, 0.01, 1.4)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 
-import crocoddyl
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -13,6 +12,7 @@ import powervalve as pv
 from powervalve.model.held_dynamics import HeldDynamics
 from powervalve.model.integrate import rk4_step
 from powervalve.plan.action_models import TargetAtRestModel
+from powervalve.plan.backend import crocoddyl
 from powervalve.plan.held_node import HeldAccelerationNode
 from powervalve.plan.members import Members
 from powervalve.sim import metrics

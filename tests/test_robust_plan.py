@@ -6,13 +6,13 @@ from __future__ import annotations
 
 import dataclasses
 
-import crocoddyl
 import numpy as np
 import pytest
 
 import powervalve as pv
 from powervalve.model.uncertainty import ParameterBox, perturbed_system
 from powervalve.plan.action_models import RobustTargetModel
+from powervalve.plan.backend import crocoddyl
 from powervalve.plan.held_node import HeldAccelerationNode
 from powervalve.plan.members import Members, same_motion
 from powervalve.sim.plants import ModelPlant
