@@ -183,6 +183,23 @@ def test_the_planner_imports_none_of_pinocchios_other_visualizers():
     assert out.stdout.split() == ["False", "False", "True", "True"]
 
 
+def test_an_import_that_needs_more_of_pinocchio_visualize_falls_back(tmp_path):
+    """lean_import of a module that takes another visualizer from pinocchio.visualize (by
+    attribute; a from-import fails as ImportError the same way) imports the whole package."""
+    import subprocess
+
+    (tmp_path / "needs_more.py").write_text(
+        "import pinocchio.visualize as v\nG = v.GepettoVisualizer\n"
+    )
+    code = (
+        f"import sys; sys.path.insert(0, {str(tmp_path)!r}); "
+        "from powervalve.extras import lean_import; "
+        "print(lean_import('needs_more').G.__name__)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["GepettoVisualizer"]
+
+
 def test_bundled_data_is_one_copy():
     """The package's data are the repository's files (symbolic links), not copies."""
     for packaged, source in (

@@ -49,7 +49,7 @@ def lean_import(module: str) -> types.ModuleType:
     try:
         with _meshcat_visualizer_alone():
             return importlib.import_module(module)
-    except ImportError:
+    except (ImportError, AttributeError):  # it needed more of pinocchio.visualize
         return importlib.import_module(module)
 
 
@@ -65,7 +65,8 @@ def _meshcat_visualizer_alone() -> Iterator[None]:
     their own modules; it is removed on leaving, so a later ``import pinocchio.visualize``
     loads the real package, which reuses those modules (the same classes). Where
     ``pinocchio.visualize`` was imported already, nothing changes; an import within that
-    needs more of it raises ImportError.
+    needs more of it raises ImportError (``from pinocchio.visualize import ...``) or
+    AttributeError (``pinocchio.visualize.X``).
     """
     spec = None if _VISUALIZE in sys.modules else importlib.util.find_spec(_VISUALIZE)
     if spec is None or spec.submodule_search_locations is None:
