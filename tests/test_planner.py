@@ -196,6 +196,11 @@ def test_fixed_horizon_plan(crane):
     )
     assert plan.feasible and plan.duration == pytest.approx(3.2)
     assert plan.resimulated.peak_ratio <= 1.0 and plan.residual_energy <= 1e-4 * 0.025
+    # the solver's states, read as its docstring says: they start at q0, at rest, and end
+    # where the plan's own rollout ends (to the solver's gaps)
+    xs = np.array(list(plan.solver.xs))
+    np.testing.assert_array_equal(xs[0], np.concatenate((q0, np.zeros(crane.nv))))
+    np.testing.assert_allclose(xs[-1], np.concatenate((plan.q[-1], plan.v[-1])), atol=1e-4)
 
 
 def test_continuous_joint_chain(tmp_path):

@@ -82,7 +82,9 @@ class Plan:
     """The crocoddyl ``ShootingProblem`` of the solve that gave this plan (its running models
     are :class:`~powervalve.plan.held_node.HeldAccelerationNode`)."""
     solver: Any = field(default=None, repr=False)
-    """The mim-solvers ``SolverCSQP`` that solved it (``solver.xs``, ``solver.us``, ...)."""
+    """The mim-solvers ``SolverCSQP`` that solved it (``solver.us``, ``solver.iter``, ...).
+    Read its states as ``list(solver.xs)``: with mim-solvers 0.3.0, ``solver.xs[k]`` indexes
+    a temporary copy and returns wrong values (``q``, ``v``: the plan's own rollout)."""
     lower_bound: float = 0.0
     """Minimum time: the shortest move the acceleration (and velocity) limits allow from
     rest [s], which no plan can beat (0 for a fixed horizon, or from a moving start)."""
