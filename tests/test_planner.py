@@ -380,6 +380,27 @@ def test_plan_certificate_holds_only_on_the_plan(crane_move):
     assert ref.certified_limit(plan.duration + 1.0, plan.goal, np.zeros(4)) is None  # after it
 
 
+def test_a_plan_certifies_the_energy_of_its_own_model_only(crane, crane_move):
+    """A payload 50 % heavier follows the plan's accelerations exactly (its states pass the
+    certificate's check) with 1.5 times the plan's E_u: a valve on that plant, within the
+    plan's limits, must not waive its braking lookahead for the plan's certificate. It did:
+    from 0.29 s on it could not hold the bound (58 CANNOT_HOLD samples), and reached
+    1.50 E_umax within 1.5 s."""
+    from powervalve.model.uncertainty import perturbed_system
+
+    q0, plan = crane_move
+    heavy = perturbed_system(crane, {"payload": {"mass": 1.5}})
+    assert crane.same_energy(pv.UnderactuatedSystem.from_urdf(CRANE_URDF, CRANE_UNACTUATED))
+    assert not crane.same_energy(heavy)
+    assert not crane.same_energy(crane.with_energy_reference("equilibrium"))
+    ref = plan.reference()
+    assert ref.certifies(crane) and not ref.certifies(heavy)
+    limits = np.array([LIMITS[j] for j in crane.actuated])
+    valve = pv.PowerValve(heavy, 0.025, plan.sample_dt, acceleration_limit=limits)
+    tr = pv.rollout(valve, ref, q0, duration=1.5)
+    assert tr.energy_peak.max() <= 0.025 * (1 + 1e-3) and tr.cannot_hold_steps == 0
+
+
 @pytest.mark.slow
 def test_certified_plan_on_a_coupled_chain():
     """The pendubot (U couples q_a and q_u): the default valve's braking lookahead assumes

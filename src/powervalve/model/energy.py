@@ -34,6 +34,9 @@ class _System(Protocol):
     ix_uu: Index
     _fixed: tuple[np.ndarray, float] | None
     _tracker: EquilibriumTracker | None
+    unactuated: tuple[str, ...]
+    energy_reference: str
+    q_rest_u: np.ndarray
 
     def rest_configuration(self, q: FloatArray) -> np.ndarray: ...
 
@@ -53,6 +56,19 @@ class Energy:
     mixin: they read the system's model, data, index sets and reference posture)."""
 
     _fixed: tuple[np.ndarray, float] | None = None  # (q_a*, q_u) buffer, U(q_a*, q_u⁰)
+
+    def same_energy(self: _System, other: _System) -> bool:
+        """True when ``other`` measures the same E_u at every state: the same model
+        (Pinocchio's ``==``: kinematic tree, inertias, gravity, armature), the same
+        unactuated joints and the same energy reference (q_u⁰, or the moving equilibrium).
+        A plan's certificate holds for a valve on such a system only: a payload 50 %
+        heavier moves the same way under the plan's accelerations, with 1.5 times its E_u."""
+        return other is self or (
+            self.unactuated == other.unactuated
+            and self.energy_reference == other.energy_reference
+            and np.array_equal(self.q_rest_u, other.q_rest_u)
+            and self.model == other.model
+        )
 
     def energy(self: _System, q: FloatArray, v: FloatArray, M: FloatArray | None = None) -> float:
         """E_u [J] = ½ v_uᵀ M_uu v_u + U(q) − U(q_a, q_u^ref)  (eq. 3, docs/design.md §2).

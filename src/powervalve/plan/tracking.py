@@ -15,6 +15,7 @@ import pinocchio as pin
 from ..model.joint_values import DEFAULT_KD, DEFAULT_KP, Gains, actuated_vector
 
 if TYPE_CHECKING:
+    from ..model.system import UnderactuatedSystem
     from .result import Plan
 
 #: A plan certifies its continuation while the measured state is within this of the
@@ -46,6 +47,7 @@ class PlanReference:
         self._robust = bool(plan.member_runs)
         self._dt = plan.sample_dt
         self._full = plan.goal.copy()
+        self._certifies: tuple[UnderactuatedSystem | None, bool] = (None, False)
 
     def acceleration(self, t: float, q_a: np.ndarray, v_a: np.ndarray) -> np.ndarray:
         s = self.system
@@ -90,6 +92,14 @@ class PlanReference:
         ):
             return None
         return self.plan.energy_limit
+
+    def certifies(self, system: UnderactuatedSystem) -> bool:
+        """Whether the plan's certificate holds for a valve on ``system``: one that measures
+        E_u as the plan's model does (:meth:`UnderactuatedSystem.same_energy`; checked once
+        per system)."""
+        if system is not self._certifies[0]:
+            self._certifies = (system, self.system.same_energy(system))
+        return self._certifies[1]
 
     def plan_summary(self) -> dict[str, Any]:
         """As :meth:`PlannedReference.plan_summary`, for this one plan."""

@@ -236,6 +236,10 @@ class PlannedReference(BaseReference):
         """See :meth:`PlanReference.certified_limit` (None before the first plan)."""
         return None if self._current is None else self._current.certified_limit(t, q, v)
 
+    def certifies(self, system: UnderactuatedSystem) -> bool:
+        """See :meth:`PlanReference.certifies` (the current plan's; False before the first)."""
+        return self._current is not None and self._current.certifies(system)
+
     def acceleration(self, t: float, q_a: np.ndarray, v_a: np.ndarray) -> np.ndarray:
         if self._current is None:
             return self._hold.acceleration(t, q_a, v_a)

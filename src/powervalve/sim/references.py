@@ -27,9 +27,9 @@ from ..model.system import UnderactuatedSystem
 @runtime_checkable
 class Reference(Protocol):
     """Everything :func:`powervalve.rollout` calls on a reference, each sample in this
-    order: :meth:`observe`, :meth:`acceleration`, :meth:`certified_limit`; and
-    :meth:`plan_summary` once, at the end. :class:`BaseReference` gives the defaults of
-    the last three; :func:`as_reference` completes an object that has only
+    order: :meth:`observe`, :meth:`acceleration`, :meth:`certified_limit` (and, where it
+    returns a limit, :meth:`certifies`); and :meth:`plan_summary` once, at the end.
+    :class:`BaseReference` gives the defaults of the others; :func:`as_reference` completes an object that has only
     ``acceleration``."""
 
     def acceleration(self, t: float, q_a: np.ndarray, v_a: np.ndarray) -> np.ndarray:
@@ -46,6 +46,11 @@ class Reference(Protocol):
         certify one (a plan still on its states); None otherwise."""
         ...
 
+    def certifies(self, system: UnderactuatedSystem) -> bool:
+        """Whether :meth:`certified_limit` speaks for the E_u of a valve on ``system`` (a
+        plan certifies the E_u of the model it was planned on, and of no other)."""
+        ...
+
     def plan_summary(self) -> dict[str, Any]:
         """What :class:`powervalve.Trajectory` records of a planned run (empty otherwise)."""
         ...
@@ -60,6 +65,10 @@ class BaseReference:
 
     def certified_limit(self, t: float, q: np.ndarray, v: np.ndarray) -> float | None:
         return None
+
+    def certifies(self, system: UnderactuatedSystem) -> bool:
+        """True: a reference that certifies a limit answers for the valve's model itself."""
+        return True
 
     def plan_summary(self) -> dict[str, Any]:
         return {}
@@ -207,7 +216,7 @@ class _Completed(BaseReference):
 
     def __init__(self, obj: Any) -> None:
         self._obj = obj
-        for name in ("observe", "certified_limit", "plan_summary"):
+        for name in ("observe", "certified_limit", "certifies", "plan_summary"):
             if hasattr(obj, name):
                 setattr(self, name, getattr(obj, name))
 
