@@ -392,7 +392,9 @@ def test_a_plan_certifies_the_energy_of_its_own_model_only(crane, crane_move):
     heavy = perturbed_system(crane, {"payload": {"mass": 1.5}})
     assert crane.same_energy(pv.UnderactuatedSystem.from_urdf(CRANE_URDF, CRANE_UNACTUATED))
     assert not crane.same_energy(heavy)
-    assert not crane.same_energy(crane.with_energy_reference("equilibrium"))
+    # the crane's payload hangs at its rest posture: "equilibrium" measures the same E_u
+    assert crane.same_energy(crane.with_energy_reference("equilibrium"))
+    assert not crane.same_energy(pv.UnderactuatedSystem.from_urdf(CRANE_URDF, ["swing_radial"]))
     ref = plan.reference()
     assert ref.certifies(crane) and not ref.certifies(heavy)
     limits = np.array([LIMITS[j] for j in crane.actuated])

@@ -35,8 +35,10 @@ class _System(Protocol):
     _fixed: tuple[np.ndarray, float] | None
     _tracker: EquilibriumTracker | None
     unactuated: tuple[str, ...]
-    energy_reference: str
     q_rest_u: np.ndarray
+
+    @property
+    def equilibrium_moves(self) -> bool: ...
 
     def rest_configuration(self, q: FloatArray) -> np.ndarray: ...
 
@@ -60,12 +62,13 @@ class Energy:
     def same_energy(self: _System, other: _System) -> bool:
         """True when ``other`` measures the same E_u at every state: the same model
         (Pinocchio's ``==``: kinematic tree, inertias, gravity, armature), the same
-        unactuated joints and the same energy reference (q_u⁰, or the moving equilibrium).
-        A plan's certificate holds for a valve on such a system only: a payload 50 %
-        heavier moves the same way under the plan's accelerations, with 1.5 times its E_u."""
+        unactuated joints, and the potential measured from the same posture q_u⁰ (or both
+        from a moving equilibrium). A plan's certificate holds for a valve on such a
+        system only: a payload 50 % heavier moves the same way under the plan's
+        accelerations, with 1.5 times its E_u."""
         return other is self or (
             self.unactuated == other.unactuated
-            and self.energy_reference == other.energy_reference
+            and self.equilibrium_moves == other.equilibrium_moves
             and np.array_equal(self.q_rest_u, other.q_rest_u)
             and self.model == other.model
         )

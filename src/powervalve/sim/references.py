@@ -29,8 +29,8 @@ class Reference(Protocol):
     """Everything :func:`powervalve.rollout` calls on a reference, each sample in this
     order: :meth:`observe`, :meth:`acceleration`, :meth:`certified_limit` (and, where it
     returns a limit, :meth:`certifies`); and :meth:`plan_summary` once, at the end.
-    :class:`BaseReference` gives the defaults of the others; :func:`as_reference` completes an object that has only
-    ``acceleration``."""
+    :class:`BaseReference` gives the defaults of the others; :func:`as_reference`
+    completes an object that has only ``acceleration``."""
 
     def acceleration(self, t: float, q_a: np.ndarray, v_a: np.ndarray) -> np.ndarray:
         """The reference actuated acceleration at time t [s], from the actuated
