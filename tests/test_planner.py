@@ -387,6 +387,7 @@ def test_a_plan_certifies_the_energy_of_its_own_model_only(crane, crane_move):
     from 0.29 s on it could not hold the bound (58 CANNOT_HOLD samples), and reached
     1.50 E_umax within 1.5 s."""
     from powervalve.model.uncertainty import perturbed_system
+    from powervalve.sim.plants import ModelPlant
 
     q0, plan = crane_move
     heavy = perturbed_system(crane, {"payload": {"mass": 1.5}})
@@ -396,10 +397,17 @@ def test_a_plan_certifies_the_energy_of_its_own_model_only(crane, crane_move):
     assert crane.same_energy(crane.with_energy_reference("equilibrium"))
     assert not crane.same_energy(pv.UnderactuatedSystem.from_urdf(CRANE_URDF, ["swing_radial"]))
     ref = plan.reference()
-    assert ref.certifies(crane) and not ref.certifies(heavy)
+    assert ref.certifies((crane,)) and not ref.certifies((heavy,))
     limits = np.array([LIMITS[j] for j in crane.actuated])
     valve = pv.PowerValve(heavy, 0.025, plan.sample_dt, acceleration_limit=limits)
     tr = pv.rollout(valve, ref, q0, duration=1.5)
+    assert tr.energy_peak.max() <= 0.025 * (1 + 1e-3) and tr.cannot_hold_steps == 0
+    # a valve over a box that holds the heavy payload bounds the box's vertex models, which
+    # a plan on the nominal model does not certify (it reached 1.50 E_umax the same way)
+    box = pv.PowerValve(crane, 0.025, plan.sample_dt, acceleration_limit=limits,
+                        uncertainty={"payload": {"mass": (0.5, 1.5)}})  # fmt: skip
+    assert not ref.certifies(box.models)
+    tr = pv.rollout(box, ref, q0, duration=1.5, plant=ModelPlant(heavy))
     assert tr.energy_peak.max() <= 0.025 * (1 + 1e-3) and tr.cannot_hold_steps == 0
 
 

@@ -323,5 +323,6 @@ class MoveProblem:
             residual_energy=attempt.residual, goal=self.goal.copy(), sample_dt=self.sample_dt,
             resimulated=tr, system=s, problem=attempt.problem, solver=attempt.solver,  # type: ignore[arg-type]
             lower_bound=attempt.lower_bound, longest_failed=attempt.longest_failed,
+            judges=tuple(self.members.judges),
             member_runs=tuple(attempt.runs) if self.members.robust else (),
         )  # fmt: skip

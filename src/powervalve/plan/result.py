@@ -92,6 +92,9 @@ class Plan:
     """Minimum time: the longest horizon [s] the search tried without finding a feasible plan
     (0 if it tried none below ``duration``). The shortest feasible move lies between it and
     ``duration`` as far as the solver can tell: a failed solve is not a proof."""
+    judges: tuple[UnderactuatedSystem, ...] = field(default=(), repr=False)
+    """The models whose E_u the plan keeps within the bound: its system, or a robust plan's
+    vertex models (empty: its system)."""
     member_runs: tuple[FineGridRun, ...] = field(default=(), repr=False)
     """A robust plan (``plan_move(..., uncertainty=box)``): the plan on each member's fine
     grid, the planner's model first, then the box's vertex models (empty otherwise);

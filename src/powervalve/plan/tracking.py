@@ -47,7 +47,7 @@ class PlanReference:
         self._robust = bool(plan.member_runs)
         self._dt = plan.sample_dt
         self._full = plan.goal.copy()
-        self._certifies: tuple[UnderactuatedSystem | None, bool] = (None, False)
+        self._certifies: tuple[tuple[UnderactuatedSystem, ...] | None, bool] = (None, False)
 
     def acceleration(self, t: float, q_a: np.ndarray, v_a: np.ndarray) -> np.ndarray:
         s = self.system
@@ -93,12 +93,14 @@ class PlanReference:
             return None
         return self.plan.energy_limit
 
-    def certifies(self, system: UnderactuatedSystem) -> bool:
-        """Whether the plan's certificate holds for a valve on ``system``: one that measures
-        E_u as the plan's model does (:meth:`UnderactuatedSystem.same_energy`; checked once
-        per system)."""
-        if system is not self._certifies[0]:
-            self._certifies = (system, self.system.same_energy(system))
+    def certifies(self, models: tuple[UnderactuatedSystem, ...]) -> bool:
+        """Whether the plan's certificate holds for a valve that bounds the E_u of each of
+        ``models``: each measures E_u as the plan's system or one of its judges does
+        (:meth:`UnderactuatedSystem.same_energy`; checked once per tuple of models)."""
+        if models is not self._certifies[0]:
+            covered = (self.system, *self.plan.judges)
+            ok = all(any(c.same_energy(m) for c in covered) for m in models)
+            self._certifies = (models, ok)
         return self._certifies[1]
 
     def plan_summary(self) -> dict[str, Any]:

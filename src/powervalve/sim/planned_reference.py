@@ -236,9 +236,9 @@ class PlannedReference(BaseReference):
         """See :meth:`PlanReference.certified_limit` (None before the first plan)."""
         return None if self._current is None else self._current.certified_limit(t, q, v)
 
-    def certifies(self, system: UnderactuatedSystem) -> bool:
+    def certifies(self, models: tuple[UnderactuatedSystem, ...]) -> bool:
         """See :meth:`PlanReference.certifies` (the current plan's; False before the first)."""
-        return self._current is not None and self._current.certifies(system)
+        return self._current is not None and self._current.certifies(models)
 
     def acceleration(self, t: float, q_a: np.ndarray, v_a: np.ndarray) -> np.ndarray:
         if self._current is None:

@@ -46,9 +46,10 @@ class Reference(Protocol):
         certify one (a plan still on its states); None otherwise."""
         ...
 
-    def certifies(self, system: UnderactuatedSystem) -> bool:
-        """Whether :meth:`certified_limit` speaks for the E_u of a valve on ``system`` (a
-        plan certifies the E_u of the model it was planned on, and of no other)."""
+    def certifies(self, models: tuple[UnderactuatedSystem, ...]) -> bool:
+        """Whether :meth:`certified_limit` speaks for the E_u of each of ``models`` (those
+        a valve bounds, ``PowerValve.models``): a plan certifies the E_u of the models it
+        was planned on, and of no other."""
         ...
 
     def plan_summary(self) -> dict[str, Any]:
@@ -66,8 +67,8 @@ class BaseReference:
     def certified_limit(self, t: float, q: np.ndarray, v: np.ndarray) -> float | None:
         return None
 
-    def certifies(self, system: UnderactuatedSystem) -> bool:
-        """True: a reference that certifies a limit answers for the valve's model itself."""
+    def certifies(self, models: tuple[UnderactuatedSystem, ...]) -> bool:
+        """True: a reference that certifies a limit answers for the valve's models itself."""
         return True
 
     def plan_summary(self) -> dict[str, Any]:

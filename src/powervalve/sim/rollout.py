@@ -177,6 +177,7 @@ class _Sampler:
                 f"the reference returned a non-finite acceleration at t = {t:g} s", "reference"
             )
         bound = self.ref.certified_limit(t, q, v)
-        if bound is not None and bound <= self.valve.energy_limit and self.ref.certifies(s):
-            return a_ref, self.valve.filter(q, v, a_ref, certified=True)
-        return a_ref, self.valve.filter(q, v, a_ref)
+        valve = self.valve
+        if bound is not None and bound <= valve.energy_limit and self.ref.certifies(valve.models):
+            return a_ref, valve.filter(q, v, a_ref, certified=True)
+        return a_ref, valve.filter(q, v, a_ref)

@@ -121,9 +121,11 @@ class PowerValve:
         self.uncertainty = None if uncertainty is None else ParameterBox.from_mapping(uncertainty)
         if self.uncertainty is None:
             self._ev = Evaluator(system)
+            self._models: tuple[UnderactuatedSystem, ...] = (system,)
         else:
             vertices = [perturbed_system(system, p) for p in self.uncertainty.vertices()]
             self._ev = RobustEvaluator(system, vertices)
+            self._models = tuple(vertices)
         self._shape_q, self._shape_v, self._shape_a = (system.nq,), (system.nv,), (system.n_a,)
         self.rollout_budget = check_count("rollout_budget", rollout_budget)
         settings = ValveSettings(system=system, energy_limit=self.energy_limit, dt=self.dt,
@@ -134,6 +136,12 @@ class PowerValve:
                                  velocity_limit=self.velocity_limit,
                                  rollout_budget=self.rollout_budget)  # fmt: skip
         self._mode: ValveMode = kind(self._ev, settings)
+
+    @property
+    def models(self) -> tuple[UnderactuatedSystem, ...]:
+        """The models whose E_u the valve bounds: its system, or over an uncertainty box the
+        box's vertex models (the same tuple every time)."""
+        return self._models
 
     @property
     def kernel(self) -> Evaluator:
