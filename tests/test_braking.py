@@ -98,10 +98,11 @@ def test_lookahead_matches_an_independent_rollout(radius):
 
 @pytest.mark.parametrize("scenario", ["battery/pendubot.toml", "vertical_arm_3link.toml"])
 def test_merged_steps_of_the_brake_keep_its_accuracy(scenario, monkeypatch):
-    """Far below the limit the brake's rest merges steps where E_u falls and a_u changes
-    slowly: on random states its peak stays within 3x the error of the unmerged rollout,
-    both against the same rollout converged (512 steps), with fewer steps. Merging 4 steps
-    without the a_u test fails it on the arm, and 32 steps on both chains."""
+    """Far below the limit the brake's rest merges steps where a_u changes slowly (and,
+    where E_u rises, nearly not at all): on random states its peak stays within 3x the
+    error of the unmerged rollout, both against the same rollout converged (512 steps),
+    with fewer steps. Rises merged where a_u changes by 3 % fail it on the pendubot
+    (4.1x)."""
     sc = pv.load_scenario(ROOT / "examples" / scenario)
     system = sc.system()
     rng = np.random.default_rng(7)

@@ -37,18 +37,22 @@ SUBSTEPS = 2
 #: steps when it is longer (the cost of a check stays bounded on slow brakes).
 BRAKE_STEPS = 32
 #: The brake's rest merges its steps where they matter least. Where E_u at a node lies
-#: COARSE_HEADROOM of E_umax or more below the limit, has not risen since the last node, and
-#: a step twice as long would change a_u by at most COARSE_CHANGE of it, the next step
-#: spans twice as many of them, up to COARSE_MERGE; elsewhere one. Most rollouts of an
-#: active step peak within their first samples and fall through the rest, which this
-#: makes cheaper, while a rise or an approach to the limit is integrated on single steps.
-#: On 12 random states each of the pendubot and the 3-link arm, with merging wherever
-#: allowed, the peak errs by at most 2x the unmerged rollout's error (4.2e-4 J against
-#: 2.2e-4 J; 1.15e-3 J against 1.06e-3 J); merging up to 32 steps without the a_u condition
-#: errs by up to 0.97 J on the arm (tests/test_braking.py).
+#: COARSE_HEADROOM of E_umax or more below the limit, and a step twice as long would change
+#: a_u by at most COARSE_CHANGE of it, the next step spans twice as many of them, up to
+#: COARSE_MERGE; elsewhere one. Where E_u rises it must also stay below that threshold at
+#: the longer step's end were it to rise on at COARSE_RISE times the last step's rate, and
+#: a_u change by at most COARSE_RISE_CHANGE: a rise merges only where the dynamics are
+#: nearly uniform (a free-flyer's base rising slowly), and an approach to the limit keeps
+#: single steps. On 12 random states each of the pendubot and the 3-link arm, with merging
+#: wherever allowed, the peak errs by 8.8e-5 J and 1.85e-3 J against the unmerged rollout's
+#: 8.2e-5 J and 1.83e-3 J (tests/test_braking.py); rises merged where a_u changes by up to
+#: 3 % err by 3.4e-4 J on the pendubot. Merging up to 8 steps passes that test but let
+#: random chain B/33 (benchmarks/random_chains.py) reach 1.89 E_umax unreported.
 COARSE_HEADROOM = 0.1
 COARSE_MERGE = 4
 COARSE_CHANGE = 0.5
+COARSE_RISE = 2.0
+COARSE_RISE_CHANGE = 0.01
 
 
 def brake_samples(speed: float, radius: float, dt: float) -> int:
@@ -111,8 +115,8 @@ class BrakingLookahead:
         below: float | None = None,
     ) -> tuple:  # type: ignore[type-arg]
         """n RK4 steps of h under the held a_a; the largest E_u after each. With ``stop``,
-        v_a ends at zero. With ``below``, steps merge where E_u lies below it, does not rise,
-        and a_u changes slowly (COARSE_MERGE, COARSE_CHANGE)."""
+        v_a ends at zero. With ``below``, steps merge where E_u lies below it and a_u
+        changes slowly, and where E_u rises only as the COARSE_* rules above allow."""
         m, held, integrate, su = self.system.model, self._held, self._integrate, self.system.su
         accel, energy = held.acceleration, held.energy
         left, k, last = n, 1, math.inf
@@ -127,11 +131,20 @@ class BrakingLookahead:
             if left == 0:
                 return q, v, peak, e
             k0, k1 = k1, accel(q, v)
-            grow = below is not None and e < below and e <= last
-            if grow:  # ... and a step twice as long changes a_u by at most COARSE_CHANGE of it
+            longer = min(2 * k, COARSE_MERGE, left)
+            rising = e > last
+            # below the threshold, and (rising) still below it at the end of the longer
+            # step were E_u to rise on at COARSE_RISE times the last step's rate
+            grow = (
+                below is not None
+                and e + (COARSE_RISE * (e - last) * longer / k if rising else 0.0) < below
+            )
+            if grow:  # ... and a step twice as long changes a_u by at most COARSE_CHANGE of
+                # it, or by COARSE_RISE_CHANGE where E_u rises
                 a0, da = k0[su], k1[su] - k0[su]
-                grow = 4.0 * float(da.dot(da)) <= COARSE_CHANGE**2 * float(a0.dot(a0))
-            k = min(2 * k, COARSE_MERGE, left) if grow else 1
+                change = COARSE_RISE_CHANGE if rising else COARSE_CHANGE
+                grow = 4.0 * float(da.dot(da)) <= change**2 * float(a0.dot(a0))
+            k = longer if grow else 1
             last = e
 
     def peak(
