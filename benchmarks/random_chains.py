@@ -9,7 +9,10 @@ E_umax is that peak over a random ratio, and ``acceleration_limit`` is 3× those
 - *early*: the first report comes at least one sample before the first excess;
 - |a_j| ≤ limit_j on every sample; the filtered peak against the unfiltered one;
 - the CPU time of the closed loop with the limits over the same loop without them
-  (``limits_cpu_ratio``, over all the runs of a generator).
+  (``limits_cpu_ratio``, over the runs of a generator where both loops ran to their end).
+
+The same loop without the limits is judged the same way (the ``*_no_limits`` fields and the
+summary's ``no_limits``): the default valve as most users run it, without an actuator model.
 
     python benchmarks/random_chains.py [--runs 215] [--workers 2] [--json benchmarks/results/random_chains.json]
 """
@@ -159,6 +162,13 @@ class Outcome:
     """CPU time of the closed loop with the limits [s]."""
     cpu_no_limits: float = 0.0
     """... of the same closed loop without them [s]."""
+    peak_ratio_no_limits: float = 0.0
+    """The loop without the limits: its peak over E_umax, and its verdicts as above."""
+    excess_no_limits: bool = False
+    unreported_no_limits: bool = False
+    above_unfiltered_no_limits: bool = False
+    nan_no_limits: bool = False
+    error_no_limits: str = ""
 
 
 def run(generator: str, seed: int) -> Outcome:
@@ -187,36 +197,58 @@ def run(generator: str, seed: int) -> Outcome:
     accel = 3.0 * np.max(np.abs(free.a_ref), axis=0)
     accel = np.maximum(accel, 1e-3 * max(float(np.max(accel)), 1e-6))  # a joint the PD never moves
     out = Outcome(generator, seed, True, system.nv, system.n_u, chain.dt, chain.ratio, chain.ratio)
-    try:
-        valve = pv.PowerValve(system, limit, chain.dt, acceleration_limit=accel)
+    runs = {}
+    for key, box in (("limits", accel), ("no_limits", None)):
         c0 = time.process_time()
-        tr = pv.rollout(valve, ref(), q0, duration=chain.duration)
-        out.cpu_limits = time.process_time() - c0
-        c0 = time.process_time()  # the same closed loop without the limits
-        pv.rollout(pv.PowerValve(system, limit, chain.dt), ref(), q0, duration=chain.duration)
-        out.cpu_no_limits = time.process_time() - c0
-    except pv.NonFiniteError as exc:
-        out.nan, out.error = True, str(exc)[:120]
+        try:
+            valve = pv.PowerValve(system, limit, chain.dt, acceleration_limit=box)
+            runs[key] = pv.rollout(valve, ref(), q0, duration=chain.duration)
+        except pv.NonFiniteError as exc:
+            runs[key] = str(exc)[:120]
+        setattr(out, f"cpu_{key}", time.process_time() - c0)
+    tr, free_tr = runs["limits"], runs["no_limits"]
+    if isinstance(free_tr, str):
+        out.nan_no_limits, out.error_no_limits = True, free_tr
+    else:
+        v = _verdicts(free_tr, limit, peak0)
+        out.peak_ratio_no_limits, out.excess_no_limits = v["peak_ratio"], v["excess"]
+        out.unreported_no_limits, out.above_unfiltered_no_limits = (
+            v["unreported"],
+            v["above_unfiltered"],
+        )
+        out.nan_no_limits = v["nan"]
+    if isinstance(tr, str):
+        out.nan, out.error = True, tr
         return out
-    peak = tr.energy_peak
-    out.peak_ratio = float(np.max(peak)) / limit
-    out.nan = not bool(np.all(np.isfinite(peak)))
-    over = np.nonzero(peak > limit * (1.0 + TOLERANCE))[0]
-    flagged = np.isin(tr.status, [int(pv.ValveStatus.CANNOT_HOLD), int(pv.ValveStatus.UNRESOLVED)])
-    first_flag = int(np.argmax(flagged)) if flagged.any() else len(flagged)
-    out.active = bool(tr.active.any())
-    out.excess = bool(over.size)
-    if over.size:
-        out.unreported = bool(over[0] < first_flag)
-        out.early = bool(first_flag < over[0])
+    for name, value in _verdicts(tr, limit, peak0).items():
+        setattr(out, name, value)
     out.within_limits = bool(np.all(np.abs(tr.a[:, system.idx_a]) <= accel * (1.0 + 1e-9)))
-    out.above_unfiltered = bool(np.max(peak) > peak0 * (1.0 + TOLERANCE))
     out.seconds = time.perf_counter() - t0
     return out
 
 
+def _verdicts(tr, limit: float, peak0: float) -> dict:  # type: ignore[no-untyped-def, type-arg]
+    """A closed loop's peak over E_umax and its verdicts (see the module doc)."""
+    import powervalve as pv
+
+    peak = tr.energy_peak
+    over = np.nonzero(peak > limit * (1.0 + TOLERANCE))[0]
+    flagged = np.isin(tr.status, [int(pv.ValveStatus.CANNOT_HOLD), int(pv.ValveStatus.UNRESOLVED)])
+    first_flag = int(np.argmax(flagged)) if flagged.any() else len(flagged)
+    return {
+        "peak_ratio": float(np.max(peak)) / limit,
+        "nan": not bool(np.all(np.isfinite(peak))),
+        "active": bool(tr.active.any()),
+        "excess": bool(over.size),
+        "unreported": bool(over.size and over[0] < first_flag),
+        "early": bool(not over.size or first_flag < over[0]),
+        "above_unfiltered": bool(np.max(peak) > peak0 * (1.0 + TOLERANCE)),
+    }
+
+
 def summary(rows: list[Outcome], generator: str) -> dict[str, float]:
     used = [r for r in rows if r.ok and r.generator == generator]
+    both = [r for r in used if not (r.nan or r.nan_no_limits)]  # both loops ran to their end
     n = len(used)
     return {
         "runs": n,
@@ -232,8 +264,15 @@ def summary(rows: list[Outcome], generator: str) -> dict[str, float]:
         "report_not_early": sum(r.excess and not r.early for r in used),
         "worst_peak_ratio": max((r.peak_ratio for r in used), default=0.0),
         "median_seconds": float(np.median([r.seconds for r in used])) if used else 0.0,
-        "limits_cpu_ratio": sum(r.cpu_limits for r in used)
-        / max(sum(r.cpu_no_limits for r in used), 1e-12),
+        "limits_cpu_ratio": sum(r.cpu_limits for r in both)
+        / max(sum(r.cpu_no_limits for r in both), 1e-12),
+        "no_limits": {
+            "unreported_excess": sum(r.unreported_no_limits for r in used),
+            "reported_excess": sum(r.excess_no_limits and not r.unreported_no_limits for r in used),
+            "nan": sum(r.nan_no_limits for r in used),
+            "above_unfiltered_peak": sum(r.above_unfiltered_no_limits for r in used),
+            "worst_peak_ratio": max((r.peak_ratio_no_limits for r in used), default=0.0),
+        },
     }
 
 
@@ -257,7 +296,16 @@ def main() -> None:
     bad = [
         r
         for r in rows
-        if r.ok and (r.unreported or r.nan or not r.within_limits or r.above_unfiltered)
+        if r.ok
+        and (
+            r.unreported
+            or r.nan
+            or not r.within_limits
+            or r.above_unfiltered
+            or r.unreported_no_limits
+            or r.nan_no_limits
+            or r.above_unfiltered_no_limits
+        )
     ]
     for r in bad[:20]:
         print("  ", asdict(r))
