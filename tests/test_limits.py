@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 import pytest
 
@@ -134,35 +132,19 @@ RUNAWAY = (
 )
 
 
-class Runaway(NamedTuple):
-    system: pv.UnderactuatedSystem
-    q0: np.ndarray
-    free: pv.Trajectory  # the unfiltered run
-    limit: float  # its peak / 17
-
-    def ref(self) -> pv.PDReference:
-        return _runaway_reference(self.system, self.q0)
-
-
-def _runaway_reference(system: pv.UnderactuatedSystem, q0: np.ndarray) -> pv.PDReference:
-    targets = [(0.0, {"j0": -1.234}), (4.0, {"j0": -0.643})]
-    return pv.PDReference(system, targets, 3.08, 3.03, start=q0)
-
-
-@pytest.fixture(scope="module")
-def runaway() -> Runaway:
-    system = pv.UnderactuatedSystem(pv.urdf.build_model(RUNAWAY), ["j1"], gravity=[0, 0, 0])
-    assert system.gravity_separates  # no gravity
-    q0 = system.neutral()
-    none = pv.PowerValve(system, 1.0, 0.002, mode="none")
-    free = pv.rollout(none, _runaway_reference(system, q0), q0, duration=8.0)
-    return Runaway(system, q0, free, float(free.energy_peak.max()) / 17.0)
-
-
 @pytest.mark.slow
-def test_a_valve_with_limits_never_runs_the_chain_away(runaway):
-    system, q0, free, limit = runaway
-    ref = runaway.ref
+def test_a_valve_with_limits_never_runs_the_chain_away():
+    system = pv.UnderactuatedSystem(pv.urdf.build_model(RUNAWAY), ["j1"], gravity=[0, 0, 0])
+    assert system.gravity_separates  # no gravity: the lookahead is on because of the limits
+    q0 = system.neutral()
+
+    def ref() -> pv.PDReference:
+        return pv.PDReference(
+            system, [(0.0, {"j0": -1.234}), (4.0, {"j0": -0.643})], 3.08, 3.03, start=q0
+        )
+
+    free = pv.rollout(pv.PowerValve(system, 1.0, 0.002, mode="none"), ref(), q0, duration=8.0)
+    limit = free.energy_peak.max() / 17.0
     box = 3.0 * np.max(np.abs(free.a_ref), axis=0)
     valve = pv.PowerValve(system, limit, 0.002, acceleration_limit=box)
     assert valve.braking_lookahead
@@ -173,26 +155,6 @@ def test_a_valve_with_limits_never_runs_the_chain_away(runaway):
     loose = pv.PowerValve(system, limit, 0.002, acceleration_limit=box, braking_lookahead=False)
     ran = pv.rollout(loose, ref(), q0, duration=8.0)
     assert ran.energy_peak.max() > 10 * free.energy_peak.max()
-
-
-@pytest.mark.slow
-def test_without_limits_the_lookahead_takes_over_where_the_valve_first_cannot_hold(runaway):
-    """Without limits the lookahead is off where U separates, as on this chain, and the ball
-    max(|a_ref|, |a_iso|) grows with v_a through the Coriolis coupling: a valve that keeps
-    it off reaches 1.5e7 E_umax with |a_a| = 6.5e4 here (17 E_umax unfiltered). The default
-    valve turns the lookahead on at its first CANNOT_HOLD, for the rest of the run."""
-    system, q0, free, limit = runaway
-    valve = pv.PowerValve(system, limit, 0.002)
-    assert not valve.braking_lookahead
-    tr = pv.rollout(valve, runaway.ref(), q0, duration=8.0)
-    assert valve.braking_lookahead  # from the first report on
-    reported = np.nonzero(tr.status == int(pv.ValveStatus.CANNOT_HOLD))[0]
-    over = np.nonzero(tr.energy_peak > limit * (1 + 1e-3))[0]
-    assert reported.size and over.size and reported[0] <= over[0]  # never silently
-    assert tr.energy_peak.max() < 0.5 * free.energy_peak.max()
-    assert np.abs(tr.a[:, system.idx_a]).max() < 2.0 * np.abs(free.a_ref).max()
-    valve.reset()  # each run starts without it
-    assert not valve.braking_lookahead
 
 
 def test_where_every_brake_fails_a_first_sample_that_extracts_can_still_hold():

@@ -46,8 +46,7 @@ class PowerValve:
         braking_lookahead: Mode "predictive": check each step against a brake of the
             actuated joints to rest (:mod:`powervalve.valve.guard`). None (the default): on
             where the potential couples q_a and q_u, and wherever ``acceleration_limit`` is
-            given; elsewhere from the first step that reports CANNOT_HOLD to the end of the
-            run (:meth:`reset` turns it off again). Off saves its
+            given. Off saves its
             cost (about 1–2 ms on an active step of a 6-joint arm) and loses the bound there.
         acceleration_limit: Mode "predictive": the actuators' limits [rad/s², m/s²]: a
             number, ``{joint: value}`` or one per actuated coordinate. The valve then chooses
@@ -158,8 +157,7 @@ class PowerValve:
     @property
     def braking_lookahead(self) -> bool:
         """Whether the braking lookahead is on (mode "predictive"; by default where the
-        potential couples q_a and q_u, wherever there are acceleration limits, and
-        elsewhere once a step of the run has reported CANNOT_HOLD)."""
+        potential couples q_a and q_u, and wherever there are acceleration limits)."""
         return self._mode.braking_lookahead
 
     def __repr__(self) -> str:

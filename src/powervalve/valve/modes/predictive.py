@@ -46,17 +46,25 @@ class PredictiveValve(ValveMode):
         self.acceleration_limit = settings.acceleration_limit
         self.velocity_limit = settings.velocity_limit
         lookahead = settings.braking_lookahead
-        # by default on where the potential couples q_a and q_u, and wherever the actuators
-        # have limits (there the valve's choice can saturate); elsewhere from the run's first
-        # step whose one-sample choice cannot hold the bound: there the velocity coupling
-        # pumps past every acceleration of the ball, which a_iso widens as v_a grows (the
-        # runaway chain of tests/test_limits.py reached 1.5e7 E_umax without it)
-        default = not ev.gravity_separates or self.acceleration_limit is not None
-        self._on_demand = lookahead is None and not default
-        self._members = ev.systems if isinstance(ev, RobustEvaluator) else None
-        self._budget = settings.rollout_budget
-        on = default if lookahead is None else lookahead
-        self.guard = self._new_guard() if on else None
+        if lookahead is None:
+            # on where the potential couples q_a and q_u, and wherever the actuators have
+            # limits: there the valve's choice can saturate, and a chain whose potential
+            # separates can still run away through its velocity coupling
+            lookahead = not ev.gravity_separates or self.acceleration_limit is not None
+        members = ev.systems if isinstance(ev, RobustEvaluator) else None
+        self.guard = (
+            BrakingGuard(
+                system,
+                ev,
+                self.energy_limit,
+                self.dt,
+                self.acceleration_limit,
+                members,
+                settings.rollout_budget,
+            )  # fmt: skip
+            if lookahead
+            else None
+        )
 
         # where E_u is measured from a moving equilibrium: no sample past a fold of it
         self.fold = (
@@ -65,18 +73,12 @@ class PredictiveValve(ValveMode):
             else None
         )
 
-    def _new_guard(self) -> BrakingGuard:
-        return BrakingGuard(self.system, self._ev, self.energy_limit, self.dt,
-                            self.acceleration_limit, self._members, self._budget)  # fmt: skip
-
     @property
     def braking_lookahead(self) -> bool:
         return self.guard is not None
 
     def reset(self) -> None:
-        if self._on_demand:
-            self.guard = None  # each run starts without it
-        elif self.guard is not None:
+        if self.guard is not None:
             self.guard.reset()
 
     def step(
@@ -96,8 +98,6 @@ class PredictiveValve(ValveMode):
                 self.guard.release()
             return self.one_sample(st, a_ref, box, braking_reserve=False, shedding=False)[0]
         out, flow = self.one_sample(st, a_ref, box)
-        if self.guard is None and self._on_demand and out.status == ValveStatus.CANNOT_HOLD:
-            self.guard = self._new_guard()
         if self.guard is not None:
             # where the valve sheds by itself nearly every step is active: a reference it
             # only shaped (shed, or pulled into the box) and accepted is no busier than it
