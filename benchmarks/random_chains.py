@@ -211,12 +211,8 @@ def run(generator: str, seed: int) -> Outcome:
         out.nan_no_limits, out.error_no_limits = True, free_tr
     else:
         v = _verdicts(free_tr, limit, peak0)
-        out.peak_ratio_no_limits, out.excess_no_limits = v["peak_ratio"], v["excess"]
-        out.unreported_no_limits, out.above_unfiltered_no_limits = (
-            v["unreported"],
-            v["above_unfiltered"],
-        )
-        out.nan_no_limits = v["nan"]
+        for name in ("peak_ratio", "excess", "unreported", "above_unfiltered", "nan"):
+            setattr(out, f"{name}_no_limits", v[name])
     if isinstance(tr, str):
         out.nan, out.error = True, tr
         return out
