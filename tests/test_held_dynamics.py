@@ -125,3 +125,49 @@ def test_the_valve_kernels_energy_with_armature_after_a_continuous_joint():
         _, E = oracle(system, q, v, a_a)
         assert ev.energy_power(q, v, a_a).E == pytest.approx(E, rel=1e-10, abs=1e-10)
         assert ev.evaluate(q, v, a_a).E == pytest.approx(E, rel=1e-10, abs=1e-10)
+
+
+def _rk4_error(system, held, q, v, h, integrate):
+    """The difference (in the tangent space) between one RK4 step of h and 32 steps of h/32:
+    the one step's local error, to a part in 32⁴."""
+    from powervalve.model.integrate import rk4_step
+
+    m, accel = system.model, held.acceleration
+    q1, v1 = rk4_step(m, q, v, h, accel, accel(q, v), integrate)
+    qf, vf = q, v
+    for _ in range(32):
+        qf, vf = rk4_step(m, qf, vf, h / 32, accel, accel(qf, vf), integrate)
+    return max(np.max(np.abs(pin.difference(m, qf, q1))), np.max(np.abs(vf - v1)))
+
+
+def test_rk4_steps_are_of_fourth_order_where_the_configuration_space_commutes():
+    """Halving the step divides the local error by about 2⁵ = 32 on fixed chains of
+    revolute, prismatic and continuous joints (a wrong coefficient of the tableau leaves
+    order 2 or less: 8), through plain addition and pin.integrate alike (the two forms
+    agree to the rounding). On floating chains the step is classical RK4 in the tangent
+    space at q, without the commutator terms of SE(3) (docs/design.md §5): the local error
+    falls by about 2³ = 8, second order in the base's configuration, as measured here."""
+    from powervalve.model.integrate import integrator, rk4_step
+
+    ratios: dict[bool, list[float]] = {True: [], False: []}
+    for system, rng in systems(2):
+        held = HeldDynamics(system)
+        held.hold(rng.uniform(-3.0, 3.0, system.n_a))
+        q = pin.normalize(
+            system.model,
+            pin.randomConfiguration(system.model, -np.ones(system.nq), np.ones(system.nq)),
+        )
+        v = rng.uniform(-1.0, 1.0, system.nv)
+        integrate = integrator(system.model)
+        e1, e2 = (_rk4_error(system, held, q, v, h, integrate) for h in (0.02, 0.01))
+        floating = system.model.joints[1].shortname() == "JointModelFreeFlyer"
+        ratios[floating].append(e1 / e2)
+        if integrate is not pin.integrate:
+            k1 = held.acceleration(q, v)
+            added = rk4_step(system.model, q, v, 0.02, held.acceleration, k1, integrate)
+            general = rk4_step(system.model, q, v, 0.02, held.acceleration, k1, pin.integrate)
+            for x, y in zip(added, general, strict=True):
+                assert np.max(np.abs(x - y)) <= 1e-13 * max(1.0, np.max(np.abs(y)))
+    assert len(ratios[False]) == 8 and len(ratios[True]) == 4
+    assert min(ratios[False]) > 24.0 and max(ratios[False]) < 42.0, ratios
+    assert min(ratios[True]) > 6.0, ratios

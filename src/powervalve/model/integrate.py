@@ -58,20 +58,37 @@ def integrator(model: pin.Model) -> Callable[[pin.Model, np.ndarray, np.ndarray]
     return _add if model.nq == model.nv else pin.integrate
 
 
-#: (h/2, h, h²/6, h/6) as 0-d arrays, per step size h: numpy 2 multiplies an array by a
-#: 0-d array in about 60 % of the time it takes with a Python float (the float's conversion
-#: is the difference), for the same bits. Bounded: cleared when it grows past this.
-_COEFFICIENT_CACHE = 64
-_coefficients: dict[float, tuple[np.ndarray, ...]] = {}
+#: The step as four products of a small coefficient matrix with the stacked stages, per
+#: step size h and per form (with or without q among the rows): a product of a 2 x k
+#: matrix with k rows costs less than one numpy operation on a vector, where the stages
+#: written as vector sums cost two to four each; each matrix spans all rows (zeros where a
+#: stage is not yet known: a product with the whole stack is faster than with a slice of
+#: it). Bounded: cleared when it grows past this.
+_TABLEAU_CACHE = 64
+_tableaus: dict[tuple[float, bool], tuple[np.ndarray, ...]] = {}
 
 
-def _step_coefficients(h: float) -> tuple[np.ndarray, ...]:
-    c = _coefficients.get(h)
-    if c is None:
-        if len(_coefficients) >= _COEFFICIENT_CACHE:
-            _coefficients.clear()
-        c = _coefficients[h] = tuple(np.array(x) for x in (0.5 * h, h, h * h / 6.0, h / 6.0))
-    return c
+def _tableau(h: float, with_q: bool) -> tuple[np.ndarray, ...]:
+    """The products that give, from the rows [q;] v, a1, a2, a3, a4, the stages' (q or its
+    tangent displacement, v) and the step's end: q_2 = q + ½h v, v_2 = v + ½h a1;
+    q_3 = q + ½h v_2, v_3 = v + ½h a2; q_4 = q + h v_3, v_4 = v + h a3; and
+    q' = q + h v + h²/6 (a1 + a2 + a3), v' = v + h/6 (a1 + 2 a2 + 2 a3 + a4)."""
+    key = (h, with_q)
+    t = _tableaus.get(key)
+    if t is None:
+        if len(_tableaus) >= _TABLEAU_CACHE:
+            _tableaus.clear()
+        hh, h6 = 0.5 * h, h / 6.0
+        rows = (  # the (q, v) coefficients of the rows v, a1, a2, a3, a4
+            ([hh, 0.0, 0.0, 0.0, 0.0], [1.0, hh, 0.0, 0.0, 0.0]),
+            ([hh, hh * hh, 0.0, 0.0, 0.0], [1.0, 0.0, hh, 0.0, 0.0]),
+            ([h, 0.0, h * hh, 0.0, 0.0], [1.0, 0.0, 0.0, h, 0.0]),
+            ([h, h * h6, h * h6, h * h6, 0.0], [1.0, h6, 2.0 * h6, 2.0 * h6, h6]),
+        )
+        t = _tableaus[key] = tuple(
+            np.array([[1.0, *qr], [0.0, *vr]] if with_q else [qr, vr]) for qr, vr in rows
+        )
+    return t
 
 
 def rk4_step(
@@ -80,29 +97,30 @@ def rk4_step(
 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """(q, v) after h, from k1 = accel(q, v) (the caller may need it too);
     ``pin.integrate`` keeps continuous joints and free-flyers on their manifolds
-    (``integrate``: see :func:`integrator`)."""
-    hh, h1, h2_6, h_6 = _step_coefficients(h)
-    v2 = v + k1 * hh
-    v3: np.ndarray
-    if integrate is _add:  # q + dq inline (the same bits as the call)
-        k2 = accel(q + v * hh, v2)
-        v3 = v + k2 * hh
-        k3 = accel(q + v2 * hh, v3)
-        k4 = accel(q + v3 * h1, v + k3 * h1)
-    else:
-        k2 = accel(integrate(model, q, v * hh), v2)
-        v3 = v + k2 * hh
-        k3 = accel(integrate(model, q, v2 * hh), v3)
-        k4 = accel(integrate(model, q, v3 * h1), v + k3 * h1)
-    # v + 2 v2 + 2 v3 + v4 = 6 v + h (k1 + k2 + k3), with v4 = v + h k3: fewer vector ops
-    s = k1 + k2
-    s += k3
-    q = integrate(model, q, v * h1 + s * h2_6)
-    s += k2
-    s += k3
-    s += k4
-    s *= h_6
-    return q, v + s
+    (``integrate``: see :func:`integrator`). The returned arrays are new."""
+    if integrate is _add:  # q among the rows: each product gives the stage's q and v
+        c2, c3, c4, c5 = _tableau(h, True)
+        S = np.zeros((6, q.shape[0]))
+        S[0], S[1], S[2] = q, v, k1
+        Y = c2.dot(S)
+        S[3] = accel(Y[0], Y[1])
+        Y = c3.dot(S)
+        S[4] = accel(Y[0], Y[1])
+        Y = c4.dot(S)
+        S[5] = accel(Y[0], Y[1])
+        Y = c5.dot(S)
+        return Y[0], Y[1]
+    c2, c3, c4, c5 = _tableau(h, False)  # rows from v: the products give (dq, v)
+    S = np.zeros((5, v.shape[0]))
+    S[0], S[1] = v, k1
+    Y = c2.dot(S)
+    S[2] = accel(integrate(model, q, Y[0]), Y[1])
+    Y = c3.dot(S)
+    S[3] = accel(integrate(model, q, Y[0]), Y[1])
+    Y = c4.dot(S)
+    S[4] = accel(integrate(model, q, Y[0]), Y[1])
+    Y = c5.dot(S)
+    return integrate(model, q, Y[0]), Y[1]
 
 
 class FineGrid:
