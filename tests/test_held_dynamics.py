@@ -127,29 +127,29 @@ def test_the_valve_kernels_energy_with_armature_after_a_continuous_joint():
         assert ev.evaluate(q, v, a_a).E == pytest.approx(E, rel=1e-10, abs=1e-10)
 
 
-def _rk4_error(system, held, q, v, h, integrate):
+def _rk4_error(system, held, q, v, h, integrate, lie=None):
     """The difference (in the tangent space) between one RK4 step of h and 32 steps of h/32:
     the one step's local error, to a part in 32⁴."""
     from powervalve.model.integrate import rk4_step
 
     m, accel = system.model, held.acceleration
-    q1, v1 = rk4_step(m, q, v, h, accel, accel(q, v), integrate)
+    q1, v1 = rk4_step(m, q, v, h, accel, accel(q, v), integrate, lie)
     qf, vf = q, v
     for _ in range(32):
-        qf, vf = rk4_step(m, qf, vf, h / 32, accel, accel(qf, vf), integrate)
+        qf, vf = rk4_step(m, qf, vf, h / 32, accel, accel(qf, vf), integrate, lie)
     return max(np.max(np.abs(pin.difference(m, qf, q1))), np.max(np.abs(vf - v1)))
 
 
-def test_rk4_steps_are_of_fourth_order_where_the_configuration_space_commutes():
-    """Halving the step divides the local error by about 2⁵ = 32 on fixed chains of
-    revolute, prismatic and continuous joints (a wrong coefficient of the tableau leaves
-    order 2 or less: 8), through plain addition and pin.integrate alike (the two forms
-    agree to the rounding). On floating chains the step is classical RK4 in the tangent
-    space at q, without the commutator terms of SE(3) (docs/design.md §5): the local error
-    falls by about 2³ = 8, second order in the base's configuration, as measured here."""
-    from powervalve.model.integrate import integrator, rk4_step
+def test_rk4_steps_are_of_fourth_order_on_random_chains():
+    """Halving the step divides the local error by about 2⁵ = 32 (a wrong coefficient of the
+    tableau leaves order 2 or less: 8), on fixed chains of revolute, prismatic and
+    continuous joints and on floating ones with the Lie correction (the simulator's fine
+    grid), through plain addition and pin.integrate alike (the two forms agree to the
+    rounding). Without the correction (the braking lookahead's rollouts) a floating chain's
+    step is of second order in the base's configuration: the error falls by about 2³ = 8."""
+    from powervalve.model.integrate import integrator, lie_correction, rk4_step
 
-    ratios: dict[bool, list[float]] = {True: [], False: []}
+    ratios: dict[str, list[float]] = {"fixed": [], "floating": [], "uncorrected": []}
     for system, rng in systems(2):
         held = HeldDynamics(system)
         held.hold(rng.uniform(-3.0, 3.0, system.n_a))
@@ -158,16 +158,68 @@ def test_rk4_steps_are_of_fourth_order_where_the_configuration_space_commutes():
             pin.randomConfiguration(system.model, -np.ones(system.nq), np.ones(system.nq)),
         )
         v = rng.uniform(-1.0, 1.0, system.nv)
-        integrate = integrator(system.model)
-        e1, e2 = (_rk4_error(system, held, q, v, h, integrate) for h in (0.02, 0.01))
-        floating = system.model.joints[1].shortname() == "JointModelFreeFlyer"
-        ratios[floating].append(e1 / e2)
+        integrate, lie = integrator(system.model), lie_correction(system.model)
+        for key, form in (
+            (("fixed", None),) if lie is None else (("floating", lie), ("uncorrected", None))
+        ):
+            e1, e2 = (_rk4_error(system, held, q, v, h, integrate, form) for h in (0.02, 0.01))
+            ratios[key].append(e1 / e2)
         if integrate is not pin.integrate:
             k1 = held.acceleration(q, v)
             added = rk4_step(system.model, q, v, 0.02, held.acceleration, k1, integrate)
             general = rk4_step(system.model, q, v, 0.02, held.acceleration, k1, pin.integrate)
             for x, y in zip(added, general, strict=True):
                 assert np.max(np.abs(x - y)) <= 1e-13 * max(1.0, np.max(np.abs(y)))
-    assert len(ratios[False]) == 8 and len(ratios[True]) == 4
-    assert min(ratios[False]) > 24.0 and max(ratios[False]) < 42.0, ratios
-    assert min(ratios[True]) > 6.0, ratios
+    assert len(ratios["fixed"]) == 8 and len(ratios["floating"]) == 4
+    for r in ratios["fixed"] + ratios["floating"]:
+        assert 24.0 < r < 42.0, ratios
+    for r in ratios["uncorrected"]:
+        assert 6.0 < r < 12.0, ratios
+
+
+def test_the_lie_correction_keeps_a_spinning_free_body_on_its_exact_motion():
+    """A free body without gravity, spinning about an axis that is not principal and moving:
+    its angular momentum's magnitude and its energy are conserved, and its centre of mass
+    moves on a straight line at constant speed (an oracle that needs no integrator). The
+    first two follow the body-frame velocities alone, which either form integrates alike;
+    the line follows the configuration, which the correction keeps 1000 times closer."""
+    from powervalve.model.integrate import integrator, lie_correction, rk4_step
+
+    urdf = (
+        '<robot name="body"><link name="b">'
+        + inertial(2.0, "0.1 -0.05 0.02", (0.02, 0.05, 0.09))
+        + "</link></robot>"
+    )
+    model = pin.buildModelFromXML(urdf, pin.JointModelFreeFlyer())
+    model.gravity.setZero()
+    data = model.createData()
+    tau = np.zeros(6)
+
+    def accel(q, v):
+        return pin.aba(model, data, q, v, tau)
+
+    def invariants(q, v):
+        com = pin.centerOfMass(model, data, q, v)
+        L = pin.computeCentroidalMomentum(model, data, q, v).angular
+        return com.copy(), float(np.linalg.norm(L)), pin.computeKineticEnergy(model, data, q, v)
+
+    q0 = pin.neutral(model)
+    v0 = np.array([0.3, -0.2, 0.1, 2.0, -3.0, 4.0])
+    c0, L0, T0 = invariants(q0, v0)
+    pin.centerOfMass(model, data, q0, v0)  # the centre of mass's velocity, in data.vcom
+    vcom = data.vcom[0].copy()
+    h, n = 0.01, 200
+    drift = {}
+    for name, lie in (("corrected", lie_correction(model)), ("plain", None)):
+        q, v = q0, v0
+        for _ in range(n):
+            q, v = rk4_step(model, q, v, h, accel, accel(q, v), integrator(model), lie)
+        c, L, T = invariants(q, v)
+        drift[name] = (
+            np.max(np.abs(c - (c0 + vcom * h * n))),
+            abs(L - L0) / L0,
+            abs(T - T0) / T0,
+        )
+    for name in drift:
+        assert drift[name][1] < 1e-6 and drift[name][2] < 1e-6, drift
+    assert drift["corrected"][0] < 1e-6 and drift["corrected"][0] < 1e-2 * drift["plain"][0], drift

@@ -58,6 +58,61 @@ def integrator(model: pin.Model) -> Callable[[pin.Model, np.ndarray, np.ndarray]
     return _add if model.nq == model.nv else pin.integrate
 
 
+#: Joints whose configuration space does not commute, by Pinocchio's short name: their
+#: exponential map, the Jacobian of its logarithm, and the rows of se(3) they span.
+_LIE_JOINTS = {
+    "JointModelFreeFlyer": (pin.exp6, pin.Jlog6, None),
+    "JointModelSpherical": (pin.exp3, pin.Jlog3, None),
+    "JointModelPlanar": (pin.exp6, pin.Jlog6, np.array([0, 1, 5])),  # SE(2) in SE(3)
+}
+
+
+class LieCorrection:
+    """The dexp⁻¹ terms that make RK4 of fourth order on joints whose configuration space
+    does not commute (Munthe-Kaas' RKMK): a stage at q ⊕ Ω with velocity ξ moves Ω at
+    dexp⁻¹_Ω(ξ) = Jlog(exp(Ω)) ξ, not ξ; without it the step is of second order in those
+    joints' configuration. Built by :func:`lie_correction`."""
+
+    def __init__(self, blocks: list[tuple[slice, Callable, Callable, np.ndarray | None]]) -> None:
+        self.blocks = blocks
+
+    def rates(self, dq: np.ndarray, v: np.ndarray) -> list[np.ndarray]:
+        """dexp⁻¹_Ω(ξ) on each block, from a stage's displacement dq and velocity v."""
+        out = []
+        for s, exp, jlog, rows in self.blocks:
+            if rows is None:
+                out.append(jlog(exp(dq[s])).dot(v[s]))
+            else:  # a subgroup: embedded in the larger group, the Jacobian restricted
+                full = np.zeros(6)
+                full[rows] = dq[s]
+                out.append(jlog(exp(full))[np.ix_(rows, rows)].dot(v[s]))
+        return out
+
+    def set(self, dq: np.ndarray, c: float, rates: list[np.ndarray]) -> None:
+        """The blocks of dq: c times ``rates``."""
+        for b, k in zip(self.blocks, rates, strict=True):
+            dq[b[0]] = k * c
+
+    def end(self, dq: np.ndarray, h: float, v: np.ndarray, *stages: list[np.ndarray]) -> None:
+        """The blocks of the step's displacement: h/6 (k1 + 2 k2 + 2 k3 + k4), k1 = v."""
+        h6 = h / 6.0
+        for b, k2, k3, k4 in zip(self.blocks, *stages, strict=True):
+            s = b[0]
+            dq[s] = (v[s] + k4 + 2.0 * (k2 + k3)) * h6
+
+
+def lie_correction(model: pin.Model) -> LieCorrection | None:
+    """The :class:`LieCorrection` of a model's free-flyer, spherical and planar joints, or
+    None where every joint's configuration space commutes (revolute, prismatic, continuous,
+    ...). Composite joints are not looked into."""
+    blocks = []
+    for joint in model.joints[1:]:
+        kind = _LIE_JOINTS.get(joint.shortname())
+        if kind is not None:
+            blocks.append((slice(joint.idx_v, joint.idx_v + joint.nv), *kind))
+    return LieCorrection(blocks) if blocks else None
+
+
 #: The step as four products of a small coefficient matrix with the stacked stages, per
 #: step size h and per form (with or without q among the rows): a product of a 2 x k
 #: matrix with k rows costs less than one numpy operation on a vector, where the stages
@@ -94,10 +149,13 @@ def _tableau(h: float, with_q: bool) -> tuple[np.ndarray, ...]:
 def rk4_step(
     model: pin.Model, q: np.ndarray, v: np.ndarray, h: float, accel: Accel, k1: np.ndarray,
     integrate: Callable[[pin.Model, np.ndarray, np.ndarray], np.ndarray] = pin.integrate,
+    lie: LieCorrection | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """(q, v) after h, from k1 = accel(q, v) (the caller may need it too);
     ``pin.integrate`` keeps continuous joints and free-flyers on their manifolds
-    (``integrate``: see :func:`integrator`). The returned arrays are new."""
+    (``integrate``: see :func:`integrator`), and ``lie`` (:func:`lie_correction`) makes the
+    step of fourth order on free-flyer, spherical and planar joints too (without it, of
+    second order in their configuration). The returned arrays are new."""
     if integrate is _add:  # q among the rows: each product gives the stage's q and v
         c2, c3, c4, c5 = _tableau(h, True)
         S = np.zeros((6, q.shape[0]))
@@ -115,16 +173,32 @@ def rk4_step(
     S[0], S[1] = v, k1
     Y = c2.dot(S)
     S[2] = accel(integrate(model, q, Y[0]), Y[1])
+    if lie is None:
+        Y = c3.dot(S)
+        S[3] = accel(integrate(model, q, Y[0]), Y[1])
+        Y = c4.dot(S)
+        S[4] = accel(integrate(model, q, Y[0]), Y[1])
+        Y = c5.dot(S)
+        return integrate(model, q, Y[0]), Y[1]
+    # RKMK: on the Lie blocks each stage's displacement moves at dexp⁻¹(ξ), not ξ
+    hh = 0.5 * h
+    r2 = lie.rates(Y[0], Y[1])
     Y = c3.dot(S)
+    lie.set(Y[0], hh, r2)
     S[3] = accel(integrate(model, q, Y[0]), Y[1])
+    r3 = lie.rates(Y[0], Y[1])
     Y = c4.dot(S)
+    lie.set(Y[0], h, r3)
     S[4] = accel(integrate(model, q, Y[0]), Y[1])
+    r4 = lie.rates(Y[0], Y[1])
     Y = c5.dot(S)
+    lie.end(Y[0], h, v, r2, r3, r4)
     return integrate(model, q, Y[0]), Y[1]
 
 
 class FineGrid:
-    """The simulator's fine grid: RK4 on ``substeps`` steps per sample with the actuated
+    """The simulator's fine grid: RK4 (of fourth order on every joint, free-flyers
+    included: :class:`LieCorrection`) on ``substeps`` steps per sample with the actuated
     acceleration held over each step (eq. 7 by :class:`~.held_dynamics.HeldDynamics`), E_u
     after every step. Shared by the plants of :mod:`powervalve.sim.plants` and the
     planner's re-simulation, so that both judge the bound on the same grid."""
@@ -133,6 +207,7 @@ class FineGrid:
         self.system, self.substeps = system, int(substeps)
         self._held = HeldDynamics(system)
         self._integrate = integrator(system.model)
+        self._lie = lie_correction(system.model)  # fourth order on free-flyers too
 
     def sample(
         self, q: np.ndarray, v: np.ndarray, a_a: np.ndarray, dt: float,
@@ -156,6 +231,6 @@ class FineGrid:
                 first = k1
             else:  # E_u on the fine grid
                 e_peak = max(e_peak, energy(q, v))
-            q, v = rk4_step(model, q, v, h, accel, k1, self._integrate)
+            q, v = rk4_step(model, q, v, h, accel, k1, self._integrate, self._lie)
         e = energy(q, v)
         return q, v, first, max(e_peak, e), e
