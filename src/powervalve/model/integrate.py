@@ -71,13 +71,25 @@ class LieCorrection:
     """The dexp⁻¹ terms that make RK4 of fourth order on joints whose configuration space
     does not commute (Munthe-Kaas' RKMK): a stage at q ⊕ Ω with velocity ξ moves Ω at
     dexp⁻¹_Ω(ξ) = Jlog(exp(Ω)) ξ, not ξ; without it the step is of second order in those
-    joints' configuration. Built by :func:`lie_correction`."""
+    joints' configuration. Built by :func:`lie_correction`; the rates of all its blocks
+    are one vector, in the order of their velocity indices."""
 
     def __init__(self, blocks: list[tuple[slice, Callable, Callable, np.ndarray | None]]) -> None:
         self.blocks = blocks
+        # one joint without a subgroup (a free-flyer): a slice and no loop
+        self._single = blocks[0][1:3] if len(blocks) == 1 and blocks[0][3] is None else None
+        self.index: slice | np.ndarray = (
+            blocks[0][0]
+            if len(blocks) == 1
+            else np.concatenate([np.arange(b[0].start, b[0].stop) for b in blocks])
+        )
 
-    def rates(self, dq: np.ndarray, v: np.ndarray) -> list[np.ndarray]:
-        """dexp⁻¹_Ω(ξ) on each block, from a stage's displacement dq and velocity v."""
+    def rates(self, dq: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """dexp⁻¹_Ω(ξ) on the blocks, from a stage's displacement dq and velocity v."""
+        single = self._single
+        if single is not None:
+            s = self.index
+            return single[1](single[0](dq[s])).dot(v[s])
         out = []
         for s, exp, jlog, rows in self.blocks:
             if rows is None:
@@ -86,19 +98,13 @@ class LieCorrection:
                 full = np.zeros(6)
                 full[rows] = dq[s]
                 out.append(jlog(exp(full))[np.ix_(rows, rows)].dot(v[s]))
-        return out
+        return np.concatenate(out)
 
-    def set(self, dq: np.ndarray, c: float, rates: list[np.ndarray]) -> None:
-        """The blocks of dq: c times ``rates``."""
-        for b, k in zip(self.blocks, rates, strict=True):
-            dq[b[0]] = k * c
-
-    def end(self, dq: np.ndarray, h: float, v: np.ndarray, *stages: list[np.ndarray]) -> None:
+    def end(self, dq: np.ndarray, h: float, v: np.ndarray, k2: np.ndarray, k3: np.ndarray,
+            k4: np.ndarray) -> None:  # fmt: skip
         """The blocks of the step's displacement: h/6 (k1 + 2 k2 + 2 k3 + k4), k1 = v."""
-        h6 = h / 6.0
-        for b, k2, k3, k4 in zip(self.blocks, *stages, strict=True):
-            s = b[0]
-            dq[s] = (v[s] + k4 + 2.0 * (k2 + k3)) * h6
+        s = self.index
+        dq[s] = (v[s] + k4 + 2.0 * (k2 + k3)) * (h / 6.0)
 
 
 def lie_correction(model: pin.Model) -> LieCorrection | None:
@@ -181,14 +187,14 @@ def rk4_step(
         Y = c5.dot(S)
         return integrate(model, q, Y[0]), Y[1]
     # RKMK: on the Lie blocks each stage's displacement moves at dexp⁻¹(ξ), not ξ
-    hh = 0.5 * h
+    ix = lie.index
     r2 = lie.rates(Y[0], Y[1])
     Y = c3.dot(S)
-    lie.set(Y[0], hh, r2)
+    Y[0][ix] = r2 * (0.5 * h)
     S[3] = accel(integrate(model, q, Y[0]), Y[1])
     r3 = lie.rates(Y[0], Y[1])
     Y = c4.dot(S)
-    lie.set(Y[0], h, r3)
+    Y[0][ix] = r3 * h
     S[4] = accel(integrate(model, q, Y[0]), Y[1])
     r4 = lie.rates(Y[0], Y[1])
     Y = c5.dot(S)
