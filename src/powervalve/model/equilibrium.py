@@ -240,7 +240,7 @@ class EquilibriumTracker:
         x[s.sqa] = qa
         step = self._step
         dqa = qa - last[s.sqa] if self._flat else pin.difference(s.model, last, x)[s.sa]
-        step[s.su] = self._G @ dqa
+        step[s.su] = self._G.dot(dqa)
         return self._newton(x + step if self._flat else pin.integrate(s.model, x, step)), x
 
     def _newton(self, x: np.ndarray) -> np.ndarray | None:

@@ -41,10 +41,14 @@ def isolating_solution(M_ua: np.ndarray, C_ua_va: np.ndarray, coupling2: float) 
     if not lam2 > 0.0:
         return np.zeros(n)
     if n <= n_u:
-        A = M_ua.T @ M_ua
+        A = M_ua.T.dot(M_ua)
         A[np.diag_indices(n)] += lam2
-        return _NEGATED_SOLVERS[n](A, M_ua.T @ C_ua_va) if n <= 2 else -solve(A, M_ua.T @ C_ua_va)
+        return (
+            _NEGATED_SOLVERS[n](A, M_ua.T.dot(C_ua_va))
+            if n <= 2
+            else -solve(A, M_ua.T.dot(C_ua_va))
+        )
     # the same solution from the smaller system: (AᵀA + λ²I)⁻¹ Aᵀ = Aᵀ (AAᵀ + λ²I)⁻¹
-    B = M_ua @ M_ua.T
+    B = M_ua.dot(M_ua.T)
     B[np.diag_indices(n_u)] += lam2
-    return -(M_ua.T @ solve(B, C_ua_va))
+    return -(M_ua.T.dot(solve(B, C_ua_va)))

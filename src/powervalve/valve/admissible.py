@@ -40,7 +40,8 @@ class Box:
 
     def __init__(self, lo: np.ndarray, hi: np.ndarray) -> None:
         self.lo, self.hi = lo, hi
-        self.radius = math.sqrt(float(np.maximum(-lo, hi) @ np.maximum(-lo, hi)))
+        reach = np.maximum(-lo, hi)
+        self.radius = math.sqrt(float(reach.dot(reach)))
 
     @classmethod
     def at(cls, accel: np.ndarray, v_a: np.ndarray, dt: float, velocity: np.ndarray | None) -> Box:

@@ -113,18 +113,18 @@ def _project(predict: Predict, st: State, a_ref: np.ndarray, region: Region, tar
         for i in range(n):
             x = a.copy()
             x[i] += h
-            grad[i] = (predict(x, float(w @ x) + b, dt).f - f) / h
-        gn2 = float(grad @ grad)
+            grad[i] = (predict(x, float(w.dot(x)) + b, dt).f - f) / h
+        gn2 = float(grad.dot(grad))
         if not gn2 > 0.0:
             break
         # project a_ref onto {x : f + grad·(x − a) ≤ target − margin}
         margin = PROJECTION_MARGIN * max(f - target, 0.0)
-        viol = f + float(grad @ (a_ref - a)) - (target - margin)
+        viol = f + float(grad.dot(a_ref - a)) - (target - margin)
         x = a_ref - (max(viol, 0.0) / gn2) * grad
         if not region.contains(x):
             # the half-space misses the region's near side: descend as steeply as allowed
             x = region.pull_in(x) if viol <= 0.0 else region.lowest(grad)
-        P = float(w @ x) + b
+        P = float(w.dot(x)) + b
         fx, pk, _ = predict(x, P, dt)
         if fx <= target:
             if feasible is None or norm(x - a_ref) < norm(feasible.a - a_ref):

@@ -56,7 +56,7 @@ class FoldCheck:
         if self._crosses(st, a):  # even stopping from now ends past the fold
             return out._replace(status=ValveStatus.CANNOT_HOLD), True
         ev = self._ev
-        P = float(st.w @ a) + st.b
+        P = float(st.w.dot(a)) + st.b
         peak = ev.predict(st, a, P, self.dt, ev.unactuated(st, a)).peak
         status = ValveStatus.AT_FOLD if peak <= self.tolerated else ValveStatus.CANNOT_HOLD
         stop = out._replace(acceleration=a, beta=BRAKE_BETA, power=P, active=True,
@@ -93,5 +93,5 @@ class FoldCheck:
         m, d = s.model, follower.data
         well = pin.computePotentialEnergy(m, d, follower.posture(q))
         v_u = st.v[s.su]
-        kinetic = 0.5 * float(v_u @ st.M[s.ix_uu] @ v_u)
+        kinetic = 0.5 * float(v_u.dot(st.M[s.ix_uu]).dot(v_u))
         return kinetic + pin.computePotentialEnergy(m, d, q) - well

@@ -91,7 +91,7 @@ class BrakingGuard:
         target = T if E0 <= T else E0
         # the brake's radius: the reference's magnitude (a PD reference's changes slowly,
         # while |a_iso| can collapse within a few samples), within the ball
-        R = math.sqrt(float(a_ref @ a_ref))
+        R = math.sqrt(float(a_ref.dot(a_ref)))
         if R == 0.0:
             R = norm(ev.isolating(st))
         radius = BRAKE_FRACTION * R
@@ -152,7 +152,7 @@ class BrakingGuard:
         a_b = self._brake_now(st, radius)
         a = a_b + s * (out.acceleration - a_b)
         return out._replace(acceleration=a, beta=BRAKE_BETA + s * (out.beta - BRAKE_BETA),
-                            power=float(st.w @ a) + st.b, active=True)  # fmt: skip
+                            power=float(st.w.dot(a)) + st.b, active=True)  # fmt: skip
 
     def _bounded(self, st: State, out: ValveOutput, radius: float, target: float, T: float,
                  cert: Certificate, R: float | None) -> tuple[ValveOutput | None, float | None]:  # fmt: skip
@@ -205,7 +205,7 @@ class BrakingGuard:
             return None, G_choice
         self._certificate = cert._replace(next_s=s, slope=slope, stale=True, misses=misses)
         self._brake_radius = cert.radius
-        tail = out._replace(acceleration=a, beta=BRAKE_BETA, power=float(st.w @ a) + st.b,
+        tail = out._replace(acceleration=a, beta=BRAKE_BETA, power=float(st.w.dot(a)) + st.b,
                             active=True, predicted_peak=max(out.energy, cert.G))  # fmt: skip
         return tail, G_choice
 
@@ -266,7 +266,7 @@ class BrakingGuard:
                                    done=lambda g: g >= aim, iterations=BRAKE_ITERATIONS)  # fmt: skip
         G_lo, first = (G_b, backup.first) if found is None else found
         a = a_b + s_lo * d
-        P = float(st.w @ a) + st.b
+        P = float(st.w.dot(a)) + st.b
         beta = BRAKE_BETA + s_lo * (out.beta - BRAKE_BETA)
         slope = G - G_b  # the secant over the whole blend, at this state
         cert = Certificate(radius, s_lo, G_lo, next_blend(s_lo, G_lo, slope, aim, True), slope)
@@ -343,7 +343,7 @@ class BrakingGuard:
         return out._replace(
             acceleration=backup.a,
             beta=BRAKE_BETA,
-            power=float(st.w @ backup.a) + st.b,
+            power=float(st.w.dot(backup.a)) + st.b,
             active=True,
             status=status,
             predicted_peak=max(out.energy, backup.first),

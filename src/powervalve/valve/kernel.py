@@ -197,7 +197,7 @@ class Evaluator:
         vu = v[su]
         Cy = r[su]
         if a_ref is not None:
-            Cy = Cy - M_ua @ a_ref
+            Cy = Cy - M_ua.dot(a_ref)
         y = vu.dot(M[su])  # one product gives v_uᵀ M_ua (at sa) and v_uᵀ M_uu (at su)
         return M_ua, Cy, -y[self.sa], Pg - float(vu.dot(Cy)), 0.5 * float(y[su].dot(vu))
 
@@ -253,7 +253,7 @@ class Evaluator:
         :meth:`predict` would give it with P_u(dt) = P_u(0) (the braking lookahead's rough
         account uses it)."""
         # r_u: the evaluated one when a_a is the evaluated reference
-        r_u = st.r[self.su] if a_a is st.a_ref else st.C_ua_va + st.M_ua @ a_a
+        r_u = st.r[self.su] if a_a is st.a_ref else st.C_ua_va + st.M_ua.dot(a_a)
         vu = st.v[self.su]
         speed = math.sqrt(float(vu.dot(vu))) + dt * math.sqrt(float(a_u.dot(a_u)))
         flow = speed * math.sqrt(float(r_u.dot(r_u)))
@@ -287,7 +287,7 @@ class Evaluator:
         sa, su, m = self.sa, self.su, self.model
         acc = self._acc
         acc[sa] = a_a
-        acc[su] = -(a_u.K @ a_a + a_u.k) if isinstance(a_u, Response) else a_u
+        acc[su] = -(a_u.K.dot(a_a) + a_u.k) if isinstance(a_u, Response) else a_u
         v = st.v
         integrate = self._integrate
         q1 = integrate(m, st.q, (v + acc * (0.5 * dt)) * dt)

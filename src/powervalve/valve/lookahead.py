@@ -66,7 +66,7 @@ def fitting_radius(v_a: np.ndarray, limit: np.ndarray | None, radius: float) -> 
     actuator's limit: the largest r ≤ radius with r |v_j| / |v_a| ≤ limit_j for every j."""
     if limit is None:
         return radius
-    n = math.sqrt(float(v_a @ v_a))
+    n = math.sqrt(float(v_a.dot(v_a)))
     if n == 0.0:
         return radius
     share = np.abs(v_a) / n
@@ -79,7 +79,7 @@ def brake(v_a: np.ndarray, radius: float, dt: float) -> np.ndarray:
     """The backup policy over one sample: a constant deceleration along −v_a, of at most
     ``radius``, that brings v_a to zero at the end of a whole sample. Applied at the next
     sample, it gives the same deceleration again: the brake is one constant acceleration."""
-    n = math.sqrt(float(v_a @ v_a))
+    n = math.sqrt(float(v_a.dot(v_a)))
     if n == 0.0 or radius <= 0.0:
         return np.zeros_like(v_a)
     return v_a * (-1.0 / (brake_samples(n, radius, dt) * dt))
@@ -160,7 +160,7 @@ class BrakingLookahead:
         h = self.dt / SUBSTEPS
         q, v, peak, first = self._run(q, v, h, SUBSTEPS, -math.inf, False)
         va = v[sa]
-        speed = math.sqrt(float(va @ va))
+        speed = math.sqrt(float(va.dot(va)))
         if speed == 0.0:
             return peak, first  # at rest: E_u stays constant from here
         radius = fitting_radius(va, self.limit, radius)

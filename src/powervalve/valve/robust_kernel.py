@@ -67,4 +67,4 @@ class RobustEvaluator(Evaluator):
 
 def _power(st: State, a_a: np.ndarray) -> float:
     """P_u(a_a) = wᵀ a_a + b at an evaluated member state."""
-    return float(st.w @ a_a) + st.b
+    return float(st.w.dot(a_a)) + st.b

@@ -179,7 +179,7 @@ class PredictiveValve(ValveMode):
             a_ref = box.pull_in(a_ref)
             clipped = True
         if self.shed_time is None and st.E <= T and not sheds:  # no damping injection
-            P_ref = st.P_ref if not clipped else float(st.w @ a_ref) + st.b
+            P_ref = st.P_ref if not clipped else float(st.w.dot(a_ref)) + st.b
             return a_ref, P_ref, clipped, None, None
         a_ref, P_ref, shed, a_iso, response = self._damped(st, a_ref, st.E, T, box, sheds)
         return a_ref, P_ref, shed or clipped, a_iso, response
@@ -205,26 +205,27 @@ class PredictiveValve(ValveMode):
         if tau is not None:
             response = ev.response(st)
             gain = float(np.sum(response.K * st.M_ua))
-            ww = float(w @ w)
+            ww = float(w.dot(w))
             if gain > 0.0 and ww > 0.0:
                 kappa = 1.0 / (tau * gain)
                 if box is not None:  # with limits: the box bounds the injection
                     a_ref = box.pull_in(a_ref - w * kappa)
-                    P_ref = float(w @ a_ref) + b
+                    P_ref = float(w.dot(a_ref)) + b
                     return a_ref, P_ref, P_ref != P_user, None, response
                 if self.shed_time is None:
                     # recovery alone keeps to the ball max(|a_ref|, |a_iso|): the largest
                     # κ' ≤ κ with |a_ref − κ' w| ≤ R (the larger root of |a_ref − κ w| = R).
                     # The shedding option, which the user asks for, is not bounded so.
                     a_iso = ev.isolating(st)
-                    R2 = max(float(a_ref @ a_ref), float(a_iso @ a_iso))
-                    aw = float(a_ref @ w)
+                    R2 = max(float(a_ref.dot(a_ref)), float(a_iso.dot(a_iso)))
+                    aw = float(a_ref.dot(w))
                     kappa = min(
                         kappa,
-                        (aw + math.sqrt(max(aw * aw - ww * (float(a_ref @ a_ref) - R2), 0.0))) / ww,
+                        (aw + math.sqrt(max(aw * aw - ww * (float(a_ref.dot(a_ref)) - R2), 0.0)))
+                        / ww,
                     )
                 a_ref = a_ref - w * kappa
-                P_ref = float(w @ a_ref) + b
+                P_ref = float(w.dot(a_ref)) + b
                 shed = P_ref != P_user
         return a_ref, P_ref, shed, a_iso, response
 
@@ -244,7 +245,7 @@ class PredictiveValve(ValveMode):
         else:  # the ball (with the shedding option: that of the shed reference)
             region = Ball(max(norm(a_user), norm(a_ref), norm(a_iso)))
         R = region.radius
-        P_iso = float(w @ a_iso) + b
+        P_iso = float(w.dot(a_iso)) + b
         iso = predict(a_iso, P_iso, dt)
         cands = [Candidate(ref.f, 1.0, a_ref, P_ref, ref.peak, REFERENCE),
                  Candidate(iso.f, 0.0, a_iso, P_iso, iso.peak, ISOLATING)]  # fmt: skip
@@ -255,7 +256,7 @@ class PredictiveValve(ValveMode):
         # move P_u at all (w is not round-off: M_ua can vanish while C_ua v_a pumps)
         if R * wn > ROUNDOFF_COUPLING * iso.flow and iso.f > target and ref.f > target:
             a_ext = region.lowest(w)  # the admissible point with the lowest P_u
-            P_ext = float(w @ a_ext) + b
+            P_ext = float(w.dot(a_ext)) + b
             ext = predict(a_ext, P_ext, dt)
             cands.append(Candidate(ext.f, -1.0, a_ext, P_ext, ext.peak, EXTRACTING))
         found = search(predict, st, a_ref, cands, region, target, dt)
