@@ -223,3 +223,34 @@ def test_the_lie_correction_keeps_a_spinning_free_body_on_its_exact_motion():
     for name in drift:
         assert drift[name][1] < 1e-6 and drift[name][2] < 1e-6, drift
     assert drift["corrected"][0] < 1e-6 and drift["corrected"][0] < 1e-2 * drift["plain"][0], drift
+
+
+@pytest.mark.parametrize("kind", ["spherical", "planar"])
+def test_the_lie_correction_makes_spherical_and_planar_joints_of_fourth_order(kind):
+    """A spherical (SO(3)) or planar (SE(2)) joint under a revolute one, in gravity, its
+    body off the joint's axes: the corrected step is of fourth order, the plain one not."""
+    from powervalve.model.integrate import integrator, lie_correction
+
+    model = pin.Model()
+    inertia = pin.Inertia(1.2, np.array([0.1, -0.2, 0.3]), np.diag([0.02, 0.05, 0.08]))
+    shoulder = model.addJoint(0, pin.JointModelRY(), pin.SE3.Identity(), "shoulder")
+    model.appendBodyToJoint(
+        shoulder, pin.Inertia(0.8, np.array([0.0, 0.0, -0.2]), np.eye(3) * 0.01), pin.SE3.Identity()
+    )
+    joint = pin.JointModelSpherical() if kind == "spherical" else pin.JointModelPlanar()
+    placement = pin.SE3(np.eye(3), np.array([0.0, 0.0, -0.4]))
+    passive = model.addJoint(shoulder, joint, placement, "passive")
+    model.appendBodyToJoint(passive, inertia, pin.SE3.Identity())
+    system = pv.UnderactuatedSystem(model, ["passive"])
+    held = HeldDynamics(system)
+    held.hold(np.array([1.5]))
+    rng = np.random.default_rng(3)
+    q = pin.integrate(model, pin.neutral(model), rng.uniform(-1.0, 1.0, model.nv))
+    v = rng.uniform(-2.0, 2.0, model.nv)
+    lie = lie_correction(model)
+    assert lie is not None
+    ratio = {}
+    for name, form in (("corrected", lie), ("plain", None)):
+        e1, e2 = (_rk4_error(system, held, q, v, h, integrator(model), form) for h in (0.02, 0.01))
+        ratio[name] = e1 / e2
+    assert 24.0 < ratio["corrected"] < 42.0 and ratio["plain"] < 16.0, ratio
