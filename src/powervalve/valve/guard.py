@@ -60,6 +60,7 @@ class BrakingGuard:
         self._brake_radius: float | None = None
         self._gate = LookaheadGate()
         self._floor = energy_limit * (1.0 - TARGET_MARGIN + ROUNDOFF_RISE)
+        self._roundoff = energy_limit * ROUNDOFF_RISE  # E_u's round-off [J]
 
     @property
     def engaged_radius(self) -> float | None:
@@ -136,8 +137,7 @@ class BrakingGuard:
 
     def _holds(self, G: float, target: float) -> bool:
         """A rollout's peak G keeps to ``target``, or lies within E_u's round-off above the
-        valve's own target T (ROUNDOFF_RISE), whatever the step's target: measured from T,
-        not from E_u at the step, the allowance cannot ratchet."""
+        valve's own target T (ROUNDOFF_RISE), whatever the step's target (measured from T)."""
         return G <= target or G <= self._floor
 
     def _peak(
@@ -177,9 +177,9 @@ class BrakingGuard:
             slope = secant(*last, s, G, slope)
             if s >= 1.0:
                 G_choice = G
-            # the brake itself may stay above the target where the full search's least bad
-            # choice left it (held within the prediction's tolerance), never rising
-            if self._holds(G, target) or (s == 0.0 and G <= cert.G):
+            # the brake may stay above the target where the full search's least bad choice
+            # left it, rising by E_u's round-off at most (the search would accept 1e6x that)
+            if self._holds(G, target) or (s == 0.0 and G <= cert.G + self._roundoff):
                 engaged = s < 1.0 or target - G < ENGAGED_FRACTION * max(T, G - out.energy)
                 self._brake_radius = radius if engaged else None
                 self._certificate = Certificate(
