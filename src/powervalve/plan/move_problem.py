@@ -176,8 +176,8 @@ class MoveProblem:
     def solve(self, nodes: int, guess: list[np.ndarray], iterations: int) -> Attempt:
         """Solve with N = ``nodes`` in chunks of CHUNK iterations, checking the plan after
         each (:meth:`check`); stop when it converges, when the solver makes no progress
-        (a chunk that takes no step, or leaves the violation above STALL times the last
-        chunk's), or after ``iterations``. Where the nodes hold the bound but the fine
+        (a chunk that stops short of its iterations, or leaves the violation above STALL
+        times the last chunk's), or after ``iterations``. Where the nodes hold the bound but the fine
         grid exceeds E_umax between them, lower the nodes' bound and go on."""
         bound = self.energy_limit * (1.0 - self.margin)
         floor = self.energy_limit * MIN_BOUND_FRACTION
@@ -187,7 +187,8 @@ class MoveProblem:
         total, last = 0, math.inf
         while total < iterations:
             t0 = time.perf_counter()
-            solver.solve(xs, us, min(CHUNK, iterations - total), False)
+            requested = min(CHUNK, iterations - total)
+            solver.solve(xs, us, requested, False)
             done = int(solver.iter)
             total += done
             error = self.running_model(bound).error or self.terminal.error
@@ -220,7 +221,9 @@ class MoveProblem:
                 solver, problem = self._solver(nodes, bound)
                 xs, last = self.rollout(us), math.inf
                 continue
-            if done == 0 or violation > STALL * last:
+            # a chunk cut short ended in a failed line search or at the KKT tolerance: a
+            # new chunk from the same iterate takes no step either
+            if done < requested or violation > STALL * last:
                 break
             last = violation
             xs = list(solver.xs)
