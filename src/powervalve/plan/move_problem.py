@@ -109,7 +109,7 @@ class MoveProblem:
         )
         self._scale = scale
         self._running: dict[float, HeldAccelerationNode] = {}
-        self._dynamics: dict[int, crocoddyl.ShootingProblem] = {}
+        self._rollout_data: crocoddyl.ActionDataAbstract | None = None
         self.x0 = self.members.stack(self.q0, self.v0)
         self.seed: Plan | Seed | None = None
         """A previous plan to start from (``plan_move(..., initial_guess=...)``)."""
@@ -143,14 +143,22 @@ class MoveProblem:
         return self._running[bound]
 
     def rollout(self, us: list[np.ndarray]) -> list[np.ndarray]:
-        """The node states under the accelerations ``us``, from x0: the nodes' dynamics
-        alone, in C++ (a shooting problem's rollout would evaluate every row too)."""
+        """The node states under the accelerations ``us``, from x0: the nodes' C++ dynamics
+        alone, node by node on one data (a shooting problem's rollout would evaluate every
+        row too, and a dynamics-only problem costs a data per node to build, more than the
+        rollout itself)."""
         node = self.running_model(self.energy_limit)
-        key = len(us)
-        if key not in self._dynamics:
-            integrator = node.integrator
-            self._dynamics[key] = crocoddyl.ShootingProblem(self.x0, [integrator] * key, integrator)
-        return list(self._dynamics[key].rollout([node.torque(u).copy() for u in us]))
+        integrator = node.integrator
+        if self._rollout_data is None:
+            self._rollout_data = integrator.createData()
+        data = self._rollout_data
+        x = self.x0
+        xs = [x]
+        for u in us:
+            integrator.calc(data, x, node.torque(u))
+            x = np.array(data.xnext)
+            xs.append(x)
+        return xs
 
     def build_problem(self, nodes: int, bound: float) -> crocoddyl.ShootingProblem:
         run = self.running_model(bound)
