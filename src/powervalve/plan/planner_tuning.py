@@ -45,11 +45,13 @@ MIN_BOUND_FRACTION = 0.5
 #: inexact steps that stall the SQP on the crane (60 iterations instead of 3).
 TERMINATION_TOLERANCE = 1e-5
 QP_TOLERANCE = 1e-6
-#: ADMM iterations at most per QP (CSQP's default 1000). Where the QP does not reach
-#: QP_TOLERANCE, more iterations mostly cost time: in one minimum-time move each, 200 gave
-#: the same minimum times as 1000 on the tower crane and the double-pendulum crane and one
-#: node shorter on the 3-D overhead crane, in 20-60 % less time; 50 lengthened the tower
-#: crane's move by one node.
-QP_ITERATIONS = 200
+#: ADMM iterations at most per QP (CSQP's default 1000; it checks its tolerance every 25).
+#: Where the QP does not reach QP_TOLERANCE, more iterations mostly cost time: the QPs of
+#: a horizon too short to be feasible never reach it. On the battery's planned chains and
+#: the paper's crane (12 minimum-time moves), 125 gave the minimum times of 200 in 20-35 %
+#: less planning time; 100 and 150 each lengthened one move by one node (the 3-D overhead
+#: crane's first, 3.40 -> 3.45 s, a plan at the edge of what the search finds), 50 the
+#: tower crane's.
+QP_ITERATIONS = 125
 #: The line search of CSQP: merit (False) or filter (True).
 FILTER_LINE_SEARCH = False
