@@ -43,6 +43,7 @@ from .planner_tuning import (
     NODES_PER_PERIOD,
     POSITION_TOLERANCE,
     QP_ITERATIONS,
+    REPLAN_QP_ITERATIONS,
     QP_TOLERANCE,
     RESIDUAL_FRACTION,
     ROBUST_RESIDUAL,
@@ -190,7 +191,7 @@ class MoveProblem:
         bound = self.energy_limit * (1.0 - self.margin)
         floor = self.energy_limit * MIN_BOUND_FRACTION
         attempt = Attempt(nodes, guess, PlanStatus.ITERATION_LIMIT, 0)
-        solver, problem = self._solver(nodes, bound)
+        solver, problem = self._solver(nodes, bound, iterations)
         xs, us = self.rollout(guess), list(guess)
         total, last = 0, math.inf
         while total < iterations:
@@ -226,7 +227,7 @@ class MoveProblem:
                 bound -= 2.0 * (attempt.worst_peak - self.energy_limit * (1.0 - 0.5 * self.margin))
                 if bound < floor:
                     return attempt
-                solver, problem = self._solver(nodes, bound)
+                solver, problem = self._solver(nodes, bound, iterations)
                 xs, last = self.rollout(us), math.inf
                 continue
             # a chunk cut short ended in a failed line search or at the KKT tolerance: a
@@ -239,14 +240,16 @@ class MoveProblem:
         return attempt
 
     def _solver(
-        self, nodes: int, bound: float
+        self, nodes: int, bound: float, iterations: int
     ) -> tuple[mim_solvers.SolverCSQP, crocoddyl.ShootingProblem]:
         problem = self.build_problem(nodes, bound)
         solver = mim_solvers.SolverCSQP(problem)
         solver.use_filter_line_search = FILTER_LINE_SEARCH
         solver.termination_tolerance = TERMINATION_TOLERANCE
         solver.eps_abs = solver.eps_rel = QP_TOLERANCE
-        solver.max_qp_iters = QP_ITERATIONS
+        # a solve of a few SQP iterations (a real-time replan) has no later iteration to
+        # correct an inexact step
+        solver.max_qp_iters = QP_ITERATIONS if iterations > CHUNK else REPLAN_QP_ITERATIONS
         if self.verbose:  # mim-solvers prints its iterations through a callback
             solver.setCallbacks([mim_solvers.CallbackVerbose()])
         return solver, problem

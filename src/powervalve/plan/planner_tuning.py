@@ -53,5 +53,10 @@ QP_TOLERANCE = 1e-6
 #: crane's first, 3.40 -> 3.45 s, a plan at the edge of what the search finds), 50 the
 #: tower crane's.
 QP_ITERATIONS = 125
+#: ... and per QP of a solve of at most CHUNK SQP iterations (a real-time replan): there
+#: no later iteration corrects an inexact step. With 125, model-predictive replans of the
+#: paper's crane on a rope 20 % longer failed 32 and 61 times instead of 18 and 19
+#: (benchmarks/replanning.py, 3 and 2 iterations).
+REPLAN_QP_ITERATIONS = 200
 #: The line search of CSQP: merit (False) or filter (True).
 FILTER_LINE_SEARCH = False
