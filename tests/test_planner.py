@@ -166,6 +166,34 @@ def test_minimum_time_crane_move_meets_the_bound_and_ends_at_rest(crane_move, cr
     assert plan.duration - plan.longest_failed <= plan.node_dt + 1e-12
 
 
+def test_minimum_time_checks_its_choice_on_the_fine_grid(crane, monkeypatch):
+    """The search judges its tries on the nodes alone; on 0.2 s nodes, whose RK4 the fine
+    grid disagrees with, its choice fails on the fine grid, and the plan it returns is
+    one that holds there and ends at the target at rest."""
+    from powervalve.plan.move_problem import MoveProblem
+
+    checks: list[tuple[bool, bool]] = []  # (on the fine grid, converged) per check
+    check = MoveProblem.check
+
+    def spy(self, attempt, bound, fine=True):  # type: ignore[no-untyped-def]
+        out = check(self, attempt, bound, fine)
+        checks.append((fine, out.status is pv.PlanStatus.CONVERGED))
+        return out
+
+    monkeypatch.setattr(MoveProblem, "check", spy)
+    q0 = crane.configuration({"trolley": 0.1})
+    plan = pv.plan_move(crane, q0, None, MOVE_1, energy_limit=0.025, acceleration_limit=LIMITS,
+                        node_dt=0.2)  # fmt: skip
+    assert plan.feasible and plan.resimulated.peak_ratio <= 1.0
+    tr = plan.resimulated
+    assert np.allclose(pin.difference(crane.model, plan.goal, tr.q[-1]), 0.0, atol=1e-3)
+    assert np.abs(tr.v[-1][crane.sa]).max() < 1e-6 and plan.residual_energy <= 1e-4 * 0.025
+    # a choice converged on the nodes, then the fine grid's verdict against it
+    first_fine = next(i for i, (fine, _) in enumerate(checks) if fine)
+    assert checks[first_fine - 1] == (False, True) and checks[first_fine] == (True, False)
+    assert (True, True) in checks[first_fine:]
+
+
 def test_fine_grid_agrees_with_the_nodes(crane_move):
     """The planner's RK4 nodes (50 ms apart) and the fine-grid simulation of the same
     accelerations (5 ms samples, 3 RK4 substeps) agree to RK4's error (1e-5 measured)."""

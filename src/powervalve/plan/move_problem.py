@@ -43,8 +43,8 @@ from .planner_tuning import (
     NODES_PER_PERIOD,
     POSITION_TOLERANCE,
     QP_ITERATIONS,
-    REPLAN_QP_ITERATIONS,
     QP_TOLERANCE,
+    REPLAN_QP_ITERATIONS,
     RESIDUAL_FRACTION,
     ROBUST_RESIDUAL,
     ROBUST_WEIGHT,
@@ -136,6 +136,11 @@ class MoveProblem:
         period = fastest_period(self.system, self.goal)
         return max(1, math.floor(min(period / NODES_PER_PERIOD, MAX_NODE_DT) / dt + 1e-9)) * dt
 
+    @property
+    def node_bound(self) -> float:
+        """The nodes' bound on E_u before any lowering: E_umax (1 − margin) [J]."""
+        return self.energy_limit * (1.0 - self.margin)
+
     def running_model(self, bound: float) -> HeldAccelerationNode:
         if bound not in self._running:
             self._running[bound] = HeldAccelerationNode(self.members, self.state, self.node_dt, bound,
@@ -145,9 +150,7 @@ class MoveProblem:
 
     def rollout(self, us: list[np.ndarray]) -> list[np.ndarray]:
         """The node states under the accelerations ``us``, from x0: the nodes' C++ dynamics
-        alone, node by node on one data (a shooting problem's rollout would evaluate every
-        row too, and a dynamics-only problem costs a data per node to build, more than the
-        rollout itself)."""
+        alone, on one data (a dynamics-only problem costs more to build than to roll out)."""
         node = self.running_model(self.energy_limit)
         integrator = node.integrator
         if self._rollout_data is None:
@@ -182,13 +185,16 @@ class MoveProblem:
         )
 
     # ------------------------------------------------------------------ solving
-    def solve(self, nodes: int, guess: list[np.ndarray], iterations: int) -> Attempt:
+    def solve(
+        self, nodes: int, guess: list[np.ndarray], iterations: int, fine: bool = True
+    ) -> Attempt:
         """Solve with N = ``nodes`` in chunks of CHUNK iterations, checking the plan after
-        each (:meth:`check`); stop when it converges, when the solver makes no progress
-        (a chunk that stops short of its iterations, or leaves the violation above STALL
-        times the last chunk's), or after ``iterations``. Where the nodes hold the bound but the fine
-        grid exceeds E_umax between them, lower the nodes' bound and go on."""
-        bound = self.energy_limit * (1.0 - self.margin)
+        each (:meth:`check`, on the nodes alone unless ``fine``); stop when it converges,
+        when the solver makes no progress (a chunk that stops short of its iterations, or
+        leaves the violation above STALL times the last chunk's), or after ``iterations``.
+        Where the nodes hold the bound but the fine grid exceeds E_umax between them, lower
+        the nodes' bound and go on."""
+        bound = self.node_bound
         floor = self.energy_limit * MIN_BOUND_FRACTION
         attempt = Attempt(nodes, guess, PlanStatus.ITERATION_LIMIT, 0)
         solver, problem = self._solver(nodes, bound, iterations)
@@ -212,12 +218,9 @@ class MoveProblem:
             if self.acceleration_limit is not None:
                 us = [np.clip(u, -self.acceleration_limit, self.acceleration_limit) for u in us]
             violation = float(solver.constraint_norm) + float(solver.gap_norm)
-            attempt = self.check(
-                Attempt(
-                    nodes, us, PlanStatus.ITERATION_LIMIT, total, problem=problem, solver=solver
-                ),
-                bound,
-            )
+            status = PlanStatus.ITERATION_LIMIT
+            tried = Attempt(nodes, us, status, total, problem=problem, solver=solver)
+            attempt = self.check(tried, bound, fine)
             _log.debug("N=%d bound=%.6g: %d iterations in %.3f s, violation %.3g, %s", nodes, bound, done,
                        time.perf_counter() - t0, violation, attempt.status.value)  # fmt: skip
             if attempt.status is PlanStatus.CONVERGED:
@@ -254,10 +257,11 @@ class MoveProblem:
             solver.setCallbacks([mim_solvers.CallbackVerbose()])
         return solver, problem
 
-    def check(self, attempt: Attempt, bound: float) -> Attempt:
+    def check(self, attempt: Attempt, bound: float, fine: bool = True) -> Attempt:
         """Converged when the plan ends at the target at rest and keeps E_u within E_umax
         (less half the margin), on every member: first on the nodes (cheap: their E_u
-        within ``bound``), then re-simulated on the fine grid, which decides.
+        within ``bound``), then re-simulated on the fine grid, which decides (without
+        ``fine``, the nodes alone: converged but unverified, no ``trajectory``).
         ``attempt.trajectory`` is set only where the nodes pass."""
         xs = self.rollout(attempt.us)
         duration = attempt.nodes * self.node_dt
@@ -267,6 +271,9 @@ class MoveProblem:
         tolerance = bound + RESIDUAL_FRACTION * self.energy_limit
         judged = self.members.judged
         if any(judged(q, v) > tolerance for x in xs for _, q, v in self.members.split(x)):
+            return attempt
+        if not fine:
+            attempt.status = PlanStatus.CONVERGED
             return attempt
         runs = [self.resimulate(attempt.us, m) for m in self.members.systems]
         if any(tr is None for tr in runs):

@@ -151,8 +151,11 @@ def minimum_time(
     problem: MoveProblem, max_horizon: float | None = None, iterations: int = SEARCH_ITERATIONS
 ) -> Attempt:
     """The fewest nodes with a feasible plan: grow from the lower bound by GROWTH, then
-    bisect; INFEASIBLE when none up to ``max_horizon`` [s] (default: MAX_HORIZON_FACTOR
-    times the lower bound, at most MAX_HORIZON) is."""
+    bisect, each try judged on the nodes alone (a relaxation: a try that fails there fails
+    on the fine grid too); the choice is then checked on the fine grid, and where it fails
+    there it is solved again with the fine grid in the loop (which lowers the nodes'
+    bound), else the search runs again so. INFEASIBLE when none up to ``max_horizon`` [s]
+    (default: MAX_HORIZON_FACTOR times the lower bound, at most MAX_HORIZON) is."""
     MinimumTime.check(problem.acceleration_limit)
     h = problem.node_dt
     T_lb = lower_bound(problem)
@@ -161,8 +164,34 @@ def minimum_time(
         if max_horizon is None
         else max_horizon
     )
-    # fewer nodes than the limits' bound: infeasible from rest (a moving start: unknown)
     at_rest = starts_at_rest(problem, T_lb)
+    best, total, failed = _search(problem, T_lb, at_rest, cap, iterations, fine=False)
+    if best.status is not PlanStatus.CONVERGED:
+        return best
+    best.status = PlanStatus.ITERATION_LIMIT  # converged on the nodes: the fine grid decides
+    best = problem.check(best, problem.node_bound)
+    if best.status is not PlanStatus.CONVERGED:
+        best = problem.solve(best.nodes, best.us, iterations)
+        total += best.iterations
+    if best.status is not PlanStatus.CONVERGED:
+        best, more, again = _search(problem, T_lb, at_rest, cap, iterations, fine=True)
+        total, failed = total + more, max(failed, again)
+        if best.status is not PlanStatus.CONVERGED:
+            best.iterations = total
+            return best
+    best.iterations = total
+    best.lower_bound = T_lb if at_rest else 0.0
+    best.longest_failed = failed * h
+    return best
+
+
+def _search(problem: MoveProblem, T_lb: float, at_rest: bool, cap: float, iterations: int,
+            fine: bool) -> tuple[Attempt, int, int]:  # fmt: skip
+    """:func:`minimum_time`'s search, each try checked on the fine grid or (not ``fine``)
+    on the nodes alone. Returns (the fewest nodes' attempt, else an INFEASIBLE one; the
+    iterations; the most nodes tried without a feasible plan)."""
+    h = problem.node_dt
+    # fewer nodes than the limits' bound: infeasible from rest (a moving start: unknown)
     lo = max(0, math.ceil(T_lb / h - 1e-9) - 1) if at_rest else 0
     nodes = max(lo + 1, math.ceil(1.15 * T_lb / h))
     failed = 0  # the most nodes tried without a feasible plan
@@ -174,13 +203,13 @@ def minimum_time(
             status = PlanStatus.INFEASIBLE
             out = last or Attempt(nodes, [], status, 0)
             out.status, out.iterations = status, total
-            return out
+            return out, total, failed
         guess = (
             problem.initial_guess(nodes)
             if last is None or last.trajectory is None
             else problem.rescaled(last, nodes)
         )
-        attempt = problem.solve(nodes, guess, iterations)
+        attempt = problem.solve(nodes, guess, iterations, fine)
         total += attempt.iterations
         if attempt.status is PlanStatus.CONVERGED:
             best = attempt
@@ -190,13 +219,10 @@ def minimum_time(
     hi = best.nodes
     while hi - lo > 1:
         mid = (lo + hi) // 2
-        attempt = problem.solve(mid, problem.rescaled(best, mid), iterations)
+        attempt = problem.solve(mid, problem.rescaled(best, mid), iterations, fine)
         total += attempt.iterations
         if attempt.status is PlanStatus.CONVERGED:
             best, hi = attempt, mid
         else:
             lo = failed = mid
-    best.iterations = total
-    best.lower_bound = T_lb if at_rest else 0.0
-    best.longest_failed = failed * h
-    return best
+    return best, total, failed
