@@ -78,7 +78,8 @@ def run(plant_name: str, run_name: str) -> dict:  # type: ignore[type-arg]
         "energy_end": float(E[-1]), "plans": len(ref.plans), "failed_replans": len(ref.failed_replans),
         "replan_median_ms": 1e3 * float(np.median(replans)) if replans else None,
         "replan_max_ms": 1e3 * float(np.max(replans)) if replans else None,
-        "wall_s": wall,
+        "cannot_hold_steps": int(tr.cannot_hold_steps),
+        "recovering_steps": int(np.sum(tr.status == pv.ValveStatus.RECOVERING)), "wall_s": wall,
     }  # fmt: skip
 
 
