@@ -76,6 +76,7 @@ class HeldAccelerationNode(Guarded, crocoddyl.ActionModelAbstract):  # type: ign
         dam.armature = arm
         self.integrator = crocoddyl.IntegratedActionModelRK(dam, crocoddyl.RKType.four, node_dt)
         self._tau = np.zeros(nv)
+        self._scaled = list(zip(members.actuated, self.armature, strict=True))  # (idx, J)
         # the rows, each in units of its own bound (which is 1 there)
         self._energy_unit = 1.0 / float(energy_bound)
         lb, ub = [np.full(K, -np.inf)], [np.ones(K)]
@@ -107,9 +108,10 @@ class HeldAccelerationNode(Guarded, crocoddyl.ActionModelAbstract):  # type: ign
     def torque(self, u: np.ndarray) -> np.ndarray:
         """The integrator's control for a_a = u: [J u; 0] on every member (the node's
         buffer; copy it to keep it)."""
-        for idx, J in zip(self.members.actuated, self.armature, strict=True):
-            self._tau[idx] = u * J
-        return self._tau
+        tau = self._tau
+        for idx, J in self._scaled:
+            tau[idx] = u * J
+        return tau
 
     def _calc(self, data: HeldNodeData, x: np.ndarray, u: np.ndarray | None) -> None:
         s, K, energies = self.system, self.members.rows, self.members.energies
@@ -134,9 +136,7 @@ class HeldAccelerationNode(Guarded, crocoddyl.ActionModelAbstract):  # type: ign
         self.integrator.calcDiff(inner, x, self.torque(u))
         data.Fx = inner.Fx
         Fu = np.asarray(inner.Fu)
-        data.Fu = sum(
-            Fu[:, idx] * J for idx, J in zip(members.actuated, self.armature, strict=True)
-        )
+        data.Fu = sum(Fu[:, idx] * J for idx, J in self._scaled)
         data.Lu = self._cost_w * u
         data.Luu = self._Luu
         Gx = self._Gx
