@@ -3,12 +3,15 @@ an oracle built from the full M, the nonlinear effects and the potential energy 
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pinocchio as pin
 import pytest
 
 import powervalve as pv
 from powervalve.model.held_dynamics import HeldDynamics
+from powervalve.model.joint_values import random_configuration
 
 from .conftest import inertial, joint
 
@@ -75,8 +78,7 @@ def test_one_aba_gives_eq_7_and_the_energy_on_random_chains(seed):
     for system, rng in systems(seed):
         held = HeldDynamics(system)
         for _ in range(4):
-            q = pin.randomConfiguration(system.model, -np.ones(system.nq), np.ones(system.nq))
-            q = pin.normalize(system.model, q)
+            q = random_configuration(system.model, rng, 1.0)
             v = rng.uniform(-2.0, 2.0, system.nv)
             a_a = rng.uniform(-3.0, 3.0, system.n_a)
             a_u, E = oracle(system, q, v, a_a)
@@ -116,10 +118,7 @@ def test_the_valve_kernels_energy_with_armature_after_a_continuous_joint():
 
     for system, rng in systems(1):
         ev = Evaluator(system)
-        q = pin.normalize(
-            system.model,
-            pin.randomConfiguration(system.model, -np.ones(system.nq), np.ones(system.nq)),
-        )
+        q = random_configuration(system.model, rng, 1.0)
         v = rng.uniform(-2.0, 2.0, system.nv)
         a_a = rng.uniform(-3.0, 3.0, system.n_a)
         _, E = oracle(system, q, v, a_a)
@@ -140,6 +139,10 @@ def _rk4_error(system, held, q, v, h, integrate, lie=None):
     return max(np.max(np.abs(pin.difference(m, qf, q1))), np.max(np.abs(vf - v1)))
 
 
+#: One RK4 step's local error below which the order test leaves a chain out [rad, m, /s].
+MEASURABLE_ERROR = 1e-9
+
+
 def test_rk4_steps_are_of_fourth_order_on_random_chains():
     """Halving the step divides the local error by about 2⁵ = 32 (a wrong coefficient of the
     tableau leaves order 2 or less: 8), on fixed chains of revolute, prismatic and
@@ -150,19 +153,22 @@ def test_rk4_steps_are_of_fourth_order_on_random_chains():
     from powervalve.model.integrate import integrator, lie_correction, rk4_step
 
     ratios: dict[str, list[float]] = {"fixed": [], "floating": [], "uncorrected": []}
-    for system, rng in systems(2):
+    for system, rng in itertools.chain(systems(2), systems(3)):
         held = HeldDynamics(system)
         held.hold(rng.uniform(-3.0, 3.0, system.n_a))
-        q = pin.normalize(
-            system.model,
-            pin.randomConfiguration(system.model, -np.ones(system.nq), np.ones(system.nq)),
-        )
+        q = random_configuration(system.model, rng, 1.0)
         v = rng.uniform(-1.0, 1.0, system.nv)
         integrate, lie = integrator(system.model), lie_correction(system.model)
-        for key, form in (
-            (("fixed", None),) if lie is None else (("floating", lie), ("uncorrected", None))
-        ):
-            e1, e2 = (_rk4_error(system, held, q, v, h, integrate, form) for h in (0.02, 0.01))
+        forms = (("fixed", None),) if lie is None else (("floating", lie), ("uncorrected", None))
+        errors = [
+            [_rk4_error(system, held, q, v, h, integrate, form) for h in (0.02, 0.01)]
+            for _, form in forms
+        ]
+        # the order shows where the step's error stands above the rounding of its 32-step
+        # reference (about 1e-12): a chain that barely moves measures the rounding instead
+        if min(e1 for e1, _ in errors) < MEASURABLE_ERROR:
+            continue
+        for (key, _), (e1, e2) in zip(forms, errors, strict=True):
             ratios[key].append(e1 / e2)
         if integrate is not pin.integrate:
             k1 = held.acceleration(q, v)
@@ -170,7 +176,7 @@ def test_rk4_steps_are_of_fourth_order_on_random_chains():
             general = rk4_step(system.model, q, v, 0.02, held.acceleration, k1, pin.integrate)
             for x, y in zip(added, general, strict=True):
                 assert np.max(np.abs(x - y)) <= 1e-13 * max(1.0, np.max(np.abs(y)))
-    assert len(ratios["fixed"]) == 8 and len(ratios["floating"]) == 4
+    assert len(ratios["fixed"]) >= 8 and len(ratios["floating"]) >= 4, ratios
     for r in ratios["fixed"] + ratios["floating"]:
         assert 24.0 < r < 42.0, ratios
     for r in ratios["uncorrected"]:

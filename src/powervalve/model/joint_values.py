@@ -187,3 +187,10 @@ def non_finite(x: np.ndarray, what: str, names: Sequence[str], rule: str) -> Non
     i = int(bad[0])
     more = f" (and {bad.size - 1} more)" if bad.size > 1 else ""
     return NonFiniteError(f"{what}[{i}] ({names[i]}) is {x[i]}{more}: {rule}", what, float(x[i]))
+
+
+def random_configuration(model: pin.Model, rng: np.random.Generator, spread: float) -> np.ndarray:
+    """A configuration drawn from ``rng`` (``pin.randomConfiguration`` draws from Pinocchio's
+    own generator, which no seed of ours reaches): the neutral one moved by a tangent
+    displacement uniform in [−spread, spread] per velocity coordinate."""
+    return pin.integrate(model, pin.neutral(model), rng.uniform(-spread, spread, model.nv))

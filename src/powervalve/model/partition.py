@@ -11,6 +11,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import FixedJointError, PartitionError, SingularInertiaError, UnknownJointError
+from .joint_values import random_configuration
 
 if TYPE_CHECKING:
     from .system import UnderactuatedSystem
@@ -121,9 +122,7 @@ def potential_separates(system: UnderactuatedSystem, samples: int = 6) -> bool:
     m, d = system.model, system.data
     rng = np.random.default_rng(SEPARABILITY_SEED)
     for _ in range(samples):
-        q = pin.randomConfiguration(m, -np.pi * np.ones(m.nq), np.pi * np.ones(m.nq))
-        if not np.all(np.isfinite(q)):  # infinite joint limits
-            q = pin.integrate(m, pin.neutral(m), rng.uniform(-1.0, 1.0, m.nv))
+        q = random_configuration(m, rng, np.pi)
         g = pin.computeGeneralizedGravity(m, d, q)
         scale = 1e-12 * max(1.0, float(np.max(np.abs(g[system.sa]), initial=0.0)))
         if np.max(np.abs(system.gravity_difference(q, g)), initial=0.0) > scale:

@@ -23,6 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..model.held_dynamics import HeldDynamics
+from ..model.joint_values import random_configuration
 from ..model.system import UnderactuatedSystem
 from ..model.uncertainty import ParameterBox, perturbed_system
 
@@ -132,7 +133,7 @@ def same_motion(a: UnderactuatedSystem, b: UnderactuatedSystem) -> bool:
     eq. (7) agrees at random states (seeded: the answer is the same every time)."""
     rng = np.random.default_rng(0)
     for _ in range(SAME_MOTION_STATES):
-        q = pin.randomConfiguration(a.model, -np.ones(a.nq), np.ones(a.nq))
+        q = random_configuration(a.model, rng, 1.0)
         v, acc = rng.standard_normal(a.nv), np.zeros(a.nv)
         acc[a.idx_a] = rng.standard_normal(a.n_a)
         ua, ub = a.unactuated_response(q, v, acc)[0], b.unactuated_response(q, v, acc)[0]
