@@ -12,8 +12,12 @@ RESIDUAL_FRACTION = 2e-5
 POSITION_TOLERANCE = 1e-5
 #: A robust plan (over an uncertainty box's models) ends with E_u on every model at most
 #: this fraction of E_umax above its rest posture's: one motion brings several swings
-#: near rest, not exactly.
-ROBUST_RESIDUAL = 1e-3
+#: near rest, not exactly, and the closer, the longer it takes. On the paper's crane over
+#: mass [0.5, 1.5] kg × rope ×[0.8, 1.2], run on the rope +20 % and payload +50 % plants
+#: (docs/planner.md): 1e-3 took 2.55 / 2.70 s moves, settled in 2.41 / 2.56 s, left
+#: 1.8e-3 / 1.2e-3 E_umax; 2e-3 2.45 / 2.60 s, 2.31 / 2.46 s, 3.9e-3 / 2.4e-3; 3e-3
+#: 2.45 / 2.55 s, 2.31 / 2.41 s, 5.5e-3 / 3.4e-3.
+ROBUST_RESIDUAL = 2e-3
 #: Weight of a robust plan's terminal cost, w Σ E_u / E_umax over its models (against the
 #: control's cost, CONTROL_WEIGHT, of order 1e-2 per second of move).
 ROBUST_WEIGHT = 1e2
