@@ -166,20 +166,18 @@ def minimum_time(
     )
     at_rest = starts_at_rest(problem, T_lb)
     best, total, failed = _search(problem, T_lb, at_rest, cap, iterations, fine=False)
+    if best.status is PlanStatus.CONVERGED:
+        best.status = PlanStatus.ITERATION_LIMIT  # converged on the nodes: the fine grid decides
+        best = problem.check(best, problem.node_bound)
+        if best.status is not PlanStatus.CONVERGED:
+            best = problem.solve(best.nodes, best.us, iterations)
+            total += best.iterations
+        if best.status is not PlanStatus.CONVERGED:
+            best, more, again = _search(problem, T_lb, at_rest, cap, iterations, fine=True)
+            total, failed = total + more, max(failed, again)
+    best.iterations = total
     if best.status is not PlanStatus.CONVERGED:
         return best
-    best.status = PlanStatus.ITERATION_LIMIT  # converged on the nodes: the fine grid decides
-    best = problem.check(best, problem.node_bound)
-    if best.status is not PlanStatus.CONVERGED:
-        best = problem.solve(best.nodes, best.us, iterations)
-        total += best.iterations
-    if best.status is not PlanStatus.CONVERGED:
-        best, more, again = _search(problem, T_lb, at_rest, cap, iterations, fine=True)
-        total, failed = total + more, max(failed, again)
-        if best.status is not PlanStatus.CONVERGED:
-            best.iterations = total
-            return best
-    best.iterations = total
     best.lower_bound = T_lb if at_rest else 0.0
     best.longest_failed = failed * h
     return best
