@@ -127,6 +127,26 @@ def test_a_robust_plan_holds_the_bound_and_ends_near_rest_on_plants_of_the_box(
     assert active["nominal"] or left["robust"] < 0.1 * left["nominal"], (left, active)
 
 
+def test_the_valve_over_the_box_passes_a_robust_plan_on_every_member(crane):
+    """The paper's move 2, planned robust in minimum time (it rides the bound): at every
+    sample of every member's motion, the valve over the box, told that the plan certifies
+    what follows, passes the plan's acceleration through. The valve predicts each vertex's
+    next sample under that vertex's own dynamics; a plan judged along the members' motions
+    alone was changed there on 32 of the 520 samples of the short rope's motion, which
+    ended its certificate on that plant (and, from a swinging start, cost 80 CANNOT_HOLD
+    samples and left 0.34 E_umax of swing)."""
+    q0 = crane.configuration({"slew": MOVE_1["slew"], "trolley": MOVE_1["trolley"]})
+    plan = pv.plan_move(crane, q0, None, {"slew": 0.0, "trolley": 0.0}, energy_limit=E_MAX,
+                        acceleration_limit=LIMITS, uncertainty=BOX)  # fmt: skip
+    assert plan.feasible and plan.energy_peak <= E_MAX
+    a = plan.sampled_acceleration()
+    valve = pv.PowerValve(crane, E_MAX, 0.005, uncertainty=BOX)
+    for run in plan.member_runs:
+        changed = [k for k in range(len(a))
+                   if valve.filter(run.q[k], run.v[k], a[k], certified=True).active]  # fmt: skip
+        assert not changed, changed[:5]
+
+
 def test_a_robust_scenario_with_limits_holds_between_the_box_s_models():
     """``[uncertainty]`` on a planned scenario with ``[limits]`` (the valve honours both),
     its first move over a fixed 2.6 s: the plan is robust, and on a plant between the box's models (rope × 0.9, mass 0.7 kg)

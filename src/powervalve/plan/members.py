@@ -17,15 +17,20 @@ valve passes it through on any of them. A plan on one model is judged by that mo
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
 from ..model.held_dynamics import HeldDynamics
+from ..model.integrate import FineGrid
 from ..model.joint_values import random_configuration
 from ..model.system import UnderactuatedSystem
 from ..model.uncertainty import ParameterBox, perturbed_system
+
+if TYPE_CHECKING:
+    from .resimulation import FineGridRun
 
 
 def stacked_model(models: list[pin.Model]) -> pin.Model:
@@ -76,6 +81,7 @@ class Members:
         K = self.count
         #: per member: its actuated velocity coordinates in the stacked v
         self.actuated = [np.asarray(first.idx_a) + k * self.nv for k in range(K)]
+        self._grids: list[FineGrid] | None = None  # one per judge (judged_peak)
 
     @classmethod
     def of(cls, system: UnderactuatedSystem, box: ParameterBox | None = None) -> Members:
@@ -103,6 +109,31 @@ class Members:
     def judged(self, q: np.ndarray, v: np.ndarray) -> float:
         """The bound's measure of E_u at (q, v) [J]: the judges' largest."""
         return max(energy(q, v) for energy in self.energies)
+
+    def judged_peak(
+        self, runs: Sequence[FineGridRun], accelerations: np.ndarray, dt: float
+    ) -> float:
+        """The bound's measure along the members' fine-grid ``runs`` of ``accelerations``
+        (per sample, (K, n_a)) as the valve over the box predicts it [J]: at every sample
+        state, E_u of each judge, and over the sample that follows, each judge's E_u under
+        its *own* dynamics (one RK4 step of the sample from that state). The valve does not
+        know which vertex the plant is, so it predicts each vertex's next sample from the
+        measured state; a member's state is not on the other vertices' motions, and there
+        a judge's E_u can rise faster than along any member's motion. A plan at the bound on
+        the members alone was braked by the valve on a vertex plant (the paper's crane,
+        mass 1.5 kg, rope x 0.8: the certificate lost at 0.993 E_umax, 80 CANNOT_HOLD
+        samples after it, 0.34 E_umax of swing left)."""
+        peak = max(self.judged(q, v) for tr in runs for q, v in zip(tr.q, tr.v, strict=True))
+        if not self.robust:
+            return peak
+        if self._grids is None:
+            self._grids = [FineGrid(j, 1) for j in self.judges]
+        for tr in runs:
+            for k, a in enumerate(accelerations):
+                q, v = tr.q[k], tr.v[k]
+                for grid in self._grids:
+                    peak = max(peak, grid.sample(q, v, a, dt)[3])
+        return peak
 
     def stack(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """The stacked state with every member at (q, v)."""

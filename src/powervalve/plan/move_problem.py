@@ -280,9 +280,9 @@ class MoveProblem:
             return attempt
         attempt.runs = [tr for tr in runs if tr is not None]
         attempt.trajectory = attempt.runs[0]
-        if self.members.robust:  # the judges' worst at the samples, as the valve measures it
-            attempt.judged_peak = max(judged(q, v) for tr in attempt.runs
-                                      for q, v in zip(tr.q, tr.v, strict=True))  # fmt: skip
+        if self.members.robust:  # the judges' worst, as the valve over the box predicts it
+            attempt.judged_peak = self.members.judged_peak(attempt.runs, self.sampled(attempt.us),
+                                                           self.sample_dt)  # fmt: skip
         attempt.residual = max(float(tr.energy[-1]) - e
                                for tr, e in zip(attempt.runs, self.goal_energies, strict=True))  # fmt: skip
         within = attempt.worst_peak <= self.energy_limit * (1.0 - 0.5 * self.margin)
@@ -320,10 +320,11 @@ class MoveProblem:
     ) -> FineGridRun | None:
         """The plan on the fine grid of ``member`` (default: the system), a_a held per
         sample (None where it diverges)."""
-        per = int(round(self.node_dt / self.sample_dt))
-        return resimulate(member or self.system, self.q0, self.v0,
-                          np.repeat(np.array(us), per, axis=0), self.sample_dt, self.substeps,
-                          self.energy_limit)  # fmt: skip
+        return resimulate(member or self.system, self.q0, self.v0, self.sampled(us),
+                          self.sample_dt, self.substeps, self.energy_limit)  # fmt: skip
+
+    def sampled(self, us: list[np.ndarray]) -> np.ndarray:  # per valve sample, (K, n_a)
+        return np.repeat(np.array(us), int(round(self.node_dt / self.sample_dt)), axis=0)
 
     # ------------------------------------------------------------------ result
     def to_plan(self, attempt: Attempt, elapsed: float) -> Plan:
