@@ -130,20 +130,38 @@ def test_a_node_is_eq7_under_gravity_held_over_node_dt(name, crane):
 
 def test_terminal_rows_match_finite_differences():
     """The terminal rows, with a free unactuated direction (a horizontal passive elbow:
-    its energy row) and with a gravity-held one (the cart-pendulum: its position row)."""
+    its velocity row) and with a gravity-held one (the cart-pendulum: its position row)."""
     for name in ("passive_elbow_arm", "cart_pendulum"):
         system = _battery_system(name)
         state = crocoddyl.StateMultibody(system.model)
         from powervalve.plan.goal import rest_posture
 
         goal, held = rest_posture(system, system.neutral())
-        model = TargetAtRestModel(system, state, goal, held, 0.0, 1e-6)
+        model = TargetAtRestModel(system, state, goal, held)
         q, v = random_state(system, np.random.default_rng(3), 0.5)
         x = np.concatenate([q, v])
         _, _, Gx, _ = _analytic(model, x, np.zeros(system.n_a))
         _, _, nGx, _ = _finite_differences(model, x, np.zeros(system.n_a))
         assert np.allclose(Gx, nGx, atol=1e-6), name
-        assert model.ng == 2 * (system.n_a + held.shape[0]) + (held.shape[0] < system.n_u)
+        assert model.ng == 2 * (system.n_a + held.shape[0]) + system.n_u - held.shape[0]
+
+
+def test_the_horizontal_passive_elbow_arm_is_planned_to_rest():
+    """The battery's passive elbow (no gravity on the joints: the elbow may end at any angle,
+    at rest), its first move in minimum time within its limits: feasible on the fine grid,
+    the elbow at rest at the end. With rest as the row E_u ≤ slack there, whose gradient
+    M_uu v_u vanishes with v_u, the solver stalled at an elbow speed of 0.1-0.4 rad/s on
+    every horizon tried."""
+    sc = pv.load_scenario(ROOT / "examples" / "battery" / "planned" / "passive_elbow_arm.toml")
+    system = sc.system()
+    q0 = sc.initial_configuration(system)
+    plan = pv.plan_move(system, q0, None, sc.targets[0][1], energy_limit=sc.energy_limit,
+                        acceleration_limit=sc.acceleration_limit, sample_dt=sc.dt)  # fmt: skip
+    assert plan.feasible, plan.status
+    tr = plan.resimulated
+    assert tr.peak_ratio <= 1.0
+    assert np.abs(tr.v[-1]).max() < 1e-4
+    assert plan.residual_energy <= 1e-4 * sc.energy_limit
 
 
 def test_minimum_time_crane_move_meets_the_bound_and_ends_at_rest(crane_move, crane):

@@ -70,36 +70,34 @@ class Guarded:
 class TargetAtRestModel(Guarded, crocoddyl.DifferentialActionModelAbstract):  # type: ignore[misc]
     """The terminal node: the target at rest.
 
-    Equality rows: S · pin.difference(q_goal, q) = 0 and S · v = 0, where S selects the
-    actuated coordinates and the unactuated directions P in which gravity holds the rest
-    posture (see :func:`powervalve.plan.goal.rest_posture`). Along the other
-    unactuated directions (a horizontal passive joint) position is free, and rest is the
-    inequality row E_u ≤ E_goal + slack: an equality v_u = 0 there has a rank-deficient
-    Jacobian (the linearisation at rest cannot reach it), which stalls the solver.
+    Equality rows: S · pin.difference(q_goal, q) = 0 and [S; F] · v = 0, where S selects
+    the actuated coordinates and the unactuated directions P in which gravity holds the
+    rest posture (see :func:`powervalve.plan.goal.rest_posture`), and F the other
+    unactuated directions (a horizontal passive joint), along which position is free and
+    only the velocity must vanish. Rest there was once the row E_u ≤ E_goal + slack: its
+    gradient, M_uu v_u, vanishes as v_u does, and on the horizontal passive elbow arm the
+    solver stalled at an elbow speed of 0.1-0.4 rad/s on every horizon tried; the rows on
+    v_u plan it (docs/planner.md).
     """
 
-    def __init__(self, system: UnderactuatedSystem, state: crocoddyl.StateMultibody, q_goal: np.ndarray,
-                 held: np.ndarray, goal_energy: float, slack: float) -> None:  # fmt: skip
-        nv = system.nv
-        S = np.zeros((system.n_a + held.shape[0], nv))
+    def __init__(self, system: UnderactuatedSystem, state: crocoddyl.StateMultibody,
+                 q_goal: np.ndarray, held: np.ndarray) -> None:  # fmt: skip
+        nv, r = system.nv, held.shape[0]
+        S = np.zeros((system.n_a + r, nv))
         S[: system.n_a][np.arange(system.n_a), system.idx_a] = 1.0
         S[system.n_a :][:, system.idx_u] = held
-        free = held.shape[0] < system.n_u
-        rows = 2 * S.shape[0] + int(free)
+        F = np.zeros((system.n_u - r, nv))  # the free directions: held's null space
+        F[:, system.idx_u] = np.linalg.svd(held)[2][r:] if r else np.eye(system.n_u)
+        k, rows = S.shape[0], 2 * S.shape[0] + F.shape[0]
         crocoddyl.DifferentialActionModelAbstract.__init__(self, state, system.n_a, 1, rows, 0)
-        lb, ub = np.zeros(rows), np.zeros(rows)
-        if free:
-            lb[-1], ub[-1] = -np.inf, goal_energy + slack
-        self.g_lb, self.g_ub = lb, ub
+        self.g_lb, self.g_ub = np.zeros(rows), np.zeros(rows)
         self.system = system
         self.q_goal = np.array(q_goal, dtype=float)
         self.error: BaseException | None = None
-        self._S, self._free = S, free
+        self._S, self._SF = S, np.vstack([S, F])
         self._g = np.zeros(rows)
         self._Gx = np.zeros((rows, 2 * nv))
-        k = S.shape[0]
-        self._Gx[k : 2 * k, nv:] = S
-        self._v_tilde = np.zeros(nv)
+        self._Gx[k:, nv:] = self._SF
 
     def _calc(
         self, data: crocoddyl.DifferentialActionDataAbstract, x: np.ndarray, u: np.ndarray | None
@@ -108,9 +106,7 @@ class TargetAtRestModel(Guarded, crocoddyl.DifferentialActionModelAbstract):  # 
         q, v = x[: s.nq], x[s.nq :]
         g = self._g
         g[:k] = self._S.dot(pin.difference(s.model, self.q_goal, q))
-        g[k : 2 * k] = self._S.dot(v)
-        if self._free:
-            g[-1] = s.energy(q, v)
+        g[k:] = self._SF.dot(v)
         data.g = g
         data.cost = 0.0
         data.xout = np.zeros(s.nv)
@@ -119,10 +115,8 @@ class TargetAtRestModel(Guarded, crocoddyl.DifferentialActionModelAbstract):  # 
         self, data: crocoddyl.DifferentialActionDataAbstract, x: np.ndarray, u: np.ndarray | None
     ) -> None:
         s, k = self.system, self._S.shape[0]
-        q, v = x[: s.nq], x[s.nq :]
+        q = x[: s.nq]
         self._Gx[:k, : s.nv] = self._S.dot(pin.dDifference(s.model, self.q_goal, q, pin.ARG1))
-        if self._free:
-            self._Gx[-1] = energy_gradient(s, q, v, self._v_tilde)
         data.Gx = self._Gx
 
 

@@ -123,11 +123,11 @@ class MoveProblem:
     ) -> TargetAtRestModel | RobustTargetModel:
         """The terminal node: the target at rest, to :attr:`residual` on every member
         (``rests``: each member's rest posture at the target)."""
-        slack = TERMINAL_SLACK * self.residual * self.energy_limit
         if self.members.robust:
+            slack = TERMINAL_SLACK * self.residual * self.energy_limit
             return RobustTargetModel(self.members, self.state, rests, self.goal_energies, slack,
                                      self.energy_limit, ROBUST_WEIGHT)  # fmt: skip
-        return TargetAtRestModel(self.system, self.state, self.goal, held, self.goal_energy, slack)
+        return TargetAtRestModel(self.system, self.state, self.goal, held)
 
     def _node_spacing(self, node_dt: float | None) -> float:
         dt = self.sample_dt
