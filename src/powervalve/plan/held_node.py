@@ -98,6 +98,9 @@ class HeldAccelerationNode(Guarded, crocoddyl.ActionModelAbstract):  # type: ign
             for i, j in enumerate(system.idx_a):
                 self._Gx[K + rows_a + i, nv + j] = self._inv_vel[i]
         self._v_tilde = np.zeros(members.nv)
+        self._zero_u = np.zeros(n_a)
+        self._energy_rows = members.energy_rows()  # laid out once: the hot path reads them
+        self._v_a = slice(members.count * system.nq, None)
 
     def createData(self) -> HeldNodeData:  # noqa: N802  (crocoddyl's name)
         return HeldNodeData(self)
@@ -114,37 +117,37 @@ class HeldAccelerationNode(Guarded, crocoddyl.ActionModelAbstract):  # type: ign
         return tau
 
     def _calc(self, data: HeldNodeData, x: np.ndarray, u: np.ndarray | None) -> None:
-        s, K, energies = self.system, self.members.rows, self.members.energies
-        u = np.zeros(s.n_a) if u is None else u
+        u = self._zero_u if u is None else u
         self.integrator.calc(data.inner, x, self.torque(u))
         data.xnext = data.inner.xnext
         data.cost = 0.5 * float(self._cost_w.dot(u * u))
-        g = data.g
-        for j, (_, q, v) in enumerate(self.members.split(x)):
-            for i, energy in enumerate(energies):
-                g[j * len(energies) + i] = energy(q, v) * self._energy_unit  # eq. (3)
+        g, unit = data.g, self._energy_unit
+        for row, energy, _, sq, sv, _, _ in self._energy_rows:
+            g[row] = energy(x[sq], x[sv]) * unit  # eq. (3)
+        K = self.members.rows
         if self._inv_acc is not None:
-            g[K : K + s.n_a] = u * self._inv_acc
+            g[K : K + u.shape[0]] = u * self._inv_acc
         if self._inv_vel is not None:
-            g[K + self._rows_a :] = x[self.members.count * s.nq :][s.sa] * self._inv_vel
+            g[K + self._rows_a :] = x[self._v_a][self.system.sa] * self._inv_vel
         data.g = g
 
     def _calc_diff(self, data: HeldNodeData, x: np.ndarray, u: np.ndarray | None) -> None:
-        s, members = self.system, self.members
-        u = np.zeros(s.n_a) if u is None else u
+        u = self._zero_u if u is None else u
         inner = data.inner
         self.integrator.calcDiff(inner, x, self.torque(u))
         data.Fx = inner.Fx
         Fu = np.asarray(inner.Fu)
-        data.Fu = sum(Fu[:, idx] * J for idx, J in self._scaled)
+        scaled = self._scaled
+        data.Fu = (
+            Fu[:, scaled[0][0]] * scaled[0][1]
+            if len(scaled) == 1
+            else sum(Fu[:, idx] * J for idx, J in scaled)
+        )
         data.Lu = self._cost_w * u
         data.Luu = self._Luu
-        Gx = self._Gx
-        V = len(members.judges)
-        for j, (_, q, v) in enumerate(members.split(x)):
-            dq, dv = members.tangent(j)
-            for i, judge in enumerate(members.judges):
-                grad = energy_gradient(judge, q, v, self._v_tilde) * self._energy_unit
-                Gx[j * V + i, dq], Gx[j * V + i, dv] = grad[: members.nv], grad[members.nv :]
+        Gx, nv, unit, v_tilde = self._Gx, self.members.nv, self._energy_unit, self._v_tilde
+        for row, _, judge, sq, sv, dq, dv in self._energy_rows:
+            grad = energy_gradient(judge, x[sq], x[sv], v_tilde) * unit
+            Gx[row, dq], Gx[row, dv] = grad[:nv], grad[nv:]
         data.Gx = Gx
         data.Gu = self._Gu

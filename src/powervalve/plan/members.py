@@ -17,7 +17,7 @@ valve passes it through on any of them. A plan on one model is judged by that mo
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -144,6 +144,17 @@ class Members:
         nq, nv, Q = self.nq, self.nv, self.count * self.nq
         for k, system in enumerate(self.systems):
             yield system, x[k * nq : (k + 1) * nq], x[Q + k * nv : Q + (k + 1) * nv]
+
+    def energy_rows(self) -> list[tuple[int, Callable[..., float], UnderactuatedSystem, slice,
+                                        slice, slice, slice]]:  # fmt: skip
+        """The energy rows of a node, one per (member, judge): (row, the judge's E_u(q, v),
+        the judge, the member's q and v slices of the stacked state, and its position and
+        velocity directions in the stacked tangent space)."""
+        nq, nv, Q = self.nq, self.nv, self.count * self.nq
+        return [(k * len(self.judges) + i, energy, judge, slice(k * nq, (k + 1) * nq),
+                 slice(Q + k * nv, Q + (k + 1) * nv), *self.tangent(k))
+                for k in range(self.count)
+                for i, (energy, judge) in enumerate(zip(self.energies, self.judges, strict=True))]  # fmt: skip
 
     def tangent(self, k: int) -> tuple[slice, slice]:
         """Member k's position and velocity directions in the stacked tangent space."""
