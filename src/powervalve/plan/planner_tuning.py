@@ -31,7 +31,7 @@ TERMINAL_SLACK = 0.5
 #: bound. On the double-pendulum crane (fastest period 0.488 s; both moves, 2026-12-24):
 #: 15 ms nodes (25 per period, the value before) gave 3.555 s moves in 2.9-3.2 s of
 #: planning each; 20 ms 3.56 s, 1.8-1.9 s; 25 ms 3.55 s, 1.2-1.3 s; 30 ms (15 per period)
-#: 3.57 s, 1.3 s; 40 ms 3.60 s, 1.0 s. The cranes and the other battery chains sit at
+#: 3.57 s, 1.3-1.6 s; 40 ms 3.60 s, 1.0 s. The cranes and the other battery chains sit at
 #: MAX_NODE_DT either way, but for the pendubot (40 -> 50 ms: 1.68 / 2.36 s -> 1.70 /
 #: 2.35 s moves, 0.83 -> 0.96 s of planning).
 NODES_PER_PERIOD = 15
