@@ -90,7 +90,6 @@ class MoveProblem:
             q_target = set_actuated(system, q0.copy(), target, "target")
         check_within_limits(system, q_target)
         self.goal, held = rest_posture(system, q_target)
-        self.goal_energy = system.energy(self.goal, np.zeros(system.nv))
         self.travel = np.abs(pin.difference(system.model, q0, self.goal)[system.sa])
         self.node_dt = self._node_spacing(node_dt)
         self.state = crocoddyl.StateMultibody(self.members.model)

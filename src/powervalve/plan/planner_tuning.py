@@ -21,8 +21,8 @@ ROBUST_RESIDUAL = 2e-3
 #: Weight of a robust plan's terminal cost, w Σ E_u / E_umax over its models (against the
 #: control's cost, CONTROL_WEIGHT, of order 1e-2 per second of move).
 ROBUST_WEIGHT = 1e2
-#: The terminal node's energy rows allow this fraction of the residual (the fine grid
-#: then has the rest).
+#: A robust plan's terminal energy rows allow this fraction of the residual (the fine
+#: grid then has the rest).
 TERMINAL_SLACK = 0.5
 #: Node spacing: the largest whole number of valve samples not above this fraction of
 #: the fastest swing period of the unactuated joints (and not above MAX_NODE_DT). Every
