@@ -81,7 +81,7 @@ class Members:
         K = self.count
         #: per member: its actuated velocity coordinates in the stacked v
         self.actuated = [np.asarray(first.idx_a) + k * self.nv for k in range(K)]
-        self._grids: list[FineGrid] | None = None  # one per judge (judged_peak)
+        self._grids: list[list[FineGrid]] | None = None  # judged_peak's, per member
 
     @classmethod
     def of(cls, system: UnderactuatedSystem, box: ParameterBox | None = None) -> Members:
@@ -126,12 +126,15 @@ class Members:
         peak = max(self.judged(q, v) for tr in runs for q, v in zip(tr.q, tr.v, strict=True))
         if not self.robust:
             return peak
-        if self._grids is None:
-            self._grids = [FineGrid(j, 1) for j in self.judges]
-        for tr in runs:
+        if self._grids is None:  # per member, the judges that do not move as it does (on
+            # its own motion a judge's next sample is the run's next state, judged above)
+            grids = [FineGrid(j, 1) for j in self.judges]
+            self._grids = [[g for g, j in zip(grids, self.judges, strict=True)
+                            if not same_motion(j, m)] for m in self.systems]  # fmt: skip
+        for tr, grids in zip(runs, self._grids, strict=True):
             for k, a in enumerate(accelerations):
                 q, v = tr.q[k], tr.v[k]
-                for grid in self._grids:
+                for grid in grids:
                     peak = max(peak, grid.sample(q, v, a, dt)[3])
         return peak
 
