@@ -4,13 +4,16 @@ the model leaves removed, the model a measured motion identifies, and the inputs
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 import powervalve as pv
-from powervalve.model.identification import MotionRecord, identify
+from powervalve.model.identification import MotionRecord, identification, identify
 from powervalve.model.uncertainty import ParameterBox, perturbed_system
 from powervalve.plan.replanning import shifted
+from powervalve.sim import metrics
 from powervalve.sim.plants import ModelPlant
 
 from .conftest import CRANE_UNACTUATED, CRANE_URDF, ROOT
@@ -162,3 +165,44 @@ def test_replanning_on_the_identified_rope_leaves_no_swing(crane):
     assert ref.identified[-1]["payload"]["com_scale"] == pytest.approx(1.2, abs=2e-3)
     assert tr.peak_ratio <= 1.0 + 1e-3 and tr.cannot_hold_steps == 0
     assert tr.energy[-1] < 1e-4 * 0.025
+
+
+@pytest.mark.parametrize("noise", [0.0, 1e-5, 1e-4])
+def test_the_identified_interval_holds_the_rope_and_widens_with_the_noise(crane, noise):
+    """The values the record cannot tell from the fit: an interval about it that holds the
+    plant's rope, a few tenths of a percent wide without noise and wider with it; the mass,
+    which the motion does not show, keeps its whole range. A record at rest keeps the prior."""
+    box = ParameterBox.from_mapping(BOX)
+    found = identification(crane, box, _recorded(crane, perturbed_system(crane, {"payload": {"mass": 0.7, "com_scale": 1.1}}), noise=noise))  # fmt: skip
+    lo, hi = found.box.ranges["payload"]["com_scale"]
+    assert lo <= 1.1 <= hi and lo <= found.point["payload"]["com_scale"] <= hi
+    assert hi - lo <= {0.0: 4e-3, 1e-5: 1e-2, 1e-4: 0.1}[noise]
+    assert hi - lo >= {0.0: 1e-3, 1e-5: 2e-3, 1e-4: 1e-2}[noise]
+    assert found.box.ranges["payload"]["mass"] == (0.5, 1.5)
+    still = MotionRecord(0.005, 40)
+    q = crane.configuration({"trolley": 0.3})
+    for _ in range(30):
+        still.add(q, np.zeros(crane.nv))
+    assert identification(crane, box, still, found.point, found.box) == found
+
+
+@pytest.mark.slow
+def test_robust_then_identified_replanning_ends_each_move_at_rest_on_a_plant_of_the_box():
+    """examples/tower_crane_robust_plan.toml with replanning (so identification) on a plant
+    inside the box (mass 0.7 kg, rope x 0.9): move 1 is planned robust; the replan after it,
+    and move 2, on the model its swing identifies, judged over the box. Both moves settle
+    within 2.5 s and leave at most 1e-4 E_umax 5 s after their start (the robust plans
+    alone: 2.31 / 2.46 s and about 2e-3), without a CANNOT_HOLD sample."""
+    sc = pv.load_scenario(ROOT / "examples" / "tower_crane_robust_plan.toml")
+    sc = dataclasses.replace(sc, replan=0.2, iterations=3)
+    system = sc.system()
+    q0 = sc.initial_configuration(system)
+    ref = sc.reference(system)
+    plant = ModelPlant(perturbed_system(system, {"payload": {"mass": 0.7, "com_scale": 0.9}}))
+    tr = pv.rollout(sc.valve(system), ref, q0, duration=sc.duration, plant=plant)
+    start = {"slew": 0.0, "trolley": 0.1}
+    assert max(metrics.settle_times(tr, sc.targets, start)) <= 2.5
+    E = tr.energy / sc.energy_limit
+    assert E[int(round(5.0 / sc.dt))] <= 1e-4 and E[int(round(12.0 / sc.dt))] <= 1e-4
+    assert tr.peak_ratio <= 1.0 and tr.cannot_hold_steps == 0
+    assert ref.identified[-1]["payload"]["com_scale"] == pytest.approx(0.9, abs=2e-3)

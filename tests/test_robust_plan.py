@@ -178,3 +178,31 @@ def test_the_bundled_mpc_example_plans_its_first_move_robust():
     (plan,) = ref.plans
     assert plan.feasible and len(plan.member_runs) == 3
     assert plan.duration == pytest.approx(sc.horizon)
+
+
+def test_the_valve_over_the_box_passes_a_plan_on_an_identified_model_judged_over_it(crane):
+    """The paper's move 2 in minimum time on the model a record identified (rope x 0.9; the
+    unobserved mass at its worst, 1.5 kg), judged over BOX as the valve over it measures
+    E_u and checked on the rope's interval: the valve passes it through at every sample of
+    every checked motion, and it ends at rest on each. The same move planned on that model
+    alone rides that model's bound, above what the valve over the box allows."""
+    point = {"payload": {"mass": 1.5, "com_scale": 0.9}}
+    interval = {"payload": {"mass": (0.5, 1.5), "com_scale": (0.8985, 0.9015)}}
+    q0 = crane.configuration({"slew": MOVE_1["slew"], "trolley": MOVE_1["trolley"]})
+    goal = {"slew": 0.0, "trolley": 0.0}
+    kw = dict(energy_limit=E_MAX, acceleration_limit=LIMITS, parameters=point)
+    plan = pv.plan_move(crane, q0, None, goal, judged_over=BOX, checked_over=interval, **kw)
+    alone = pv.plan_move(crane, q0, None, goal, **kw)
+    assert plan.feasible and alone.feasible
+    assert len(plan.member_runs) == 3  # the identified rope and its interval's two ends
+    assert all(tr.energy[-1] - tr.energy.min() <= 2e-3 * E_MAX for tr in plan.member_runs)
+    valve = pv.PowerValve(crane, E_MAX, 0.005, uncertainty=BOX)
+
+    def changed(p, runs):
+        a = p.sampled_acceleration()
+        return sum(valve.filter(r.q[k], r.v[k], a[k], certified=True).active
+                   for r in runs for k in range(len(a)))  # fmt: skip
+
+    assert changed(plan, plan.member_runs) == 0
+    assert changed(alone, [alone.resimulated]) > 0
+    assert plan.duration < 2.45  # the robust plan over the whole box: 2.6 s

@@ -63,10 +63,17 @@ class Members:
     """
 
     def __init__(
-        self, systems: list[UnderactuatedSystem], judges: list[UnderactuatedSystem] | None = None
-    ) -> None:
+        self, systems: list[UnderactuatedSystem], judges: list[UnderactuatedSystem] | None = None,
+        checked: list[UnderactuatedSystem] | None = None,
+    ) -> None:  # fmt: skip
         self.systems = list(systems)
         self.judges = self.systems if judges is None else list(judges)
+        #: the models the plan is run on, on the fine grid, and checked on: the members,
+        #: then ``checked``'s models that move as none of them does (checked, not planned for)
+        self.checks = list(self.systems)
+        for model in checked or []:
+            if not any(same_motion(model, m) for m in self.checks):
+                self.checks.append(model)
         #: E_u(q, v) of each judge: the system's own where it judges itself, the fast
         #: kernel's (eq. 3 without M, to 1e-10) for a box's many rows
         self.energies = (
@@ -81,25 +88,48 @@ class Members:
         K = self.count
         #: per member: its actuated velocity coordinates in the stacked v
         self.actuated = [np.asarray(first.idx_a) + k * self.nv for k in range(K)]
-        self._grids: list[list[FineGrid]] | None = None  # judged_peak's, per member
+        self._grids: list[list[FineGrid]] | None = None  # judged_peak's, per checked model
 
     @classmethod
-    def of(cls, system: UnderactuatedSystem, box: ParameterBox | None = None) -> Members:
+    def of(
+        cls, system: UnderactuatedSystem, box: ParameterBox | None = None,
+        judged_over: ParameterBox | None = None, checked_over: ParameterBox | None = None,
+        base: UnderactuatedSystem | None = None,
+    ) -> Members:  # fmt: skip
         """``system`` alone, or ``system`` and the box's vertex models, judged by the
         vertex models; a vertex that moves as an earlier member does (a point payload's
-        mass: :func:`same_motion`) is judged but not simulated twice."""
+        mass: :func:`same_motion`) is judged but not simulated twice. ``judged_over``: the
+        judges are that box's vertex models instead (the valve's box, where the members
+        are a model identified within it); ``checked_over``: that box's vertex models are
+        checked as well. ``base``: the model the boxes' parameters change (default:
+        ``system``; the nominal model, where ``system`` is a point of its boxes)."""
+        base = system if base is None else base
+        judges = None if judged_over is None else _vertices(base, judged_over)
+        checked = None if checked_over is None else _vertices(base, checked_over)
         if box is None:
-            return cls([system])
-        vertices = [perturbed_system(system, p) for p in box.vertices()]
+            return cls([system], judges, checked)
+        vertices = _vertices(base, box)
         motions = [system]
         for vertex in vertices:
             if not any(same_motion(vertex, m) for m in motions):
                 motions.append(vertex)
-        return cls(motions, vertices)
+        return cls(motions, vertices if judges is None else judges, checked)
 
     @property
     def robust(self) -> bool:
+        """More than one member: one motion for several models."""
         return self.count > 1
+
+    @property
+    def foreign_judges(self) -> bool:
+        """Judges that are not the members (a box's vertex models)."""
+        return self.judges is not self.systems
+
+    @property
+    def certifies_box(self) -> bool:
+        """Checked on more than one model: the plan certifies any plant between them that
+        follows its actuated motion (:meth:`powervalve.PlanReference.certified_limit`)."""
+        return len(self.checks) > 1
 
     @property
     def rows(self) -> int:
@@ -113,7 +143,7 @@ class Members:
     def judged_peak(
         self, runs: Sequence[FineGridRun], accelerations: np.ndarray, dt: float
     ) -> float:
-        """The bound's measure along the members' fine-grid ``runs`` of ``accelerations``
+        """The bound's measure along the checked models' fine-grid ``runs`` of ``accelerations``
         (per sample, (K, n_a)) as the valve over the box predicts it [J]: at every sample
         state, E_u of each judge, and over the sample that follows, each judge's E_u under
         its *own* dynamics (one RK4 step of the sample from that state). The valve does not
@@ -124,13 +154,13 @@ class Members:
         mass 1.5 kg, rope x 0.8: the certificate lost at 0.993 E_umax, 80 CANNOT_HOLD
         samples after it, 0.34 E_umax of swing left)."""
         peak = max(self.judged(q, v) for tr in runs for q, v in zip(tr.q, tr.v, strict=True))
-        if not self.robust:
+        if not self.foreign_judges:
             return peak
-        if self._grids is None:  # per member, the judges that do not move as it does (on
-            # its own motion a judge's next sample is the run's next state, judged above)
+        if self._grids is None:  # per run, the judges that do not move as its model does
+            # (on its own motion a judge's next sample is the run's next state, judged above)
             grids = [FineGrid(j, 1) for j in self.judges]
             self._grids = [[g for g, j in zip(grids, self.judges, strict=True)
-                            if not same_motion(j, m)] for m in self.systems]  # fmt: skip
+                            if not same_motion(j, m)] for m in self.checks]  # fmt: skip
         for tr, grids in zip(runs, self._grids, strict=True):
             for k, a in enumerate(accelerations):
                 q, v = tr.q[k], tr.v[k]
@@ -171,6 +201,10 @@ class Members:
 #: kg m² inertias), which leave point payloads of other masses 3e-11 apart.
 SAME_MOTION_TOLERANCE = 1e-9
 SAME_MOTION_STATES = 4
+
+
+def _vertices(system: UnderactuatedSystem, box: ParameterBox) -> list[UnderactuatedSystem]:
+    return [perturbed_system(system, p) for p in box.vertices()]
 
 
 def same_motion(a: UnderactuatedSystem, b: UnderactuatedSystem) -> bool:

@@ -26,7 +26,6 @@ from ..exceptions import ConfigurationError, PlanError, check_positive
 from ..model.integrate import checked_substeps
 from ..model.joint_values import set_actuated
 from ..model.system import UnderactuatedSystem
-from ..model.uncertainty import ParameterBox
 from .action_models import RobustTargetModel, TargetAtRestModel
 from .backend import crocoddyl, mim_solvers
 from .goal import rest_posture
@@ -65,11 +64,11 @@ class MoveProblem:
                  target: Mapping[str, float | Sequence[float]] | np.ndarray, *, energy_limit: float,
                  acceleration_limit: Limit | None, velocity_limit: Limit | None, sample_dt: float,
                  node_dt: float | None, substeps: int, margin: float,
-                 uncertainty: ParameterBox | None = None) -> None:  # fmt: skip
-        self.system = system
-        self.members = Members.of(system, uncertainty)
-        """The models the plan holds the bound on: the system, and with ``uncertainty`` the
-        box's vertex models (a robust plan)."""
+                 members: Members | None = None) -> None:  # fmt: skip
+        self.members = Members([system]) if members is None else members
+        """The models the plan is made on (``system`` is their first), those that judge
+        its bound, and those it is checked on."""
+        system = self.system = self.members.systems[0]
         q0, v0 = system.check_state(q0, np.zeros(system.nv) if v0 is None else v0)
         self.q0, self.v0 = q0.copy(), v0.copy()
         self.energy_limit = check_positive("energy_limit", energy_limit, "J")
@@ -93,14 +92,14 @@ class MoveProblem:
         self.travel = np.abs(pin.difference(system.model, q0, self.goal)[system.sa])
         self.node_dt = self._node_spacing(node_dt)
         self.state = crocoddyl.StateMultibody(self.members.model)
-        members = self.members.systems
-        rests = [self.goal] + [rest_posture(m, q_target)[0] for m in members[1:]]
-        self.goal_energies = [
-            m.energy(g, np.zeros(m.nv)) for m, g in zip(members, rests, strict=True)
-        ]
-        #: how far above its rest posture's E_u each member may end (a fraction of E_umax)
+        checks = self.members.checks
+        rests = [self.goal] + [rest_posture(m, q_target)[0] for m in checks[1:]]
+        #: each checked model's E_u at rest at the target (the members' first)
+        self.goal_energies = [m.energy(g, np.zeros(m.nv)) for m, g in zip(checks, rests, strict=True)]  # fmt: skip
+        #: how far above its rest posture's E_u each member may end (a fraction of E_umax);
+        #: a model checked but not planned for, ROBUST_RESIDUAL
         self.residual = ROBUST_RESIDUAL if self.members.robust else RESIDUAL_FRACTION
-        self.terminal = self._terminal_node(rests, held)
+        self.terminal = self._terminal_node(rests[: self.members.count], held)
         self._terminal_rk = crocoddyl.IntegratedActionModelRK(
             self.terminal, crocoddyl.RKType.four, 0.0
         )
@@ -124,8 +123,8 @@ class MoveProblem:
         (``rests``: each member's rest posture at the target)."""
         if self.members.robust:
             slack = TERMINAL_SLACK * self.residual * self.energy_limit
-            return RobustTargetModel(self.members, self.state, rests, self.goal_energies, slack,
-                                     self.energy_limit, ROBUST_WEIGHT)  # fmt: skip
+            return RobustTargetModel(self.members, self.state, rests, self.goal_energies[: len(rests)],
+                                     slack, self.energy_limit, ROBUST_WEIGHT)  # fmt: skip
         return TargetAtRestModel(self.system, self.state, self.goal, held)
 
     def _node_spacing(self, node_dt: float | None) -> float:
@@ -274,12 +273,12 @@ class MoveProblem:
         if not fine:
             attempt.status = PlanStatus.CONVERGED
             return attempt
-        runs = [self.resimulate(attempt.us, m) for m in self.members.systems]
+        runs = [self.resimulate(attempt.us, m) for m in self.members.checks]
         if any(tr is None for tr in runs):
             return attempt
         attempt.runs = [tr for tr in runs if tr is not None]
         attempt.trajectory = attempt.runs[0]
-        if self.members.robust:  # the judges' worst, as the valve over the box predicts it
+        if self.members.foreign_judges:  # their worst, as the valve over the box predicts it
             attempt.judged_peak = self.members.judged_peak(attempt.runs, self.sampled(attempt.us),
                                                            self.sample_dt)  # fmt: skip
         attempt.residual = max(float(tr.energy[-1]) - e
@@ -311,8 +310,9 @@ class MoveProblem:
         err = np.abs(pin.difference(s.model, self.goal, q)[s.sa])
         if not (np.all(err <= scale) and np.all(np.abs(v[s.sa]) <= self.speed_tolerance(duration))):
             return False
-        energy = self.members.systems[k].energy(q, v)
-        return energy - self.goal_energies[k] <= self.residual * self.energy_limit
+        residual = self.residual if k < self.members.count else max(self.residual, ROBUST_RESIDUAL)
+        energy = self.members.checks[k].energy(q, v)
+        return energy - self.goal_energies[k] <= residual * self.energy_limit
 
     def resimulate(
         self, us: list[np.ndarray], member: UnderactuatedSystem | None = None
@@ -345,5 +345,5 @@ class MoveProblem:
             resimulated=tr, system=s, problem=attempt.problem, solver=attempt.solver,  # type: ignore[arg-type]
             lower_bound=attempt.lower_bound, longest_failed=attempt.longest_failed,
             judges=tuple(self.members.judges),
-            member_runs=tuple(attempt.runs) if self.members.robust else (),
+            member_runs=tuple(attempt.runs) if self.members.certifies_box else (),
         )  # fmt: skip

@@ -17,11 +17,15 @@ from typing import Any
 import numpy as np
 
 from ..model.system import UnderactuatedSystem
-from ..model.uncertainty import ParameterBox
+from ..model.uncertainty import ParameterBox, perturbed_system
+from .members import Members
 from .move_problem import Limit, MoveProblem
 from .objectives import Objective, objective_for
 from .planner_tuning import ENERGY_MARGIN
 from .result import Plan, Seed
+
+#: An uncertainty box: a :class:`ParameterBox`, or its mapping ``{link: {parameter: (lo, hi)}}``.
+Box = Mapping[str, Any] | ParameterBox
 
 
 def plan_move(
@@ -42,7 +46,10 @@ def plan_move(
     objective: Objective | None = None,
     initial_guess: Plan | Seed | None = None,
     max_iterations: int | None = None,
-    uncertainty: Mapping[str, Any] | ParameterBox | None = None,
+    uncertainty: Box | None = None,
+    judged_over: Box | None = None,
+    checked_over: Box | None = None,
+    parameters: Mapping[str, Mapping[str, float]] | None = None,
     verbose: bool = False,
 ) -> Plan:
     """Plan a move from (q0, v0) to ``target`` at rest, with E_u ≤ energy_limit throughout.
@@ -77,6 +84,20 @@ def plan_move(
             motion that keeps E_u ≤ energy_limit on the system and on each of the box's
             vertex models, and ends each of them within ROBUST_RESIDUAL · E_umax of rest (a
             robust plan, :mod:`powervalve.plan.members`). None (default): the system alone.
+        judged_over: An uncertainty box whose vertex models measure E_u for the bound, as
+            the valve over that box measures it (each vertex's E_u at the plan's states,
+            and over each sample, from them, under the vertex's own dynamics), instead of
+            the plan's models: a plan on a model identified within the valve's box that
+            the valve passes through. None (default): the plan's models (the box's vertex
+            models with ``uncertainty``).
+        checked_over: An uncertainty box whose vertex models the plan is also run on (on
+            the fine grid) and checked on, without being planned for: the bound as judged,
+            and the end within ROBUST_RESIDUAL · E_umax of rest. Such a plan certifies, as a
+            robust plan does, any plant between its models that follows its actuated motion
+            (the box a model was identified to). None (default): no other model.
+        parameters: Plan on the system with these link parameters (``{link: {parameter:
+            value}}``, as a point of the boxes; ``perturbed_system(system, parameters)``),
+            the boxes' vertex models still the system's own. None (default): the system.
         verbose: Print the solver's iterations (mim-solvers' callbacks).
 
     Returns:
@@ -96,8 +117,21 @@ def plan_move(
         problem = MoveProblem(system, q0, v0, target, energy_limit=energy_limit,
                               acceleration_limit=acceleration_limit, velocity_limit=velocity_limit,
                               sample_dt=sample_dt, node_dt=node_dt, substeps=substeps, margin=margin,
-                              uncertainty=None if uncertainty is None else ParameterBox.from_mapping(uncertainty))  # fmt: skip
+                              members=_members(system, uncertainty, judged_over, checked_over, parameters))  # fmt: skip
         goal.check(problem.acceleration_limit, goal.horizon)
         problem.seed, problem.verbose = initial_guess, bool(verbose)
         result = goal.solve(problem)
         return problem.to_plan(result, time.perf_counter() - t_start)
+
+
+def _members(
+    system: UnderactuatedSystem, uncertainty: Box | None, judged_over: Box | None,
+    checked_over: Box | None, parameters: Mapping[str, Mapping[str, float]] | None,
+) -> Members:  # fmt: skip
+    """The plan's models (:meth:`Members.of`), on ``system`` at ``parameters``."""
+    point = system if parameters is None else perturbed_system(system, parameters)
+    return Members.of(point, _box(uncertainty), _box(judged_over), _box(checked_over), system)
+
+
+def _box(spec: Box | None) -> ParameterBox | None:
+    return None if spec is None else ParameterBox.from_mapping(spec)

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
 from ..exceptions import ConfigurationError, PlanError, check_count, check_positive
-from ..model.identification import MotionRecord, identify
+from ..model.identification import Identification, MotionRecord, identification
 from ..model.joint_values import DEFAULT_KD, DEFAULT_KP, Gains, actuated_vector, resolve_targets
 from ..model.system import UnderactuatedSystem
 from ..model.uncertainty import ParameterBox, Parameters, perturbed_system
@@ -61,19 +61,20 @@ class PlannedReference(BaseReference):
         identify: An uncertainty box (as for :class:`powervalve.PowerValve`): each plan and
             replan is made on the box's model that best explains the last IDENTIFY_SECONDS
             of measured motion (:mod:`powervalve.model.identification`; what the motion
-            does not observe, such as a payload's mass, takes its worst case).
-            :attr:`identified` holds each plan's parameters. None (default): the model.
+            does not observe, such as a payload's mass, takes its worst case), and judged
+            as the valve over the box (``uncertainty``, or else this box) measures E_u
+            (``plan_move(..., judged_over=box)``): each vertex model's E_u along the plan
+            and over each sample from it, so that the valve passes the plan through on a
+            plant of the box. :attr:`identified` holds each plan's parameters. None
+            (default): the model.
         uncertainty: An uncertainty box: plan robust over it (``plan_move(...,
             uncertainty=box)``: one motion that keeps the bound on the model and on each of
             the box's vertex models and ends each near rest): every plan without
-            ``identify``. With it, the replans are made on the identified model, and so
-            are the moves' first plans once a model has been identified, except where the
-            actuators have limits (``acceleration_limit``): a plan on the identified model
-            is exact only for it and certifies nothing on the plant, and a valve with
-            limits then runs its braking guard against it (on the crane: 30 and 169
-            CANNOT_HOLD samples on a payload 50 % heavier and on a plant between the box's
-            models), so each move's first plan stays robust. None (default): plans on one
-            model.
+            ``identify``; with it, each plan until a model has been identified (the first
+            move's). A plan on the identified model ends at rest on the plant where the
+            identification is right, which a robust plan does only to ROBUST_RESIDUAL
+            (on the crane with a 20 % longer rope, 3.9e-3 E_umax five seconds after move 2
+            robust, 3e-9 on the identified rope). None (default): plans on one model.
         **options: Passed on to :func:`powervalve.plan_move` (``node_dt``, ``margin``, …).
 
     Raises (from :meth:`observe`):
@@ -109,6 +110,7 @@ class PlannedReference(BaseReference):
             if box is not None:
                 perturbed_system(system, box.center())  # an unknown link: raise here
         self._record = MotionRecord(dt, round(IDENTIFY_SECONDS / dt))
+        self._found: Identification | None = None  # the last identification
         self.identified: list[Parameters | None] = []
         """With ``identify``: the box point each plan in :attr:`plans` was made on (None: a
         robust plan over ``uncertainty``)."""
@@ -177,32 +179,36 @@ class PlannedReference(BaseReference):
             self._end = t + self._extension(current.plan)
         # the solver's iterations carry on from the last replan's, converged or not
         base, start = self._iterate or (current.plan, current.start_time)
-        system, parameters, box = self._model(first=False)
+        basis = self._bases(first=False)[0]
         plan = replan_move(base, t - start, q, v, goal, horizon=self._end - t,
-                           iterations=iterations, system=system, uncertainty=box, **options)  # fmt: skip
+                           iterations=iterations, system=self.system, **basis.options, **options)  # fmt: skip
         self._last_plan = t
         self._iterate = (plan, t)
         if not plan.feasible:
             self.failed_replans.append(plan)
             self._end = t + self._extension(current.plan)
             return
-        self._follow(plan, t, parameters)
+        self._follow(plan, t, basis.parameters)
 
-    def _model(
-        self, first: bool
-    ) -> tuple[UnderactuatedSystem, Parameters | None, ParameterBox | None]:
-        """The system to plan on, its box point (with ``identify``), and the box to plan
-        robust over (None: on that system alone). ``first``: a move's first plan, robust
-        with ``uncertainty`` before a model has been identified, and always where the
-        actuators have limits (see ``uncertainty``)."""
-        last = next((p for p in reversed(self.identified) if p is not None), None)
-        robust_first = last is None or self._options["acceleration_limit"] is not None
-        if self.box is None or (self.uncertainty is not None and first and robust_first):
-            return self.system, None, self.uncertainty
-        prior = self.box.center() if last is None else last
-        measured = len(self._record.states) >= 2
-        parameters = identify(self.system, self.box, self._record, prior) if measured else prior
-        return perturbed_system(self.system, parameters), parameters, None
+    def _bases(self, first: bool) -> list[_Basis]:
+        """What to plan on, in order of preference (a move's first plan falls back to the
+        next where one fails): with ``identify``, the model identified from the record,
+        judged as the valve over the box measures E_u, and checked on the box of values the
+        record cannot tell from it (then robust over ``uncertainty``, or that model alone
+        unchecked); else, or for a move's first plan with ``uncertainty`` until a model has
+        been identified, robust over ``uncertainty`` (or the model alone)."""
+        design = _Basis(None, {"uncertainty": self.uncertainty})
+        if self.box is None or (self.uncertainty is not None and first and self._found is None):
+            return [design]
+        prior = self._found or Identification(self.box.center(), self.box)
+        found = identification(self.system, self.box, self._record, prior.point, prior.box)
+        self._found = found
+        judged = {"parameters": found.point, "judged_over": self.uncertainty or self.box}
+        alone = _Basis(found.point, judged)
+        if found.box == self.box:  # nothing identified yet
+            return [alone]
+        narrowed = _Basis(found.point, {**judged, "checked_over": found.box})
+        return [narrowed, design if self.uncertainty is not None else alone]
 
     def _follow(self, plan: Plan, t: float, parameters: Parameters | None) -> None:
         self.plans.append(plan)
@@ -214,8 +220,11 @@ class PlannedReference(BaseReference):
         self, t: float, q: np.ndarray, v: np.ndarray, k: int, replanning: bool = False
     ) -> None:
         time, goal = self._moves[k]
-        system, parameters, box = self._model(first=not replanning)
-        plan = plan_move(system, q, v, goal, uncertainty=box, **self._options)
+        bases = self._bases(first=not replanning)
+        for basis in bases if not replanning else bases[:1]:
+            plan = plan_move(self.system, q, v, goal, **basis.options, **self._options)
+            if plan.feasible:
+                break
         self._last_plan = t
         if not plan.feasible and replanning:
             self.failed_replans.append(plan)
@@ -226,7 +235,7 @@ class PlannedReference(BaseReference):
                 f"after {plan.iterations} iterations in {plan.solve_time:.2f} s",
                 plan.status,
             )
-        self._follow(plan, t, parameters)
+        self._follow(plan, t, basis.parameters)
         if not replanning:
             self.move_plans.append(plan)
         self._iterate = None
@@ -249,6 +258,15 @@ class PlannedReference(BaseReference):
         """``plan_time`` (total wall time [s]), ``plan_iterations`` and ``plan_status``
         (one per move planned so far), as :class:`powervalve.Trajectory` records them."""
         return plan_summary(self.plans)
+
+
+class _Basis(NamedTuple):
+    """What to plan on: the identified box point (None: the system), and what
+    :func:`powervalve.plan_move` takes for it (``uncertainty``, or ``parameters``,
+    ``judged_over`` and ``checked_over``)."""
+
+    parameters: Parameters | None
+    options: dict[str, Any]
 
 
 class _Hold(BaseReference):
