@@ -206,3 +206,22 @@ def test_robust_then_identified_replanning_ends_each_move_at_rest_on_a_plant_of_
     assert E[int(round(5.0 / sc.dt))] <= 1e-4 and E[int(round(12.0 / sc.dt))] <= 1e-4
     assert tr.peak_ratio <= 1.0 and tr.cannot_hold_steps == 0
     assert ref.identified[-1]["payload"]["com_scale"] == pytest.approx(0.9, abs=2e-3)
+
+
+@pytest.mark.slow
+def test_each_move_after_the_first_is_planned_on_the_model_the_last_move_identifies():
+    """examples/tower_crane_mpc.toml (fixed 2.8 s moves, no replan needed after move 1: its
+    robust plan leaves less than REST_ENERGY) on a plant of its box (mass 1.36 kg, rope
+    x 1.017): the model is identified at the end of move 1's plan, and move 2 is planned on
+    it. Identified only when a replan came, move 2 was planned robust, its swing replanned
+    away after it in 5.9 s."""
+    sc = pv.load_scenario(ROOT / "examples" / "tower_crane_mpc.toml")
+    system = sc.system()
+    q0 = sc.initial_configuration(system)
+    ref = sc.reference(system)
+    plant = ModelPlant(perturbed_system(system, {"payload": {"mass": 1.36, "com_scale": 1.017}}))
+    tr = pv.rollout(sc.valve(system), ref, q0, duration=sc.duration, plant=plant)
+    assert len(ref.plans) == 2 and ref.identified[0] is None  # move 1 robust, no replan
+    assert ref.identified[1]["payload"]["com_scale"] == pytest.approx(1.017, abs=2e-3)
+    assert max(metrics.settle_times(tr, sc.targets, {"slew": 0.0, "trolley": 0.1})) <= 2.7
+    assert tr.energy[-1] <= 1e-5 * sc.energy_limit and tr.cannot_hold_steps == 0

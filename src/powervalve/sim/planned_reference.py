@@ -58,23 +58,24 @@ class PlannedReference(BaseReference):
             is a whole new plan of the move.
         extension: [s] (default: two slowest swing periods at the move's goal, or the
             move's plan's duration where gravity holds no unactuated joint).
-        identify: An uncertainty box (as for :class:`powervalve.PowerValve`): each plan and
-            replan is made on the box's model that best explains the last IDENTIFY_SECONDS
-            of measured motion (:mod:`powervalve.model.identification`; what the motion
-            does not observe, such as a payload's mass, takes its worst case), and judged
-            as the valve over the box (``uncertainty``, or else this box) measures E_u
-            (``plan_move(..., judged_over=box)``): each vertex model's E_u along the plan
-            and over each sample from it, so that the valve passes the plan through on a
-            plant of the box. :attr:`identified` holds each plan's parameters. None
-            (default): the model.
+        identify: An uncertainty box (as for :class:`powervalve.PowerValve`): the box's
+            model that best explains the last IDENTIFY_SECONDS of measured motion
+            (:mod:`powervalve.model.identification`), fitted at each replan and at the end
+            of each move's plan, and the values the record cannot tell from it (what the
+            motion does not observe, such as a payload's mass, keeps its whole range). Each
+            replan, and each move's first plan, is made on that model, judged as the valve
+            over the box (``uncertainty``, or else this box) measures E_u, and checked on
+            those values (``plan_move(..., parameters=, judged_over=, checked_over=)``): it
+            ends at rest on the plant the record identifies, and the valve passes it
+            through there. :attr:`identified` holds each plan's model. None (default): the
+            model.
         uncertainty: An uncertainty box: plan robust over it (``plan_move(...,
             uncertainty=box)``: one motion that keeps the bound on the model and on each of
-            the box's vertex models and ends each near rest): every plan without
-            ``identify``; with it, each plan until a model has been identified (the first
-            move's). A plan on the identified model ends at rest on the plant where the
-            identification is right, which a robust plan does only to ROBUST_RESIDUAL
-            (on the crane with a 20 % longer rope, 3.9e-3 E_umax five seconds after move 2
-            robust, 3e-9 on the identified rope). None (default): plans on one model.
+            the box's vertex models and ends each within ROBUST_RESIDUAL of rest): every
+            plan without ``identify``; with it, each move's first plan until a model has
+            been identified, and any such plan on the identified model that fails. On the
+            crane with a 20 % longer rope, robust plans leave 3.9e-3 E_umax 5 s after move
+            2; planned on the identified model, 3.9e-9. None (default): plans on one model.
         **options: Passed on to :func:`powervalve.plan_move` (``node_dt``, ``margin``, …).
 
     Raises (from :meth:`observe`):
@@ -111,6 +112,7 @@ class PlannedReference(BaseReference):
                 perturbed_system(system, box.center())  # an unknown link: raise here
         self._record = MotionRecord(dt, round(IDENTIFY_SECONDS / dt))
         self._found: Identification | None = None  # the last identification
+        self._identify_at = math.inf  # with identify: when the last move's plan ends
         self.identified: list[Parameters | None] = []
         """With ``identify``: the box point each plan in :attr:`plans` was made on (None: a
         robust plan over ``uncertainty``)."""
@@ -146,6 +148,9 @@ class PlannedReference(BaseReference):
         plan, at most every ``replan`` seconds (a replan that fails keeps the last plan)."""
         if self.box is not None:
             self._record.add(q, v)
+            if t >= self._identify_at - 0.5 * self._dt:  # a move's plan has ended
+                self._identify_at = math.inf
+                self._identify()
         k = self._moves_started
         if k < len(self._moves) and t >= self._moves[k][0] - 0.5 * self._dt:
             self._moves_started += 1
@@ -200,15 +205,20 @@ class PlannedReference(BaseReference):
         design = _Basis(None, {"uncertainty": self.uncertainty})
         if self.box is None or (self.uncertainty is not None and first and self._found is None):
             return [design]
-        prior = self._found or Identification(self.box.center(), self.box)
-        found = identification(self.system, self.box, self._record, prior.point, prior.box)
-        self._found = found
+        found = self._found if first and self._found is not None else self._identify()
         judged = {"parameters": found.point, "judged_over": self.uncertainty or self.box}
         alone = _Basis(found.point, judged)
         if found.box == self.box:  # nothing identified yet
             return [alone]
         narrowed = _Basis(found.point, {**judged, "checked_over": found.box})
         return [narrowed, design if self.uncertainty is not None else alone]
+
+    def _identify(self) -> Identification:
+        """The model the record identifies (:attr:`_found`), from the last one's."""
+        assert self.box is not None
+        prior = self._found or Identification(self.box.center(), self.box)
+        self._found = identification(self.system, self.box, self._record, prior.point, prior.box)
+        return self._found
 
     def _follow(self, plan: Plan, t: float, parameters: Parameters | None) -> None:
         self.plans.append(plan)
@@ -239,7 +249,7 @@ class PlannedReference(BaseReference):
         if not replanning:
             self.move_plans.append(plan)
         self._iterate = None
-        self._end = t + plan.duration
+        self._end = self._identify_at = t + plan.duration
 
     def certified_limit(self, t: float, q: np.ndarray, v: np.ndarray) -> float | None:
         """See :meth:`PlanReference.certified_limit` (None before the first plan)."""
