@@ -88,7 +88,7 @@ class Members:
         K = self.count
         #: per member: its actuated velocity coordinates in the stacked v
         self.actuated = [np.asarray(first.idx_a) + k * self.nv for k in range(K)]
-        self._grids: list[list[FineGrid]] | None = None  # judged_peak's, per checked model
+        self._grids: list[list[tuple[FineGrid, list[Callable[..., float]]]]] | None = None
 
     @classmethod
     def of(
@@ -156,17 +156,31 @@ class Members:
         peak = max(self.judged(q, v) for tr in runs for q, v in zip(tr.q, tr.v, strict=True))
         if not self.foreign_judges:
             return peak
-        if self._grids is None:  # per run, the judges that do not move as its model does
-            # (on its own motion a judge's next sample is the run's next state, judged above)
-            grids = [FineGrid(j, 1) for j in self.judges]
-            self._grids = [[g for g, j in zip(grids, self.judges, strict=True)
-                            if not same_motion(j, m)] for m in self.checks]  # fmt: skip
+        if self._grids is None:
+            self._grids = self._prediction_grids()
         for tr, grids in zip(runs, self._grids, strict=True):
             for k, a in enumerate(accelerations):
                 q, v = tr.q[k], tr.v[k]
-                for grid in grids:
-                    peak = max(peak, grid.sample(q, v, a, dt)[3])
+                for grid, energies in grids:
+                    q1, v1 = grid.sample(q, v, a, dt)[:2]
+                    peak = max(peak, max(energy(q1, v1) for energy in energies))
         return peak
+
+    def _prediction_grids(self) -> list[list[tuple[FineGrid, list[Callable[..., float]]]]]:
+        """Per checked model, one grid of one RK4 step per motion among the judges that do
+        not move as that model does (on its own motion a judge's next sample is the run's
+        next state, judged already), with the E_u of every judge that moves so: judges
+        that move alike (a payload's masses) share the step."""
+        motions: list[tuple[UnderactuatedSystem, list[Callable[..., float]]]] = []
+        for judge, energy in zip(self.judges, self.energies, strict=True):
+            alike = next((m for m in motions if same_motion(judge, m[0])), None)
+            if alike is None:
+                motions.append((judge, [energy]))
+            else:
+                alike[1].append(energy)
+        grids = [(FineGrid(judge, 1), energies, judge) for judge, energies in motions]
+        return [[(g, es) for g, es, judge in grids if not same_motion(judge, m)]
+                for m in self.checks]  # fmt: skip
 
     def stack(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """The stacked state with every member at (q, v)."""
