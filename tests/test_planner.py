@@ -151,7 +151,9 @@ def test_the_horizontal_passive_elbow_arm_is_planned_to_rest():
     at rest), its first move in minimum time within its limits: feasible on the fine grid,
     the elbow at rest at the end. With rest as the row E_u ≤ slack there, whose gradient
     M_uu v_u vanishes with v_u, the solver stalled at an elbow speed of 0.1-0.4 rad/s on
-    every horizon tried."""
+    every horizon tried. Its search's growth fails cold (from a quintic or a failed try)
+    up to 9.45 s; stepping down from the first feasible plan, each try warm from the last,
+    finds a move within one node of a warm failure, far below (the cold bracket: 9.50 s)."""
     sc = pv.load_scenario(ROOT / "examples" / "battery" / "planned" / "passive_elbow_arm.toml")
     system = sc.system()
     q0 = sc.initial_configuration(system)
@@ -162,6 +164,7 @@ def test_the_horizontal_passive_elbow_arm_is_planned_to_rest():
     assert tr.peak_ratio <= 1.0
     assert np.abs(tr.v[-1]).max() < 1e-4
     assert plan.residual_energy <= 1e-4 * sc.energy_limit
+    assert plan.duration < 7.0 and plan.duration - plan.longest_failed == pytest.approx(0.05)
 
 
 def test_minimum_time_crane_move_meets_the_bound_and_ends_at_rest(crane_move, crane):
@@ -208,7 +211,7 @@ def test_minimum_time_checks_its_choice_on_the_fine_grid(crane, monkeypatch):
     assert np.abs(tr.v[-1][crane.sa]).max() < 1e-6 and plan.residual_energy <= 1e-4 * 0.025
     # a choice converged on the nodes, then the fine grid's verdict against it
     first_fine = next(i for i, (fine, _) in enumerate(checks) if fine)
-    assert checks[first_fine - 1] == (False, True) and checks[first_fine] == (True, False)
+    assert (False, True) in checks[:first_fine] and checks[first_fine] == (True, False)
     assert (True, True) in checks[first_fine:]
 
 

@@ -8,7 +8,10 @@ scenario's ``reference.objective`` comes from the registry).
 Minimum time is the fewest nodes for which the move's problem is feasible. The acceleration (and velocity) limits alone bound the move's duration from below, joint by
 joint; the search starts a little above that bound, grows the horizon until a plan is
 feasible, then bisects between the last infeasible and the first feasible node count,
-warm-starting each try from the best plan stretched in time.
+warm-starting each try from the best plan stretched in time; where the bracket's lower end
+failed only cold (in the growth), it steps down from the best plan, each try warm from the
+last, and bisects again (a failed solve is not a proof: warm tries converge where cold
+ones stall).
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ import numpy as np
 
 from ..exceptions import PlanError
 from .planner_tuning import (
+    DESCENT,
     FIXED_ITERATIONS,
     GROWTH,
     MAX_HORIZON,
@@ -214,7 +218,21 @@ def _search(problem: MoveProblem, T_lb: float, at_rest: bool, cap: float, iterat
         else:
             lo, last, failed = nodes, attempt, nodes
             nodes = max(nodes + 1, math.ceil(nodes * GROWTH))
-    hi = best.nodes
+    floor = max(0, math.ceil(T_lb / h - 1e-9) - 1) if at_rest else 0
+    best, lo, warm, more = _bisect(problem, best, lo, iterations, fine)
+    total += more
+    if lo > floor and not warm:
+        best, lo, more = _descend(problem, best, lo, floor, iterations, fine)
+        total += more
+    return best, total, lo if lo > floor else 0
+
+
+def _bisect(problem: MoveProblem, best: Attempt, lo: int, iterations: int,
+            fine: bool) -> tuple[Attempt, int, bool, int]:  # fmt: skip
+    """Bisect between ``lo`` nodes (failed) and ``best``'s, each try warm from the best
+    plan so far. Returns (the fewest nodes' attempt, the lower end, whether a warm try
+    failed there, the iterations)."""
+    hi, total, warm = best.nodes, 0, False
     while hi - lo > 1:
         mid = (lo + hi) // 2
         attempt = problem.solve(mid, problem.rescaled(best, mid), iterations, fine)
@@ -222,5 +240,24 @@ def _search(problem: MoveProblem, T_lb: float, at_rest: bool, cap: float, iterat
         if attempt.status is PlanStatus.CONVERGED:
             best, hi = attempt, mid
         else:
-            lo = failed = mid
-    return best, total, failed
+            lo, warm = mid, True
+    return best, lo, warm, total
+
+
+def _descend(problem: MoveProblem, best: Attempt, lo: int, floor: int, iterations: int,
+             fine: bool) -> tuple[Attempt, int, int]:  # fmt: skip
+    """Where the bracket's lower end ``lo`` failed only cold (in the growth, from a quintic
+    or a failed try), which proves little where the solver stalls: retry it warm from the
+    best plan, and while that converges step down by DESCENT, each try warm from the last;
+    then bisect between the warm failure and the best plan. ``floor``: the limits' bound.
+    Returns (the fewest nodes' attempt, the lower end, the iterations)."""
+    nodes, total = lo, 0
+    while nodes > floor:
+        attempt = problem.solve(nodes, problem.rescaled(best, nodes), iterations, fine)
+        total += attempt.iterations
+        if attempt.status is not PlanStatus.CONVERGED:
+            break
+        best = attempt
+        nodes = max(floor, min(nodes - 1, math.floor(nodes * DESCENT)))
+    best, lo, _, more = _bisect(problem, best, nodes, iterations, fine)
+    return best, lo, total + more

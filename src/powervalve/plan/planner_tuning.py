@@ -43,6 +43,10 @@ FIXED_ITERATIONS = 100
 SEARCH_ITERATIONS = 30
 #: The search grows the horizon by this factor until a plan is feasible.
 GROWTH = 1.35
+#: Minimum time, below a bracket whose lower end failed only cold: each step down, warm
+#: from the last feasible plan, shortens the move to this fraction. On the passive elbow
+#: arm a step to 0.87 of 9.45 s stalled where steps of 0.9 converged down to 6.25 s.
+DESCENT = 0.9
 #: ... up to this many times the acceleration limits' own lower bound (and MAX_HORIZON).
 MAX_HORIZON_FACTOR = 20.0
 MAX_HORIZON = 120.0
