@@ -94,11 +94,12 @@ class Plan:
     ``duration`` as far as the solver can tell: a failed solve is not a proof."""
     judges: tuple[UnderactuatedSystem, ...] = field(default=(), repr=False)
     """The models whose E_u the plan keeps within the bound: its system, or a robust plan's
-    vertex models (empty: its system)."""
+    vertex models, or those of ``judged_over`` (empty: its system)."""
     member_runs: tuple[FineGridRun, ...] = field(default=(), repr=False)
-    """A robust plan (``plan_move(..., uncertainty=box)``): the plan on each member's fine
-    grid, the planner's model first, then the box's vertex models (empty otherwise);
-    ``energy_peak`` and ``residual_energy`` are the worst over them."""
+    """A robust plan (``plan_move(..., uncertainty=box)``), or one checked on other models
+    (``checked_over``): the plan on each such model's fine grid, the planner's model first,
+    then the box's vertex models, then the checked ones (empty otherwise); ``energy_peak``
+    and ``residual_energy`` are the worst over them."""
 
     @property
     def feasible(self) -> bool:
