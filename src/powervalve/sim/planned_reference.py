@@ -26,6 +26,13 @@ from .references import BaseReference
 REST_ENERGY = 1e-5
 #: With ``identify``: the measured motion each identification fits [s].
 IDENTIFY_SECONDS = 1.0
+#: A plan on the identified model is checked, not planned, on the values the record cannot
+#: rule out, so it ends near rest on them only where they are close: where an observed
+#: range's interval is wider than this fraction of the box's, the plan is made as without
+#: the interval. On the paper's crane, rope +20 %, the interval is 0.36 % of the box's rope
+#: range without noise, 13 % with noise of 1e-5 on q and 1e-4 on v, where the checked plan
+#: of move 2 took 4.25 s and the move settled in 5.8 s (robust over the box: 3.42 s).
+IDENTIFIED_WIDTH = 0.1
 
 
 class PlannedReference(BaseReference):
@@ -180,11 +187,12 @@ class PlannedReference(BaseReference):
         """One model-predictive replan of move k from (q, v) at t."""
         goal = self._moves[k][1]
         options = {key: x for key, x in self._options.items() if key != "horizon"}
-        if self._end - t < current.plan.node_dt:  # past the end: a new end
+        settling = self._end - t < current.plan.node_dt  # past the end: a new end
+        if settling:
             self._end = t + self._extension(current.plan)
         # the solver's iterations carry on from the last replan's, converged or not
         base, start = self._iterate or (current.plan, current.start_time)
-        basis = self._bases(first=False)[0]
+        basis = self._bases(first=False, settling=settling)[0]
         plan = replan_move(base, t - start, q, v, goal, horizon=self._end - t,
                            iterations=iterations, system=self.system, **basis.options, **options)  # fmt: skip
         self._last_plan = t
@@ -195,23 +203,34 @@ class PlannedReference(BaseReference):
             return
         self._follow(plan, t, basis.parameters)
 
-    def _bases(self, first: bool) -> list[_Basis]:
+    def _bases(self, first: bool, settling: bool = False) -> list[_Basis]:
         """What to plan on, in order of preference (a move's first plan falls back to the
-        next where one fails): with ``identify``, the model identified from the record,
-        judged as the valve over the box measures E_u, and checked on the box of values the
-        record cannot tell from it (then robust over ``uncertainty``, or that model alone
-        unchecked); else, or for a move's first plan with ``uncertainty`` until a model has
-        been identified, robust over ``uncertainty`` (or the model alone)."""
+        next where one fails). With ``identify``: a move's first plan, and a replan past
+        the move's end (``settling``), on the model identified (at the end of the last
+        move's plan, or now), judged as the valve over the box measures E_u and checked on
+        the values the record cannot tell from it, where it narrows what it observes to
+        IDENTIFIED_WIDTH of the box (then robust over ``uncertainty``, or judged alone),
+        else as a replan (a move's first plan robust over ``uncertainty``; judged alone
+        while nothing is identified); a replan during the move, on the identified model
+        alone (there the motion has left its plan, by the valve or by sensor noise, and a
+        checked replan that fails moves the end out). Without ``identify``, or for a move's
+        first plan with ``uncertainty`` until a model has been identified, robust over
+        ``uncertainty`` (or the model alone)."""
         design = _Basis(None, {"uncertainty": self.uncertainty})
         if self.box is None or (self.uncertainty is not None and first and self._found is None):
             return [design]
         found = self._found if first and self._found is not None else self._identify()
+        plain = _Basis(found.point, {"parameters": found.point})
+        if not (first or settling):
+            return [plain]
         judged = {"parameters": found.point, "judged_over": self.uncertainty or self.box}
         alone = _Basis(found.point, judged)
+        if found.box != self.box and _narrow(found.box, self.box):
+            checked = _Basis(found.point, {**judged, "checked_over": found.box})
+            return [checked, design if self.uncertainty is not None else alone]
         if found.box == self.box:  # nothing identified yet
             return [alone]
-        narrowed = _Basis(found.point, {**judged, "checked_over": found.box})
-        return [narrowed, design if self.uncertainty is not None else alone]
+        return [design if first and self.uncertainty is not None else plain]
 
     def _identify(self) -> Identification:
         """The model the record identifies (:attr:`_found`), from the last one's."""
@@ -268,6 +287,17 @@ class PlannedReference(BaseReference):
         """``plan_time`` (total wall time [s]), ``plan_iterations`` and ``plan_status``
         (one per move planned so far), as :class:`powervalve.Trajectory` records them."""
         return plan_summary(self.plans)
+
+
+def _narrow(found: ParameterBox, box: ParameterBox) -> bool:
+    """Whether every range ``found`` narrows within ``box`` is at most IDENTIFIED_WIDTH of
+    it (the ranges it leaves whole, such as an unobserved mass, aside)."""
+    for link, p in box.names:
+        lo, hi = box.ranges[link][p]
+        a, b = found.ranges[link][p]
+        if (a, b) != (lo, hi) and b - a > IDENTIFIED_WIDTH * (hi - lo):
+            return False
+    return True
 
 
 class _Basis(NamedTuple):
