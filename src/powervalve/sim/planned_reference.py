@@ -70,19 +70,21 @@ class PlannedReference(BaseReference):
             (:mod:`powervalve.model.identification`), fitted at each replan and at the end
             of each move's plan, and the values the record cannot tell from it (what the
             motion does not observe, such as a payload's mass, keeps its whole range). Each
-            replan, and each move's first plan, is made on that model, judged as the valve
-            over the box (``uncertainty``, or else this box) measures E_u, and checked on
-            those values (``plan_move(..., parameters=, judged_over=, checked_over=)``): it
-            ends at rest on the plant the record identifies, and the valve passes it
-            through there. :attr:`identified` holds each plan's model. None (default): the
-            model.
+            move's first plan, and each replan past a move's end, is made on that model,
+            judged as the valve over the box (``uncertainty``, or else this box) measures
+            E_u, and checked on those values where they are narrow (IDENTIFIED_WIDTH;
+            ``plan_move(..., parameters=, judged_over=, checked_over=)``): it ends at rest
+            on the plant the record identifies, and the valve passes it through there.
+            Replans during a move are made on that model alone. :attr:`identified` holds
+            each plan's model. None (default): the model.
         uncertainty: An uncertainty box: plan robust over it (``plan_move(...,
             uncertainty=box)``: one motion that keeps the bound on the model and on each of
             the box's vertex models and ends each within ROBUST_RESIDUAL of rest): every
             plan without ``identify``; with it, each move's first plan until a model has
-            been identified, and any such plan on the identified model that fails. On the
-            crane with a 20 % longer rope, robust plans leave 3.9e-3 E_umax 5 s after move
-            2; planned on the identified model, 3.9e-9. None (default): plans on one model.
+            been identified or where the values it cannot rule out are wide, and where the
+            plan on the identified model fails. On the crane with a 20 % longer rope,
+            robust plans leave 3.9e-3 E_umax 5 s after move 2; planned on the identified
+            model, 3.9e-9. None (default): plans on one model.
         **options: Passed on to :func:`powervalve.plan_move` (``node_dt``, ``margin``, …).
 
     Raises (from :meth:`observe`):
