@@ -106,6 +106,15 @@ def test_replanning_inputs_are_checked(crane, tmp_path):
     path.write_text(text.replace('type = "planned"', 'type = "planned"\niterations = 3'))
     with pytest.raises(pv.ScenarioError, match="reference.iterations goes with reference.replan"):
         pv.load_scenario(path)
+    tolerant = 'type = "planned"\ncertify_tolerance = 5e-4'
+    path.write_text(text.replace('type = "planned"', tolerant))
+    sc = pv.load_scenario(path)
+    assert sc.certify_tolerance == 5e-4 and sc.reference(sc.system()).certify_tolerance == 5e-4
+    path.write_text(text.replace('type = "planned"', 'type = "planned"\ncertify_tolerance = -1'))
+    with pytest.raises(pv.ScenarioError, match="reference.certify_tolerance' must be a positive"):
+        pv.load_scenario(path)
+    with pytest.raises(pv.ConfigurationError, match="certify_tolerance must be positive"):
+        _reference(crane, certify_tolerance=0.0)
     pd = 'type = "pd"\nreplan = 0.2'
     path.write_text(text.replace('type = "planned"\nobjective = "minimum_time"', pd))
     with pytest.raises(

@@ -206,3 +206,28 @@ def test_the_valve_over_the_box_passes_a_plan_on_an_identified_model_judged_over
     assert changed(plan, plan.member_runs) == 0
     assert changed(alone, [alone.resimulated]) > 0
     assert plan.duration < 2.45  # the robust plan over the whole box: 2.6 s
+
+
+def test_a_certificate_as_wide_as_the_sensors_noise_keeps_a_robust_plan_through_it(
+    crane, robust_move
+):
+    """The robust plan (2.6 s over BOX) on a plant inside the box (mass 0.7 kg, rope x 0.9)
+    whose sensors add noise of 1e-5 on q and 1e-4 on v per sample, under the valve over the
+    box with the actuators' limits. With the default tolerance (1e-6) the noise ends the
+    plan's certificate at once, and the valve's braking guard fights the plan; with a
+    tolerance of five times the velocity noise the certificate holds, the valve holds the
+    bound without CANNOT_HOLD, and the move ends near rest."""
+    from powervalve.sim.plants import Sensors
+
+    q0, plans = robust_move
+    plant = perturbed_system(crane, {"payload": {"mass": 0.7, "com_scale": 0.9}})
+    out = {}
+    for tolerance in (None, 5e-4):
+        valve = pv.PowerValve(crane, E_MAX, 0.005, uncertainty=BOX, acceleration_limit=LIMITS)
+        sensors = Sensors(position_noise=1e-5, velocity_noise=1e-4, seed=1)
+        tr = pv.rollout(valve, plans[True].reference(certify_tolerance=tolerance), q0,
+                        duration=3.5, plant=ModelPlant(plant, sensors=sensors))  # fmt: skip
+        assert tr.peak_ratio <= 1.0
+        out[tolerance] = (tr.cannot_hold_steps, tr.energy[-1] / E_MAX)
+    assert out[None][0] > 0 and out[None][1] > 1e-2, out
+    assert out[5e-4][0] == 0 and out[5e-4][1] < 1e-3, out

@@ -115,20 +115,25 @@ class Plan:
         return np.repeat(self.a, per, axis=0)
 
     def reference(
-        self, start_time: float = 0.0, kp: Gains = DEFAULT_KP, kd: Gains = DEFAULT_KD
-    ) -> PlanReference:
+        self, start_time: float = 0.0, kp: Gains = DEFAULT_KP, kd: Gains = DEFAULT_KD,
+        certify_tolerance: float | None = None,
+    ) -> PlanReference:  # fmt: skip
         """A reference for :func:`powervalve.rollout`: the plan's acceleration per sample
         from ``start_time`` on, with tracking of its states (gains kp [1/s²], kd [1/s];
         zero error on the model), then the goal at rest (PD with the same gains).
+        ``certify_tolerance``: how near the plan's state the measured one must be for the
+        plan to certify its continuation (default CERTIFY_TOLERANCE, 1e-6; with noisy
+        sensors, a few times their noise: :meth:`PlanReference.certified_limit`).
 
         Raises:
             PlanError: The plan is not feasible.
         """
-        from .tracking import PlanReference
+        from .tracking import CERTIFY_TOLERANCE, PlanReference
 
         if not self.feasible:
             raise PlanError(f"the plan is not feasible ({self.status.value})", self.status)
-        return PlanReference(self, start_time, kp, kd)
+        tolerance = CERTIFY_TOLERANCE if certify_tolerance is None else certify_tolerance
+        return PlanReference(self, start_time, kp, kd, tolerance)
 
 
 @dataclass

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
+from ..exceptions import check_positive
 from ..model.joint_values import DEFAULT_KD, DEFAULT_KP, Gains, actuated_vector
 
 if TYPE_CHECKING:
@@ -19,7 +20,8 @@ if TYPE_CHECKING:
     from .result import Plan
 
 #: A plan certifies its continuation while the measured state is within this of the
-#: plan's [m or rad, m/s or rad/s]: the same motion, to round-off and a little more.
+#: plan's [m or rad, m/s or rad/s]: the same motion, to round-off and a little more (the
+#: default of ``certify_tolerance``; with noisy sensors, a few times their noise).
 CERTIFY_TOLERANCE = 1e-6
 
 
@@ -32,9 +34,13 @@ class PlanReference:
     """
 
     def __init__(
-        self, plan: Plan, start_time: float = 0.0, kp: Gains = DEFAULT_KP, kd: Gains = DEFAULT_KD
-    ) -> None:
+        self, plan: Plan, start_time: float = 0.0, kp: Gains = DEFAULT_KP, kd: Gains = DEFAULT_KD,
+        certify_tolerance: float = CERTIFY_TOLERANCE,
+    ) -> None:  # fmt: skip
         s = plan.system
+        self.certify_tolerance = check_positive(
+            "certify_tolerance", certify_tolerance, "m, rad, m/s or rad/s"
+        )
         self.plan = plan
         self.system = s
         self.start_time = float(start_time)
@@ -69,7 +75,7 @@ class PlanReference:
 
     def certified_limit(self, t: float, q: np.ndarray, v: np.ndarray) -> float | None:
         """The E_umax the rest of the plan keeps to [J], while (q, v) at t is still the
-        plan's state at t (within CERTIFY_TOLERANCE): the planner re-simulated it on the
+        plan's state at t (within ``certify_tolerance``): the planner re-simulated it on the
         fine grid from there to rest. None once the motion has left the plan (the valve
         changed the reference, or the plant is not the planner's model), and after it.
 
@@ -87,8 +93,8 @@ class PlanReference:
         if self._robust:
             dq, dv = dq[s.sa], dv[s.sa]
         if (
-            float(np.max(np.abs(dq))) > CERTIFY_TOLERANCE
-            or float(np.max(np.abs(dv))) > CERTIFY_TOLERANCE
+            float(np.max(np.abs(dq))) > self.certify_tolerance
+            or float(np.max(np.abs(dv))) > self.certify_tolerance
         ):
             return None
         return self.plan.energy_limit

@@ -85,6 +85,14 @@ class PlannedReference(BaseReference):
             plan on the identified model fails. On the crane with a 20 % longer rope,
             robust plans leave 3.9e-3 E_umax 5 s after move 2; planned on the identified
             model, 3.9e-9. None (default): plans on one model.
+        certify_tolerance: How near its plan's state the measured one must be for the plan
+            to certify its continuation [m or rad, m/s or rad/s] (default 1e-6, the same
+            motion to round-off; :meth:`powervalve.PlanReference.certified_limit`). With
+            noisy sensors, a few times their noise: above the tolerance the certificate
+            ends, the valve's braking lookahead returns, and with ``replan`` the planner
+            replans every period. On the crane (noise 1e-5 on q, 1e-4 on v per sample), the
+            robust plan on a plant inside its box, with 1e-6: 312 CANNOT_HOLD samples, moves
+            settled in 5.34 / 5.48 s; with 5e-4: none, 2.31 / 2.51 s.
         **options: Passed on to :func:`powervalve.plan_move` (``node_dt``, ``margin``, …).
 
     Raises (from :meth:`observe`):
@@ -109,6 +117,7 @@ class PlannedReference(BaseReference):
         extension: float | None = None,
         identify: Mapping[str, Any] | ParameterBox | None = None,
         uncertainty: Mapping[str, Any] | ParameterBox | None = None,
+        certify_tolerance: float | None = None,
         **options: Any,
     ) -> None:
         self.system = system
@@ -137,6 +146,8 @@ class PlannedReference(BaseReference):
                              velocity_limit=velocity_limit, horizon=horizon, sample_dt=dt, **options)  # fmt: skip
         objective_for(horizon).check(acceleration_limit, horizon)
         self.kp, self.kd = kp, kd
+        self.certify_tolerance = (None if certify_tolerance is None else
+                                  check_positive("certify_tolerance", certify_tolerance, "m, rad, m/s or rad/s"))  # fmt: skip
         self.plans: list[Plan] = []
         """The plans followed so far: one per move, and each replan."""
         self.failed_replans: list[Plan] = []
@@ -245,7 +256,7 @@ class PlannedReference(BaseReference):
         self.plans.append(plan)
         if self.box is not None:
             self.identified.append(parameters)
-        self._current = plan.reference(t, self.kp, self.kd)
+        self._current = plan.reference(t, self.kp, self.kd, self.certify_tolerance)
 
     def _plan(
         self, t: float, q: np.ndarray, v: np.ndarray, k: int, replanning: bool = False

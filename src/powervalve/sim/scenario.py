@@ -63,6 +63,9 @@ class Scenario:
     plan robust over the box."""
     iterations: int | None = None
     """Planned, with ``replan``: SQP iterations per model-predictive replan."""
+    certify_tolerance: float | None = None
+    """Planned: how near its plan's state the measured one must be for the plan to certify
+    its continuation (see :class:`powervalve.PlannedReference`; None: 1e-6)."""
     acceleration_limit: float | dict[str, float] | None = None
     """``[limits] acceleration`` [m/s², rad/s²]: honoured by the planner and the default valve."""
     velocity_limit: float | dict[str, float] | str | None = None
@@ -122,7 +125,7 @@ class Scenario:
                 start=q0, kp=self.kp, kd=self.kd, node_dt=self.node_dt, substeps=self.substeps,
                 replan=self.replan, iterations=self.iterations,
                 identify=self.uncertainty if self.replan is not None else None,
-                uncertainty=self.uncertainty,
+                uncertainty=self.uncertainty, certify_tolerance=self.certify_tolerance,
             ))  # fmt: skip
         return self._wrap(lambda: PDReference(system, self.targets, self.kp, self.kd, start=q0))
 

@@ -34,7 +34,7 @@ _TOP = {
     "rest": False, "reference": False, "valve": False, "limits": False, "uncertainty": False,
 }  # fmt: skip
 _REFERENCE = {"kp", "kd", "targets", "type", "objective", "horizon", "node_dt", "replan",
-              "iterations"}  # fmt: skip
+              "iterations", "certify_tolerance"}  # fmt: skip
 _REFERENCE_TYPES = ("pd", "planned")
 _LIMITS = {"acceleration", "velocity"}
 _VALVE = {"mode", "energy_reference"}
@@ -179,7 +179,7 @@ def _targets(ref: Mapping[str, Any], fail: Any) -> list[tuple[float, Positions]]
 
 
 def _planning(ref: Mapping[str, Any], fail: Any) -> dict[str, Any]:
-    """reference.type, objective, horizon, node_dt, replan, iterations."""
+    """reference.type, objective, horizon, node_dt, replan, iterations, certify_tolerance."""
     kind = ref.get("type", "pd")
     if kind not in _REFERENCE_TYPES:
         raise fail(
@@ -190,7 +190,7 @@ def _planning(ref: Mapping[str, Any], fail: Any) -> dict[str, Any]:
     if objective not in OBJECTIVES:
         raise fail(f"reference.objective must be one of: {', '.join(OBJECTIVES)}; got {objective!r}",
                    "reference.objective")  # fmt: skip
-    for key in ("objective", "horizon", "node_dt", "replan", "iterations"):
+    for key in ("objective", "horizon", "node_dt", "replan", "iterations", "certify_tolerance"):
         if key in ref and kind != "planned":
             raise fail(f'reference.{key} goes with reference.type = "planned"', f"reference.{key}")
     horizon = _positive(ref, "horizon", fail, "reference.horizon") if "horizon" in ref else None
@@ -213,8 +213,12 @@ def _planning(ref: Mapping[str, Any], fail: Any) -> dict[str, Any]:
                    "reference.iterations")  # fmt: skip
     if iterations is not None and replan is None:
         raise fail("reference.iterations goes with reference.replan [s]", "reference.iterations")
+    tolerance = "certify_tolerance"
+    certify = (
+        _positive(ref, tolerance, fail, f"reference.{tolerance}") if tolerance in ref else None
+    )
     return {"reference_type": kind, "objective": objective, "horizon": horizon, "node_dt": node_dt,
-            "replan": replan, "iterations": iterations}  # fmt: skip
+            "replan": replan, "iterations": iterations, "certify_tolerance": certify}  # fmt: skip
 
 
 def _uncertainty(table: Any, fail: Any) -> ParameterBox | None:
