@@ -17,8 +17,10 @@ tell apart), and keeps its prior value where the record is at rest.
 along each observed range, the interval about the fit where the residual stays within a
 likelihood ratio of its least (r ≤ r* (1 + Z² / (n − 1)), n the residual's components: the
 misfit r* / n estimates the noise's variance), at least the search's own resolution; an
-unobserved range keeps its whole range. A plan robust over that box ends at rest on every
-model the record cannot rule out (:class:`powervalve.PlannedReference` with ``identify``).
+unobserved range keeps its whole range. A plan on the point, checked on that box, ends near
+rest on every model the record cannot rule out (:class:`powervalve.PlannedReference` with
+``identify``). The interval is taken range by range, the others at the fit: where two
+ranges enter the motion together, it spans motions, not parameters.
 """
 
 from __future__ import annotations
@@ -81,14 +83,10 @@ def prediction_residual(system: UnderactuatedSystem, record: MotionRecord) -> fl
     window|², a_u by eq. (7) at each sample's midpoint under its measured a_a = Δv_a / dt
     [(m/s² or rad/s²)²]. Over a window, noise in the measured velocities enters the measured
     mean as noise / (WINDOW dt) instead of noise / dt."""
-    return sum(float(e.dot(e)) for e in _window_errors(system, record))
-
-
-def _window_errors(system: UnderactuatedSystem, record: MotionRecord) -> list[np.ndarray]:
     held, m, dt = HeldDynamics(system), system.model, record.dt
     sa, su = system.sa, system.su
     states = list(record.states)
-    out = []
+    total = 0.0
     for k in range(0, len(states) - WINDOW, WINDOW):
         predicted = np.zeros(system.n_u)
         for (q0, v0), (q1, v1) in zip(states[k : k + WINDOW], states[k + 1 : k + WINDOW + 1],
@@ -97,11 +95,12 @@ def _window_errors(system: UnderactuatedSystem, record: MotionRecord) -> list[np
             mid = pin.interpolate(m, q0, q1, 0.5)
             predicted += held.acceleration(mid, 0.5 * (v0 + v1))[su]
         measured = (states[k + WINDOW][1][su] - states[k][1][su]) / (WINDOW * dt)
-        out.append(measured - predicted / WINDOW)
-    return out
+        e = measured - predicted / WINDOW
+        total += float(e.dot(e))
+    return total
 
 
-def at_rest(system: UnderactuatedSystem, record: MotionRecord) -> bool:
+def at_rest(record: MotionRecord) -> bool:
     """Whether every window's measured mean acceleration, actuated and unactuated, is below
     REST_ACCELERATION (the record observes nothing)."""
     states, n = list(record.states), WINDOW * record.dt
@@ -126,7 +125,7 @@ def identification(
     the module); ``prior`` (default: the centre) and ``prior_box`` (default: ``box``): what a
     record at rest keeps."""
     fractions = np.full(len(box.names), 0.5) if prior is None else _fractions(box, prior)
-    if len(record.states) <= WINDOW or at_rest(system, record):
+    if len(record.states) <= WINDOW or at_rest(record):
         return Identification(box.at(fractions), box if prior_box is None else prior_box)
 
     def residual(f: np.ndarray) -> float:

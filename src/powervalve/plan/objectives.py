@@ -194,7 +194,7 @@ def _search(problem: MoveProblem, T_lb: float, at_rest: bool, cap: float, iterat
     iterations; the most nodes tried without a feasible plan)."""
     h = problem.node_dt
     # fewer nodes than the limits' bound: infeasible from rest (a moving start: unknown)
-    lo = max(0, math.ceil(T_lb / h - 1e-9) - 1) if at_rest else 0
+    floor = lo = max(0, math.ceil(T_lb / h - 1e-9) - 1) if at_rest else 0
     nodes = max(lo + 1, math.ceil(1.15 * T_lb / h))
     failed = 0  # the most nodes tried without a feasible plan
     total = 0
@@ -218,7 +218,6 @@ def _search(problem: MoveProblem, T_lb: float, at_rest: bool, cap: float, iterat
         else:
             lo, last, failed = nodes, attempt, nodes
             nodes = max(nodes + 1, math.ceil(nodes * GROWTH))
-    floor = max(0, math.ceil(T_lb / h - 1e-9) - 1) if at_rest else 0
     best, lo, warm, more = _bisect(problem, best, lo, iterations, fine)
     total += more
     if lo > floor and not warm:
