@@ -4,8 +4,6 @@ the model leaves removed, the model a measured motion identifies, and the inputs
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -197,13 +195,14 @@ def test_the_identified_interval_holds_the_rope_and_widens_with_the_noise(crane,
 
 @pytest.mark.slow
 def test_robust_then_identified_replanning_ends_each_move_at_rest_on_a_plant_of_the_box():
-    """examples/tower_crane_robust_plan.toml with replanning (so identification) on a plant
-    inside the box (mass 0.7 kg, rope x 0.9): move 1 is planned robust; the replan after it,
-    and move 2, on the model its swing identifies, judged over the box. Both moves settle
-    within 2.5 s and leave at most 1e-4 E_umax 5 s after their start (the robust plans
-    alone: 2.31 / 2.46 s and about 2e-3), without a CANNOT_HOLD sample."""
-    sc = pv.load_scenario(ROOT / "examples" / "tower_crane_robust_plan.toml")
-    sc = dataclasses.replace(sc, replan=0.2, iterations=3)
+    """examples/tower_crane_robust_mpc.toml (the robust example with replanning, so
+    identification) on a plant inside the box (mass 0.7 kg, rope x 0.9): move 1 is planned
+    robust; the replan after it, and move 2, on the model its swing identifies, judged over
+    the box. Both moves settle within 2.5 s and leave at most 1e-4 E_umax 5 s after their
+    start (the robust plans alone: 2.31 / 2.46 s and about 2e-3), without a CANNOT_HOLD
+    sample."""
+    sc = pv.load_scenario(ROOT / "examples" / "tower_crane_robust_mpc.toml")
+    assert (sc.replan, sc.iterations) == (0.2, 3)
     system = sc.system()
     q0 = sc.initial_configuration(system)
     ref = sc.reference(system)
