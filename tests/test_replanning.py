@@ -233,3 +233,22 @@ def test_each_move_after_the_first_is_planned_on_the_model_the_last_move_identif
     assert ref.identified[1]["payload"]["com_scale"] == pytest.approx(1.017, abs=2e-3)
     assert max(metrics.settle_times(tr, sc.targets, {"slew": 0.0, "trolley": 0.1})) <= 2.7
     assert tr.energy[-1] <= 1e-5 * sc.energy_limit and tr.cannot_hold_steps == 0
+
+
+def test_a_move_is_checked_on_the_identified_interval_only_where_it_is_narrow(crane):
+    """With identify and uncertainty, a move's first plan after an identification: on the
+    identified model, checked on the interval, where the interval narrows the rope to
+    IDENTIFIED_WIDTH of the box; robust over the box where it does not (noisy sensors)."""
+    from powervalve.model.identification import Identification
+    from powervalve.sim.planned_reference import IDENTIFIED_WIDTH
+
+    q0, ref = _reference(crane, replan=0.2, iterations=3, identify=BOX, uncertainty=BOX)
+    point = {"payload": {"mass": 1.5, "com_scale": 1.1}}
+    for width, checked in ((0.5 * IDENTIFIED_WIDTH, True), (2.0 * IDENTIFIED_WIDTH, False)):
+        half = 0.5 * width * 0.4  # the box's rope range is 0.4 wide
+        interval = {"payload": {"mass": (0.5, 1.5), "com_scale": (1.1 - half, 1.1 + half)}}
+        ref._found = Identification(point, ParameterBox.from_mapping(interval))
+        options = ref._bases(first=True)[0].options
+        assert ("checked_over" in options) is checked
+        assert (options.get("parameters") == point) is checked
+        assert ("uncertainty" in options) is not checked
