@@ -58,9 +58,9 @@ class Scenario:
     """Planned: the planner's node spacing [s] (default: from the swing period)."""
     replan: float | None = None
     """Planned: replan from the measured state at most this often [s] (see
-    :class:`powervalve.PlannedReference`); with ``[uncertainty]``, each plan is made on the
-    box's model that best explains the measured motion (``identify``), each move's first
-    plan robust over the box."""
+    :class:`powervalve.PlannedReference`); with ``[uncertainty]``, the box's model that best
+    explains the measured motion is identified (``identify``): the first move is planned
+    robust over the box, the later ones and the replans on the identified model."""
     iterations: int | None = None
     """Planned, with ``replan``: SQP iterations per model-predictive replan."""
     certify_tolerance: float | None = None
