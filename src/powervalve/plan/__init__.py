@@ -10,7 +10,8 @@ It owns one move's optimal control problem and its solution. Along the data flow
 :mod:`~powervalve.plan.planner` (:func:`plan_move`), :mod:`~powervalve.plan.objectives`
 (what a plan optimises: :class:`~powervalve.plan.objectives.Objective`, minimum time and
 fixed horizon), :mod:`~powervalve.plan.move_problem` (one move's problem, solved for a node
-count), :mod:`~powervalve.plan.members` (the models a plan holds the bound on: one, or a
+count), :mod:`~powervalve.plan.solver` (CSQP's settings, and where a stopped solve goes
+on), :mod:`~powervalve.plan.members` (the models a plan holds the bound on: one, or a
 robust plan's box), :mod:`~powervalve.plan.held_node` (a running node: its dynamics in
 crocoddyl's C++, its rows), :mod:`~powervalve.plan.action_models` (the terminal nodes, the
 energy's gradient), :mod:`~powervalve.plan.initial_guess` (where a solve starts),

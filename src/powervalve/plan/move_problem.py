@@ -36,23 +36,19 @@ from .members import Members
 from .planner_tuning import (
     CHUNK,
     CONTROL_WEIGHT,
-    FILTER_LINE_SEARCH,
     MAX_NODE_DT,
     MIN_BOUND_FRACTION,
     NODES_PER_PERIOD,
     POSITION_TOLERANCE,
-    QP_ITERATIONS,
-    QP_TOLERANCE,
-    REPLAN_QP_ITERATIONS,
     RESIDUAL_FRACTION,
     ROBUST_RESIDUAL,
     ROBUST_WEIGHT,
     STALL,
     TERMINAL_SLACK,
-    TERMINATION_TOLERANCE,
 )
 from .resimulation import FineGridRun, resimulate
 from .result import Attempt, Plan, PlanStatus, Seed
+from .solver import csqp, tightened
 
 _log = logging.getLogger("powervalve.plan")
 
@@ -231,9 +227,12 @@ class MoveProblem:
                 solver, problem = self._solver(nodes, bound, iterations)
                 xs, last = self.rollout(us), math.inf
                 continue
-            # a chunk cut short ended in a failed line search or at the KKT tolerance: a
-            # new chunk from the same iterate takes no step either
-            if done < requested or violation > STALL * last:
+            # a chunk cut short at the KKT tolerance, on an iterate that is not yet the
+            # plan (its end off the target, say): go on to a tighter tolerance; in a
+            # failed line search, a new chunk from the same iterate takes no step either
+            if done < requested and not tightened(solver):
+                break
+            if violation > STALL * last:
                 break
             last = violation
             xs = list(solver.xs)
@@ -244,16 +243,7 @@ class MoveProblem:
         self, nodes: int, bound: float, iterations: int
     ) -> tuple[mim_solvers.SolverCSQP, crocoddyl.ShootingProblem]:
         problem = self.build_problem(nodes, bound)
-        solver = mim_solvers.SolverCSQP(problem)
-        solver.use_filter_line_search = FILTER_LINE_SEARCH
-        solver.termination_tolerance = TERMINATION_TOLERANCE
-        solver.eps_abs = solver.eps_rel = QP_TOLERANCE
-        # a solve of a few SQP iterations (a real-time replan) has no later iteration to
-        # correct an inexact step
-        solver.max_qp_iters = QP_ITERATIONS if iterations > CHUNK else REPLAN_QP_ITERATIONS
-        if self.verbose:  # mim-solvers prints its iterations through a callback
-            solver.setCallbacks([mim_solvers.CallbackVerbose()])
-        return solver, problem
+        return csqp(problem, iterations, self.verbose), problem
 
     def check(self, attempt: Attempt, bound: float, fine: bool = True) -> Attempt:
         """Converged when the plan ends at the target at rest and keeps E_u within E_umax

@@ -25,6 +25,7 @@ import numpy as np
 from ..exceptions import PlanError
 from .planner_tuning import (
     DESCENT,
+    FINE_CANDIDATES,
     FIXED_ITERATIONS,
     GROWTH,
     MAX_HORIZON,
@@ -158,8 +159,10 @@ def minimum_time(
     bisect, each try judged on the nodes alone (a relaxation: a try that fails there fails
     on the fine grid too); the choice is then checked on the fine grid, and where it fails
     there it is solved again with the fine grid in the loop (which lowers the nodes'
-    bound), else the search runs again so. INFEASIBLE when none up to ``max_horizon`` [s]
-    (default: MAX_HORIZON_FACTOR times the lower bound, at most MAX_HORIZON) is."""
+    bound), and so are the next longer plans the nodes accepted; only then does the search
+    run again on the fine grid. INFEASIBLE when none up to
+    ``max_horizon`` [s] (default: MAX_HORIZON_FACTOR times the lower bound, at most
+    MAX_HORIZON) is."""
     MinimumTime.check(problem.acceleration_limit)
     h = problem.node_dt
     T_lb = lower_bound(problem)
@@ -169,16 +172,18 @@ def minimum_time(
         else max_horizon
     )
     at_rest = starts_at_rest(problem, T_lb)
-    best, total, failed = _search(problem, T_lb, at_rest, cap, iterations, fine=False)
+    search = _Search(problem, T_lb, at_rest, iterations, fine=False)
+    best = search.run(cap)
+    total, failed = search.total, search.failed
     if best.status is PlanStatus.CONVERGED:
-        best.status = PlanStatus.ITERATION_LIMIT  # converged on the nodes: the fine grid decides
-        best = problem.check(best, problem.node_bound)
+        best, more, refused = _on_fine_grid(problem, search.converged, iterations)
+        total += more
         if best.status is not PlanStatus.CONVERGED:
-            best = problem.solve(best.nodes, best.us, iterations)
-            total += best.iterations
-        if best.status is not PlanStatus.CONVERGED:
-            best, more, again = _search(problem, T_lb, at_rest, cap, iterations, fine=True)
-            total, failed = total + more, max(failed, again)
+            again = _Search(problem, T_lb, at_rest, iterations, fine=True)
+            best = again.run(cap)
+            total, failed = total + again.total, max(failed, again.failed)
+        else:
+            failed = max(failed, refused)
     best.iterations = total
     if best.status is not PlanStatus.CONVERGED:
         return best
@@ -187,76 +192,102 @@ def minimum_time(
     return best
 
 
-def _search(problem: MoveProblem, T_lb: float, at_rest: bool, cap: float, iterations: int,
-            fine: bool) -> tuple[Attempt, int, int]:  # fmt: skip
+def _on_fine_grid(problem: MoveProblem, converged: list[Attempt],
+                  iterations: int) -> tuple[Attempt, int, int]:  # fmt: skip
+    """The shortest of the plans the nodes accepted (``converged``; the FINE_CANDIDATES
+    fewest nodes) that the fine grid accepts, each solved again with the fine grid in the
+    loop where it fails there. Returns (it, else a failed attempt; the iterations; the
+    most nodes refused on the way, 0 where none was)."""
+    total = refused = 0
+    for attempt in sorted(converged, key=lambda a: a.nodes)[:FINE_CANDIDATES]:
+        attempt.status = PlanStatus.ITERATION_LIMIT  # converged on the nodes: the fine grid decides
+        checked = problem.check(attempt, problem.node_bound)
+        if checked.status is not PlanStatus.CONVERGED:
+            checked = problem.solve(attempt.nodes, attempt.us, iterations)
+            total += checked.iterations
+        if checked.status is PlanStatus.CONVERGED:
+            return checked, total, refused
+        refused = attempt.nodes
+    return Attempt(0, [], PlanStatus.ITERATION_LIMIT, total), total, refused
+
+
+class _Search:
     """:func:`minimum_time`'s search, each try checked on the fine grid or (not ``fine``)
-    on the nodes alone. Returns (the fewest nodes' attempt, else an INFEASIBLE one; the
-    iterations; the most nodes tried without a feasible plan)."""
-    h = problem.node_dt
-    # fewer nodes than the limits' bound: infeasible from rest (a moving start: unknown)
-    floor = lo = max(0, math.ceil(T_lb / h - 1e-9) - 1) if at_rest else 0
-    nodes = max(lo + 1, math.ceil(1.15 * T_lb / h))
-    failed = 0  # the most nodes tried without a feasible plan
-    total = 0
-    best: Attempt | None = None
-    last: Attempt | None = None
-    while best is None:
-        if nodes * h > cap:
-            status = PlanStatus.INFEASIBLE
-            out = last or Attempt(nodes, [], status, 0)
-            out.status, out.iterations = status, total
-            return out, total, failed
-        guess = (
-            problem.initial_guess(nodes)
-            if last is None or last.trajectory is None
-            else problem.rescaled(last, nodes)
-        )
-        attempt = problem.solve(nodes, guess, iterations, fine)
-        total += attempt.iterations
+    on the nodes alone. After :meth:`run`: ``total`` iterations, ``failed`` the most nodes
+    tried without a feasible plan (0: none above the limits' bound), ``converged`` the
+    tries that converged."""
+
+    def __init__(self, problem: MoveProblem, T_lb: float, at_rest: bool, iterations: int,
+                 fine: bool) -> None:  # fmt: skip
+        self.problem, self.iterations, self.fine = problem, iterations, fine
+        h = problem.node_dt
+        # fewer nodes than the limits' bound: infeasible from rest (a moving start: unknown)
+        self.floor = max(0, math.ceil(T_lb / h - 1e-9) - 1) if at_rest else 0
+        self.start = max(self.floor + 1, math.ceil(1.15 * T_lb / h))
+        self.total, self.failed = 0, 0
+        self.converged: list[Attempt] = []
+
+    def _try(self, nodes: int, guess: list[np.ndarray]) -> Attempt:
+        attempt = self.problem.solve(nodes, guess, self.iterations, self.fine)
+        self.total += attempt.iterations
         if attempt.status is PlanStatus.CONVERGED:
+            self.converged.append(attempt)
+        return attempt
+
+    def run(self, cap: float) -> Attempt:
+        """The fewest nodes' attempt, else an INFEASIBLE one."""
+        problem, h = self.problem, self.problem.node_dt
+        lo, nodes = self.floor, self.start
+        best: Attempt | None = None
+        last: Attempt | None = None
+        while best is None:
+            if nodes * h > cap:
+                out = last or Attempt(nodes, [], PlanStatus.INFEASIBLE, 0)
+                out.status, out.iterations = PlanStatus.INFEASIBLE, self.total
+                return out
+            guess = (
+                problem.initial_guess(nodes)
+                if last is None or last.trajectory is None
+                else problem.rescaled(last, nodes)
+            )
+            attempt = self._try(nodes, guess)
+            if attempt.status is PlanStatus.CONVERGED:
+                best = attempt
+            else:
+                lo, last, self.failed = nodes, attempt, nodes
+                nodes = max(nodes + 1, math.ceil(nodes * GROWTH))
+        best, lo, seed = self._bisect(best, lo)
+        # a lower end that failed cold, or warm from a plan longer than its neighbour's
+        while lo > self.floor and seed != lo + 1:
+            best, lo, seed = self._descend(best, lo)
+        self.failed = lo if lo > self.floor else 0
+        return best
+
+    def _bisect(self, best: Attempt, lo: int, seed: int = 0) -> tuple[Attempt, int, int]:
+        """Bisect between ``lo`` nodes (failed, warm from a plan of ``seed`` nodes; 0: cold)
+        and ``best``'s, each try warm from the best plan so far. Returns (the fewest nodes'
+        attempt, the lower end, the node count of the plan its failure started from)."""
+        hi = best.nodes
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            attempt = self._try(mid, self.problem.rescaled(best, mid))
+            if attempt.status is PlanStatus.CONVERGED:
+                best, hi = attempt, mid
+            else:
+                lo, seed = mid, best.nodes
+        return best, lo, seed
+
+    def _descend(self, best: Attempt, lo: int) -> tuple[Attempt, int, int]:
+        """Where the bracket's lower end ``lo`` failed only cold (in the growth, from a
+        quintic or a failed try) or warm from a plan longer than the best, which proves
+        little where the solver stalls: retry it warm from the best plan, and while that
+        converges step down by DESCENT, each try warm from the last; then bisect between
+        the warm failure and the best plan. Returns as :meth:`_bisect`."""
+        nodes = lo
+        while nodes > self.floor:
+            attempt = self._try(nodes, self.problem.rescaled(best, nodes))
+            if attempt.status is not PlanStatus.CONVERGED:
+                break
             best = attempt
-        else:
-            lo, last, failed = nodes, attempt, nodes
-            nodes = max(nodes + 1, math.ceil(nodes * GROWTH))
-    best, lo, warm, more = _bisect(problem, best, lo, iterations, fine)
-    total += more
-    if lo > floor and not warm:
-        best, lo, more = _descend(problem, best, lo, floor, iterations, fine)
-        total += more
-    return best, total, lo if lo > floor else 0
-
-
-def _bisect(problem: MoveProblem, best: Attempt, lo: int, iterations: int,
-            fine: bool) -> tuple[Attempt, int, bool, int]:  # fmt: skip
-    """Bisect between ``lo`` nodes (failed) and ``best``'s, each try warm from the best
-    plan so far. Returns (the fewest nodes' attempt, the lower end, whether a warm try
-    failed there, the iterations)."""
-    hi, total, warm = best.nodes, 0, False
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        attempt = problem.solve(mid, problem.rescaled(best, mid), iterations, fine)
-        total += attempt.iterations
-        if attempt.status is PlanStatus.CONVERGED:
-            best, hi = attempt, mid
-        else:
-            lo, warm = mid, True
-    return best, lo, warm, total
-
-
-def _descend(problem: MoveProblem, best: Attempt, lo: int, floor: int, iterations: int,
-             fine: bool) -> tuple[Attempt, int, int]:  # fmt: skip
-    """Where the bracket's lower end ``lo`` failed only cold (in the growth, from a quintic
-    or a failed try), which proves little where the solver stalls: retry it warm from the
-    best plan, and while that converges step down by DESCENT, each try warm from the last;
-    then bisect between the warm failure and the best plan. ``floor``: the limits' bound.
-    Returns (the fewest nodes' attempt, the lower end, the iterations)."""
-    nodes, total = lo, 0
-    while nodes > floor:
-        attempt = problem.solve(nodes, problem.rescaled(best, nodes), iterations, fine)
-        total += attempt.iterations
-        if attempt.status is not PlanStatus.CONVERGED:
-            break
-        best = attempt
-        nodes = max(floor, min(nodes - 1, math.floor(nodes * DESCENT)))
-    best, lo, _, more = _bisect(problem, best, nodes, iterations, fine)
-    return best, lo, total + more
+            nodes = max(self.floor, min(nodes - 1, math.floor(nodes * DESCENT)))
+        return self._bisect(best, nodes, best.nodes)

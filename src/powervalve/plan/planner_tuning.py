@@ -47,6 +47,10 @@ GROWTH = 1.35
 #: from the last feasible plan, shortens the move to this fraction. On the passive elbow
 #: arm a step to 0.87 of 9.45 s stalled where steps of 0.9 converged down to 6.25 s.
 DESCENT = 0.9
+#: Where the fewest nodes the search found on the nodes alone fail on the fine grid even
+#: when solved again with it in the loop, the next longer plans it found are checked, up
+#: to this many in all, before the search runs again on the fine grid.
+FINE_CANDIDATES = 3
 #: ... up to this many times the acceleration limits' own lower bound (and MAX_HORIZON).
 MAX_HORIZON_FACTOR = 20.0
 MAX_HORIZON = 120.0
@@ -60,6 +64,11 @@ MIN_BOUND_FRACTION = 0.5
 #: CSQP's KKT tolerance, and its QP's (ADMM) tolerances: the QP's default 1e-4 gives
 #: inexact steps that stall the SQP on the crane (60 iterations instead of 3).
 TERMINATION_TOLERANCE = 1e-5
+#: Where CSQP stops at that tolerance on an iterate that the plan's check refuses (its
+#: rollout's end still off the target), the next chunk runs to a tolerance this many times
+#: tighter, down to MIN_TERMINATION_TOLERANCE.
+TIGHTENING = 10.0
+MIN_TERMINATION_TOLERANCE = 1e-8
 QP_TOLERANCE = 1e-6
 #: ADMM iterations at most per QP (CSQP's default 1000; it checks its tolerance every 25).
 #: Where the QP does not reach QP_TOLERANCE, more iterations mostly cost time: the QPs of
