@@ -167,6 +167,43 @@ def test_the_horizontal_passive_elbow_arm_is_planned_to_rest():
     assert plan.duration < 7.0 and plan.duration - plan.longest_failed == pytest.approx(0.05)
 
 
+@pytest.mark.slow
+def test_the_passive_elbows_second_move_is_within_one_node_of_its_shortest():
+    """Move 2 of the passive elbow, from rest where move 1 leaves the elbow (at -1.675 rad,
+    not the plan's rest posture). The search returned 10.60 s while a fixed 8.0 s converged
+    cold: CSQP stopped at its KKT tolerance on iterates the check refused, the bisection's
+    last failure started from a plan three nodes longer, and the fine grid refused the
+    nodes' shortest plans. Now it is within one node of a failure warm from the plan one
+    node longer. (On this chain feasibility is not monotone in the horizon: from other
+    elbow angles a fixed horizon of 100 iterations converged up to three nodes shorter.)"""
+    sc = pv.load_scenario(ROOT / "examples" / "battery" / "planned" / "passive_elbow_arm.toml")
+    system = sc.system()
+    q = system.configuration({"shoulder": 1.2, "elbow": -1.675, "wrist": -0.8})
+    plan = pv.plan_move(system, q, None, sc.targets[1][1], energy_limit=sc.energy_limit,
+                        acceleration_limit=sc.acceleration_limit, sample_dt=sc.dt)  # fmt: skip
+    assert plan.feasible and plan.resimulated.peak_ratio <= 1.0
+    assert np.abs(plan.resimulated.v[-1]).max() < 1e-4
+    assert plan.duration <= 7.0  # 10.60 s before
+    assert plan.duration - plan.longest_failed == pytest.approx(plan.node_dt)
+
+
+def test_a_solve_stopped_at_its_tolerance_goes_on_tighter():
+    """CSQP stops where its KKT criterion meets its tolerance; where the plan's check
+    refuses that iterate, the next chunk runs to a tolerance ten times tighter, down to a
+    floor; a solve stopped otherwise (a failed line search: KKT above the tolerance) ends."""
+    from types import SimpleNamespace
+
+    from powervalve.plan.planner_tuning import MIN_TERMINATION_TOLERANCE, TIGHTENING
+    from powervalve.plan.solver import tightened
+
+    solver = SimpleNamespace(KKT=8e-6, termination_tolerance=1e-5)
+    assert tightened(solver)  # type: ignore[arg-type]
+    assert solver.termination_tolerance == pytest.approx(1e-5 / TIGHTENING)
+    assert not tightened(SimpleNamespace(KKT=2e-5, termination_tolerance=1e-5))  # type: ignore[arg-type]
+    floor = SimpleNamespace(KKT=0.0, termination_tolerance=MIN_TERMINATION_TOLERANCE)
+    assert not tightened(floor)  # type: ignore[arg-type]
+
+
 def test_minimum_time_crane_move_meets_the_bound_and_ends_at_rest(crane_move, crane):
     q0, plan = crane_move
     assert plan.status is pv.PlanStatus.CONVERGED and plan.feasible
