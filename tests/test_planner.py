@@ -224,6 +224,24 @@ def test_minimum_time_crane_move_meets_the_bound_and_ends_at_rest(crane_move, cr
     assert plan.duration - plan.longest_failed <= plan.node_dt + 1e-12
 
 
+def test_a_short_move_under_a_tight_bound_waits_for_the_swing(crane):
+    """1 cm of trolley at 5 m/s² under E_umax = 1e-6 J: the limits' bound is 0.09 s and
+    twenty times it (the search's old cap) 1.8 s, about one swing period (1.42 s); the
+    move needs longer. The search's default cap also covers ten swing periods, and the
+    move is planned, holding the bound on the fine grid, instead of INFEASIBLE."""
+    from powervalve.plan.inputs import slowest_period
+
+    q0 = crane.neutral()
+    q0[crane.model.joints[crane.model.getJointId("trolley")].idx_q] = 0.1
+    plan = pv.plan_move(crane, q0, None, {"trolley": 0.11}, energy_limit=1e-6,
+                        acceleration_limit={"slew": 0.873, "trolley": 5.0}, sample_dt=0.005)  # fmt: skip
+    assert plan.feasible, plan.status
+    assert plan.duration > 20.0 * plan.lower_bound
+    assert plan.duration < 10.0 * slowest_period(crane, plan.goal)
+    assert plan.resimulated.peak_ratio <= 1.0
+    assert plan.duration - plan.longest_failed == pytest.approx(plan.node_dt)
+
+
 def test_minimum_time_checks_its_choice_on_the_fine_grid(crane, monkeypatch):
     """The search judges its tries on the nodes alone; on 0.2 s nodes, whose RK4 the fine
     grid disagrees with, its choice fails on the fine grid, and the plan it returns is

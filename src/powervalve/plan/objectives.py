@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 
 from ..exceptions import PlanError
+from .inputs import slowest_period
 from .planner_tuning import (
     DESCENT,
     FINE_CANDIDATES,
@@ -30,6 +31,7 @@ from .planner_tuning import (
     GROWTH,
     MAX_HORIZON,
     MAX_HORIZON_FACTOR,
+    MAX_PERIODS,
     SEARCH_ITERATIONS,
 )
 from .result import Attempt, PlanStatus
@@ -83,8 +85,7 @@ class MinimumTime(Objective):
     """The shortest horizon (to within one node) whose plan is feasible: the search below.
 
     Args:
-        max_horizon: The longest move tried [s] (default: MAX_HORIZON_FACTOR times the
-            limits' own lower bound, at most MAX_HORIZON).
+        max_horizon: The longest move tried [s] (default: :func:`default_cap`).
         iterations: SQP iterations at most, for each horizon tried.
     """
 
@@ -160,17 +161,12 @@ def minimum_time(
     on the fine grid too); the choice is then checked on the fine grid, and where it fails
     there it is solved again with the fine grid in the loop (which lowers the nodes'
     bound), and so are the next longer plans the nodes accepted; only then does the search
-    run again on the fine grid. INFEASIBLE when none up to
-    ``max_horizon`` [s] (default: MAX_HORIZON_FACTOR times the lower bound, at most
-    MAX_HORIZON) is."""
+    run again on the fine grid. INFEASIBLE when none up to ``max_horizon`` [s] (default:
+    :func:`default_cap`) is."""
     MinimumTime.check(problem.acceleration_limit)
     h = problem.node_dt
     T_lb = lower_bound(problem)
-    cap = (
-        min(MAX_HORIZON, max(MAX_HORIZON_FACTOR * T_lb, 10.0 * h))
-        if max_horizon is None
-        else max_horizon
-    )
+    cap = default_cap(problem, T_lb) if max_horizon is None else max_horizon
     at_rest = starts_at_rest(problem, T_lb)
     search = _Search(problem, T_lb, at_rest, iterations, fine=False)
     best = search.run(cap)
@@ -190,6 +186,16 @@ def minimum_time(
     best.lower_bound = T_lb if at_rest else 0.0
     best.longest_failed = failed * h
     return best
+
+
+def default_cap(problem: MoveProblem, T_lb: float) -> float:
+    """The longest move the search tries by default [s]: MAX_HORIZON_FACTOR times the
+    limits' bound ``T_lb``, or MAX_PERIODS of the slowest swing period at the goal where
+    that is longer (a short move under a tight bound waits for the swing, not for the
+    actuators), at least ten nodes, at most MAX_HORIZON."""
+    period = slowest_period(problem.system, problem.goal)
+    swing = MAX_PERIODS * period if math.isfinite(period) else 0.0
+    return min(MAX_HORIZON, max(MAX_HORIZON_FACTOR * T_lb, swing, 10.0 * problem.node_dt))
 
 
 def _on_fine_grid(problem: MoveProblem, converged: list[Attempt],

@@ -71,8 +71,8 @@ def plan_move(
         substeps: RK4 substeps per sample of the fine-grid re-simulation.
         margin: Fraction of E_umax the nodes keep in reserve for the fine grid.
         max_horizon: Minimum time: the longest move the search tries [s] before it reports
-            ``PlanStatus.INFEASIBLE`` (default: 20 times the limits' own lower bound, at most
-            120 s).
+            ``PlanStatus.INFEASIBLE`` (default: 20 times the limits' own lower bound, or 10
+            of the slowest swing periods at the goal where that is longer; at most 120 s).
         objective: An :class:`~powervalve.plan.objectives.Objective` instead of
             ``horizon`` / ``max_horizon`` / ``max_iterations`` (which then go unused).
         initial_guess: A previous :class:`Plan`, or a :class:`~powervalve.plan.result.Seed`

@@ -54,6 +54,11 @@ FINE_CANDIDATES = 3
 #: ... up to this many times the acceleration limits' own lower bound (and MAX_HORIZON).
 MAX_HORIZON_FACTOR = 20.0
 MAX_HORIZON = 120.0
+#: ... or up to this many of the slowest swing periods at the goal, where that is longer.
+#: On random chains (benchmarks/random_chains.py's generators, seeds 100-109) a move of
+#: 0.013 m under a bound 119 times below the unfiltered peak had a limits' bound of 0.08 s
+#: and a feasible plan at 5 s (2 periods of 2.52 s), beyond 20 times that bound.
+MAX_PERIODS = 10.0
 #: SQP iterations between checks of the plan; a chunk that leaves the violation
 #: (constraints + dynamics gaps) above STALL times the last one's ends the solve.
 CHUNK = 5
