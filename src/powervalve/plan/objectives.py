@@ -160,8 +160,9 @@ def minimum_time(
     bisect, each try judged on the nodes alone (a relaxation: a try that fails there fails
     on the fine grid too); the choice is then checked on the fine grid, and where it fails
     there it is solved again with the fine grid in the loop (which lowers the nodes'
-    bound), and so are the next longer plans the nodes accepted; only then does the search
-    run again on the fine grid. INFEASIBLE when none up to ``max_horizon`` [s] (default:
+    bound), and so are the next longer plans the nodes accepted, then the search bisects
+    down to the refused one on the fine grid; where none is accepted, the search runs
+    again on the fine grid. INFEASIBLE when none up to ``max_horizon`` [s] (default:
     :func:`default_cap`) is."""
     MinimumTime.check(problem.acceleration_limit)
     h = problem.node_dt
@@ -174,12 +175,12 @@ def minimum_time(
     if best.status is PlanStatus.CONVERGED:
         best, more, refused = _on_fine_grid(problem, search.converged, iterations)
         total += more
+        again = _Search(problem, T_lb, at_rest, iterations, fine=True)
         if best.status is not PlanStatus.CONVERGED:
-            again = _Search(problem, T_lb, at_rest, iterations, fine=True)
-            best = again.run(cap)
-            total, failed = total + again.total, max(failed, again.failed)
-        else:
-            failed = max(failed, refused)
+            best, refused = again.run(cap), 0  # a new search: its own failures
+        elif best.nodes - refused > 1 and refused:  # bisect down to the refused plan
+            best = again.narrow(best, refused)
+        total, failed = total + again.total, max(failed, refused, again.failed)
     best.iterations = total
     if best.status is not PlanStatus.CONVERGED:
         return best
@@ -262,8 +263,13 @@ class _Search:
             else:
                 lo, last, self.failed = nodes, attempt, nodes
                 nodes = max(nodes + 1, math.ceil(nodes * GROWTH))
-        best, lo, seed = self._bisect(best, lo)
-        # a lower end that failed cold, or warm from a plan longer than its neighbour's
+        return self.narrow(best, lo)
+
+    def narrow(self, best: Attempt, lo: int, seed: int = 0) -> Attempt:
+        """Bisect between ``lo`` (failed, warm from a plan of ``seed`` nodes; 0: cold) and
+        ``best``, then descend where the lower end failed cold or warm from a plan longer
+        than its neighbour's: the fewest nodes' attempt."""
+        best, lo, seed = self._bisect(best, lo, seed)
         while lo > self.floor and seed != lo + 1:
             best, lo, seed = self._descend(best, lo)
         self.failed = lo if lo > self.floor else 0
