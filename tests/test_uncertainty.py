@@ -165,3 +165,40 @@ def test_robust_valve_on_the_hoisting_crane_brakes_every_vertex_model():
     # the nominal valve on the same plant: 1.5 times the nominal run's peak
     nominal = _closed_loop(scenario, system, heavy, None, PEAKED_BY)
     assert nominal.energy_peak.max() > 1.4 * scenario.energy_limit
+
+
+def test_a_box_that_leaves_out_the_model_is_a_clear_error(tmp_path):
+    """A mass range in kg taken for a scale ([0.7, 1.3] on a link of 5 kg, say) leaves the
+    model outside the box. The valve and the planner over a box bound its vertex models,
+    not the model: on a random chain such a box let E_u reach 6 x E_umax on the model
+    itself, every step reported OK. Such a box is refused wherever one is given, with the
+    model's own value; so is an unknown parameter of a plant."""
+    from .test_cli import run_cli, short_scenario
+
+    system = pv.UnderactuatedSystem.from_urdf(CRANE_URDF, CRANE_UNACTUATED)
+    mass = perturbed_system(system, {}).model.inertias[-1].mass  # the payload's joint body
+    outside = [({"payload": {"mass": (2.0 * mass, 3.0 * mass)}}, "mass"),
+               ({"payload": {"com_scale": (1.1, 1.3)}}, "com_scale")]  # fmt: skip
+    for box, name in outside:
+        text = f"uncertainty.payload.{name} = .* leaves out the model's own"
+        with pytest.raises(UncertaintyError, match=text):
+            pv.PowerValve(system, 0.025, 0.005, uncertainty=box)
+        with pytest.raises(UncertaintyError, match=text):
+            pv.plan_move(system, system.neutral(), None, {"trolley": 0.5}, energy_limit=0.025,
+                         acceleration_limit=1.0, uncertainty=box)  # fmt: skip
+        with pytest.raises(UncertaintyError, match=text):
+            pv.PlannedReference(system, [(0.0, {"trolley": 0.5})], energy_limit=0.025,
+                                acceleration_limit=1.0, uncertainty=box)  # fmt: skip
+    with pytest.raises(UncertaintyError, match="identify.payload.mass"):
+        pv.PlannedReference(system, [(0.0, {"trolley": 0.5})], energy_limit=0.025,
+                            acceleration_limit=1.0, replan=0.2, iterations=3,
+                            identify=outside[0][0])  # fmt: skip
+    with pytest.raises(UncertaintyError, match="unknown uncertain parameter 'mass_scale'"):
+        perturbed_system(system, {"payload": {"mass_scale": 1.2}})
+    assert BOX["payload"]["mass"][0] <= mass <= BOX["payload"]["mass"][1]  # the tests' box holds it
+    # in a scenario: one line from the CLI
+    scenario = short_scenario(tmp_path, **{'mode = "paper"': 'mode = "predictive"'})
+    scenario.write_text(scenario.read_text() + "\n[uncertainty.payload]\nmass = [5.0, 6.0]\n")
+    r = run_cli("run", scenario, "--out", tmp_path / "x.npz")
+    assert r.returncode == 1 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert "leaves out the model's own" in r.stderr

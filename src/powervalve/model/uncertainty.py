@@ -121,12 +121,36 @@ class ParameterBox:
     def _bounds(self) -> list[tuple[float, float]]:
         return [self.ranges[link][p] for link, p in self.names]
 
+    def check_contains(self, system: UnderactuatedSystem, key: str = "uncertainty") -> ParameterBox:
+        """This box, where it contains the model's own values: each link's mass [kg] as
+        the model has it, and a scale of 1. The box is where the plant may lie and the
+        model one such plant; the valve and the planner over a box bound its vertex
+        models, so a box that leaves the model out (a mass range taken for a scale, say)
+        would leave the model's own motion unbounded.
+
+        Raises:
+            UncertaintyError: A range that leaves out the model's value (naming it), an
+                unknown link or a link fixed to the world.
+        """
+        for link, p in self.names:
+            lo, hi = self.ranges[link][p]
+            own = float(_link_inertia(system.model, link)[2].mass) if p == "mass" else 1.0
+            if not lo * (1.0 - 1e-9) <= own <= hi * (1.0 + 1e-9):
+                raise UncertaintyError(
+                    f"{key}.{link}.{p} = [{lo:g}, {hi:g}] leaves out the model's own {own:.6g} "
+                    f"({PARAMETERS[p]}): the box must contain the model (a mass is in kg, a "
+                    "scale is relative to the model)",
+                    f"{key}.{link}.{p}",
+                    (lo, hi),
+                )
+        return self
+
 
 #: ``widened`` keeps each parameter above this fraction of its centre value.
 _FLOOR = 0.05
 
 
-def _range(key: str, name: str, value: Any) -> tuple[float, float]:
+def _check_name(key: str, name: str) -> None:
     if name not in PARAMETERS:
         raise UncertaintyError(
             f"unknown uncertain parameter '{name}'{did_you_mean(name, PARAMETERS)} in {key}; "
@@ -134,6 +158,10 @@ def _range(key: str, name: str, value: Any) -> tuple[float, float]:
             key,
             name,
         )
+
+
+def _range(key: str, name: str, value: Any) -> tuple[float, float]:
+    _check_name(key, name)
     try:
         lo, hi = (float(x) for x in value)
     except (TypeError, ValueError):
@@ -159,10 +187,13 @@ def perturbed_model(model: pin.Model, parameters: Mapping[str, Mapping[str, floa
     """A copy of ``model`` with the links' parameters changed (see the module doc).
 
     Raises:
-        UncertaintyError: A link that the model does not have, or one fixed to the world.
+        UncertaintyError: A link that the model does not have, one fixed to the world, or
+            an unknown parameter.
     """
     out = pin.Model(model)
     for link, values in parameters.items():
+        for name in values:
+            _check_name(f"parameters of link '{link}'", name)
         joint, placement, old, own = _link_inertia(out, link)
         I_c = old.inertia.copy()  # about the centre of mass, in the link's frame
         new = pin.Inertia(

@@ -128,9 +128,15 @@ def _members(
     system: UnderactuatedSystem, uncertainty: Box | None, judged_over: Box | None,
     checked_over: Box | None, parameters: Mapping[str, Mapping[str, float]] | None,
 ) -> Members:  # fmt: skip
-    """The plan's models (:meth:`Members.of`), on ``system`` at ``parameters``."""
+    """The plan's models (:meth:`Members.of`), on ``system`` at ``parameters``; the boxes
+    it is planned robust or judged over must contain ``system``
+    (:meth:`ParameterBox.check_contains`), the box it is checked on need not."""
     point = system if parameters is None else perturbed_system(system, parameters)
-    return Members.of(point, _box(uncertainty), _box(judged_over), _box(checked_over), system)
+    robust, judges = _box(uncertainty), _box(judged_over)
+    for box, key in ((robust, "uncertainty"), (judges, "judged_over")):
+        if box is not None:
+            box.check_contains(system, key)
+    return Members.of(point, robust, judges, _box(checked_over), system)
 
 
 def _box(spec: Box | None) -> ParameterBox | None:

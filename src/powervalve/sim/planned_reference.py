@@ -13,7 +13,7 @@ from ..exceptions import ConfigurationError, PlanError, check_count, check_posit
 from ..model.identification import Identification, MotionRecord, identification
 from ..model.joint_values import DEFAULT_KD, DEFAULT_KP, Gains, actuated_vector, resolve_targets
 from ..model.system import UnderactuatedSystem
-from ..model.uncertainty import ParameterBox, Parameters, perturbed_system
+from ..model.uncertainty import ParameterBox, Parameters
 from ..plan.objectives import objective_for
 from ..plan.planner import plan_move
 from ..plan.replanning import extension, replan_move
@@ -121,13 +121,12 @@ class PlannedReference(BaseReference):
         **options: Any,
     ) -> None:
         self.system = system
-        self.uncertainty = None if uncertainty is None else ParameterBox.from_mapping(uncertainty)
+        self.uncertainty = (None if uncertainty is None else
+                            ParameterBox.from_mapping(uncertainty).check_contains(system))  # fmt: skip
         """The box robust plans hold the bound over (``uncertainty``)."""
-        self.box = None if identify is None else ParameterBox.from_mapping(identify)
+        self.box = (None if identify is None else
+                    ParameterBox.from_mapping(identify).check_contains(system, "identify"))  # fmt: skip
         """With ``identify``: the box the plans' models are identified in."""
-        for box in (self.uncertainty, self.box):
-            if box is not None:
-                perturbed_system(system, box.center())  # an unknown link: raise here
         self._record = MotionRecord(dt, round(IDENTIFY_SECONDS / dt))
         self._found: Identification | None = None  # the last identification
         self._identify_at = math.inf  # with identify: when the last move's plan ends

@@ -118,7 +118,8 @@ class PowerValve:
             system, acceleration_limit, "acceleration_limit", "rad/s², m/s²"
         )
         self.velocity_limit = checked_limit(system, velocity_limit, "velocity_limit", "rad/s, m/s")
-        self.uncertainty = None if uncertainty is None else ParameterBox.from_mapping(uncertainty)
+        self.uncertainty = (None if uncertainty is None else
+                            ParameterBox.from_mapping(uncertainty).check_contains(system))  # fmt: skip
         if self.uncertainty is None:
             self._ev = Evaluator(system)
             self._models: tuple[UnderactuatedSystem, ...] = (system,)
