@@ -33,7 +33,7 @@ class HeldNodeData(crocoddyl.ActionDataAbstract):  # type: ignore[misc]
 
     def __init__(self, model: HeldAccelerationNode) -> None:
         crocoddyl.ActionDataAbstract.__init__(self, model)
-        self.inner = model.integrator.createData()
+        self.inner = model.inner_data()
 
 
 class HeldAccelerationNode(Guarded, crocoddyl.ActionModelAbstract):  # type: ignore[misc]
@@ -75,6 +75,8 @@ class HeldAccelerationNode(Guarded, crocoddyl.ActionModelAbstract):  # type: ign
         )
         dam.armature = arm
         self.integrator = crocoddyl.IntegratedActionModelRK(dam, crocoddyl.RKType.four, node_dt)
+        self._pool: list[crocoddyl.ActionDataAbstract] = []
+        self._taken = 0
         self._tau = np.zeros(nv)
         self._scaled = list(zip(members.actuated, self.armature, strict=True))  # (idx, J)
         # the rows, each in units of its own bound (which is 1 there)
@@ -104,6 +106,21 @@ class HeldAccelerationNode(Guarded, crocoddyl.ActionModelAbstract):  # type: ign
 
     def createData(self) -> HeldNodeData:  # noqa: N802  (crocoddyl's name)
         return HeldNodeData(self)
+
+    def inner_data(self) -> crocoddyl.ActionDataAbstract:
+        """The C++ integrator's data for the next node data: one of those made for the
+        problems before, since :meth:`reuse_datas` (about 0.1 ms each to make: 4.8 ms of
+        a 40-node problem's construction), else a new one."""
+        if self._taken == len(self._pool):
+            self._pool.append(self.integrator.createData())
+        self._taken += 1
+        return self._pool[self._taken - 1]
+
+    def reuse_datas(self) -> None:
+        """Let the next problem's node datas share the integrator datas of the problems
+        built before it: the planner solves its problems one after another, so an older
+        problem's datas hold the last solve's values (``calc`` it before reading them)."""
+        self._taken = 0
 
     def _poison(self, data: HeldNodeData) -> None:
         data.xnext = np.full(self.state.nx, np.nan)

@@ -159,7 +159,10 @@ class MoveProblem:
         return xs
 
     def build_problem(self, nodes: int, bound: float) -> crocoddyl.ShootingProblem:
+        """The problem of ``nodes`` nodes under ``bound``; its node datas share the C++
+        integrator's datas with the problems built before it (solved one after another)."""
         run = self.running_model(bound)
+        run.reuse_datas()
         return crocoddyl.ShootingProblem(self.x0, [run] * nodes, self._terminal_rk)
 
     def initial_guess(self, nodes: int) -> list[np.ndarray]:

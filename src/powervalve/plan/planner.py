@@ -102,7 +102,9 @@ def plan_move(
 
     Returns:
         Plan: The plan; ``plan.status`` says whether it is feasible, ``plan.problem`` and
-            ``plan.solver`` are crocoddyl's problem and the solver that made it.
+            ``plan.solver`` are crocoddyl's problem and the solver that made it (its node
+            datas share their C++ parts with the search's other tries: ``calc`` it
+            before reading them).
 
     Raises:
         PlanError: A bad request: horizon ≤ 0, minimum time without an acceleration limit,
