@@ -109,8 +109,8 @@ class HeldAccelerationNode(Guarded, crocoddyl.ActionModelAbstract):  # type: ign
 
     def inner_data(self) -> crocoddyl.ActionDataAbstract:
         """The C++ integrator's data for the next node data: one of those made for the
-        problems before, since :meth:`reuse_datas` (about 0.1 ms each to make: 4.8 ms of
-        a 40-node problem's construction), else a new one."""
+        problems before, since :meth:`reuse_datas` (30-120 µs each to make: 12 ms of a
+        minimum-time move of the paper's crane in a profile), else a new one."""
         if self._taken == len(self._pool):
             self._pool.append(self.integrator.createData())
         self._taken += 1
