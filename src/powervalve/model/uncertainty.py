@@ -146,6 +146,15 @@ class ParameterBox:
         return self
 
 
+def contained_box(
+    spec: Mapping[str, Any] | ParameterBox | None, system: UnderactuatedSystem,
+    key: str = "uncertainty",
+) -> ParameterBox | None:  # fmt: skip
+    """``spec`` as a box that contains ``system`` (:meth:`ParameterBox.check_contains`;
+    ``key`` names it in errors), or None without one."""
+    return None if spec is None else ParameterBox.from_mapping(spec).check_contains(system, key)
+
+
 #: ``widened`` keeps each parameter above this fraction of its centre value.
 _FLOOR = 0.05
 

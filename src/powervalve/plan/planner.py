@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from ..model.system import UnderactuatedSystem
-from ..model.uncertainty import ParameterBox, perturbed_system
+from ..model.uncertainty import ParameterBox, contained_box, perturbed_system
 from .members import Members
 from .move_problem import Limit, MoveProblem
 from .objectives import Objective, objective_for
@@ -134,10 +134,10 @@ def _members(
     it is planned robust or judged over must contain ``system``
     (:meth:`ParameterBox.check_contains`), the box it is checked on need not."""
     point = system if parameters is None else perturbed_system(system, parameters)
-    robust, judges = _box(uncertainty), _box(judged_over)
-    for box, key in ((robust, "uncertainty"), (judges, "judged_over")):
-        if box is not None:
-            box.check_contains(system, key)
+    robust, judges = (
+        contained_box(uncertainty, system),
+        contained_box(judged_over, system, "judged_over"),
+    )
     return Members.of(point, robust, judges, _box(checked_over), system)
 
 

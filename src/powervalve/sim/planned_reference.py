@@ -13,7 +13,7 @@ from ..exceptions import ConfigurationError, PlanError, check_count, check_posit
 from ..model.identification import Identification, MotionRecord, identification
 from ..model.joint_values import DEFAULT_KD, DEFAULT_KP, Gains, actuated_vector, resolve_targets
 from ..model.system import UnderactuatedSystem
-from ..model.uncertainty import ParameterBox, Parameters
+from ..model.uncertainty import ParameterBox, Parameters, contained_box
 from ..plan.objectives import objective_for
 from ..plan.planner import plan_move
 from ..plan.replanning import extension, replan_move
@@ -121,11 +121,9 @@ class PlannedReference(BaseReference):
         **options: Any,
     ) -> None:
         self.system = system
-        self.uncertainty = (None if uncertainty is None else
-                            ParameterBox.from_mapping(uncertainty).check_contains(system))  # fmt: skip
+        self.uncertainty = contained_box(uncertainty, system)
         """The box robust plans hold the bound over (``uncertainty``)."""
-        self.box = (None if identify is None else
-                    ParameterBox.from_mapping(identify).check_contains(system, "identify"))  # fmt: skip
+        self.box = contained_box(identify, system, "identify")
         """With ``identify``: the box the plans' models are identified in."""
         self._record = MotionRecord(dt, round(IDENTIFY_SECONDS / dt))
         self._found: Identification | None = None  # the last identification

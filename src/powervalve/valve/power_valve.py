@@ -18,7 +18,7 @@ from ..exceptions import (
 )
 from ..model.limits import Limit, checked_limit
 from ..model.system import UnderactuatedSystem
-from ..model.uncertainty import ParameterBox, perturbed_system
+from ..model.uncertainty import ParameterBox, contained_box, perturbed_system
 from .budget import DEFAULT_ROLLOUT_BUDGET
 from .kernel import Evaluator
 from .modes import ValveMode, ValveSettings, honouring, mode_class
@@ -118,8 +118,7 @@ class PowerValve:
             system, acceleration_limit, "acceleration_limit", "rad/s², m/s²"
         )
         self.velocity_limit = checked_limit(system, velocity_limit, "velocity_limit", "rad/s, m/s")
-        self.uncertainty = (None if uncertainty is None else
-                            ParameterBox.from_mapping(uncertainty).check_contains(system))  # fmt: skip
+        self.uncertainty = contained_box(uncertainty, system)
         if self.uncertainty is None:
             self._ev = Evaluator(system)
             self._models: tuple[UnderactuatedSystem, ...] = (system,)
